@@ -1,0 +1,1 @@
+"""Bernstein surface math and the transcription of scenarios into CasADi NLPs."""

@@ -1,0 +1,43 @@
+"""The ``rodplan`` command line: it only composes the pipeline's pure steps."""
+
+from __future__ import annotations
+
+import typer
+
+from rodplan._version import __version__
+
+app = typer.Typer(
+    name="rodplan",
+    help=(
+        "Plan certified-safe motion for large formations (drone swarms, convoys): "
+        "the whole formation is one Cosserat rod, every field a Bernstein surface, "
+        "so the problem does not grow with the number of agents."
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(f"rodplan {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(
+        False,
+        "--version",
+        callback=_print_version,
+        is_eager=True,
+        help="Print the version and exit.",
+    ),
+) -> None:
+    """Plan certified-safe motion for large formations modelled as one Cosserat rod."""
+
+
+def main() -> None:
+    """Entry point of the ``rodplan`` console script."""
+    app()

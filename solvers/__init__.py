@@ -1,0 +1,1 @@
+"""NLP backends, solutions mapped back to named surfaces, and certificates."""
