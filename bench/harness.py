@@ -1,0 +1,74 @@
+"""Shared helpers of the benchmarks: repeated timing, machine facts, results files.
+
+Benchmarks are scripts, never tests: run them with ``python bench/NAME.py``.
+Nothing in the product imports this folder.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import time
+from collections.abc import Callable
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def cpu_model() -> str:
+    """The CPU model name from /proc/cpuinfo, or the platform's processor string."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def machine() -> dict[str, Any]:
+    """Cores, CPU model, Python and the versions of the packages that matter."""
+    versions = {}
+    for package in ("rodplan", "casadi", "numpy", "pydantic", "rerun-sdk"):
+        try:
+            versions[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            versions[package] = None
+    return {
+        "cores": os.cpu_count(),
+        "cpu": cpu_model(),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "versions": versions,
+    }
+
+
+def timed(function: Callable[[], Any], repeat: int = 5, warmup: int = 1) -> dict[str, float]:
+    """Median, min and max wall-clock seconds of ``repeat`` calls (after ``warmup``)."""
+    for _ in range(warmup):
+        function()
+    seconds = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        function()
+        seconds.append(time.perf_counter() - start)
+    return {
+        "median": statistics.median(seconds),
+        "min": min(seconds),
+        "max": max(seconds),
+        "repeat": repeat,
+    }
+
+
+def write_results(name: str, payload: dict[str, Any]) -> Path:
+    """Write ``bench/results/NAME.json`` atomically and return its path."""
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    path = RESULTS / f"{name}.json"
+    temporary = path.with_suffix(".json.tmp")
+    temporary.write_text(json.dumps({"machine": machine(), **payload}, indent=2) + "\n")
+    os.replace(temporary, path)
+    return path

@@ -1,0 +1,33 @@
+"""The root of the command line: help and version, in-process and as a real process."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from typer.testing import CliRunner
+
+from rodplan import __version__
+from rodplan.cli import app
+
+runner = CliRunner()
+
+
+def test_version_prints_the_package_version():
+    result = runner.invoke(app, ["--version"])
+    assert result.exit_code == 0
+    assert result.output.strip() == f"rodplan {__version__}"
+
+
+def test_help_describes_the_method():
+    result = runner.invoke(app, ["--help"])
+    assert result.exit_code == 0
+    assert "Cosserat rod" in result.output
+
+
+def test_the_module_runs_as_a_program():
+    completed = subprocess.run(
+        [sys.executable, "-m", "rodplan", "--version"], capture_output=True, text=True, check=False
+    )
+    assert completed.returncode == 0, completed.stderr
+    assert completed.stdout.strip() == f"rodplan {__version__}"
