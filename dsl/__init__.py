@@ -1,4 +1,96 @@
 """The scenario language: frozen pydantic models, YAML loading with a source map, checks.
 
 This package imports nothing else of rodplan's.
+
+The pipeline's first two steps::
+
+    scenario = load_scenario("scenarios/paper_case1_ellipse.yaml")  # or loads_scenario(text)
+    diagnostics = check(scenario)          # errors, warnings, notes with positions
+
+Every user mistake is one :class:`ScenarioError` carrying :class:`Diagnostic`
+items rendered ``FILE:LINE:COLUMN: key.path: message (found ..., expected ...)``.
 """
+
+from dsl import geometry
+from dsl.check import check, check_or_raise
+from dsl.errors import Diagnostic, ScenarioError, format_path
+from dsl.expressions import ExpressionError, evaluate
+from dsl.loader import load_scenario, loads_scenario
+from dsl.models import (
+    Arc,
+    Bezier,
+    Bounds,
+    Box,
+    Cost,
+    CostTerm,
+    Discretization,
+    Ellipse,
+    Ellipsoid,
+    EulerAttitude,
+    FinalFormation,
+    Formation,
+    Formations,
+    Halfspace,
+    Helix,
+    InitialFormation,
+    LeaderTarget,
+    LeaderTargets,
+    LeaderTracking,
+    Line,
+    Obstacle,
+    Points,
+    Polytope,
+    Rod,
+    Scenario,
+    Solver,
+    Sphere,
+    Time,
+    travel_distance,
+)
+from dsl.schema import scenario_json_schema
+from dsl.yaml_source import SourceMap, SourcePosition
+
+__all__ = [
+    "Arc",
+    "Bezier",
+    "Bounds",
+    "Box",
+    "Cost",
+    "CostTerm",
+    "Diagnostic",
+    "Discretization",
+    "Ellipse",
+    "Ellipsoid",
+    "EulerAttitude",
+    "ExpressionError",
+    "FinalFormation",
+    "Formation",
+    "Formations",
+    "Halfspace",
+    "Helix",
+    "InitialFormation",
+    "LeaderTarget",
+    "LeaderTargets",
+    "LeaderTracking",
+    "Line",
+    "Obstacle",
+    "Points",
+    "Polytope",
+    "Rod",
+    "Scenario",
+    "ScenarioError",
+    "Solver",
+    "SourceMap",
+    "SourcePosition",
+    "Sphere",
+    "Time",
+    "check",
+    "check_or_raise",
+    "evaluate",
+    "format_path",
+    "geometry",
+    "load_scenario",
+    "loads_scenario",
+    "scenario_json_schema",
+    "travel_distance",
+]

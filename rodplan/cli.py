@@ -5,6 +5,8 @@ from __future__ import annotations
 import typer
 
 from rodplan._version import __version__
+from rodplan.commands.check import check_command
+from rodplan.commands.schema import schema_command
 
 app = typer.Typer(
     name="rodplan",
@@ -36,6 +38,10 @@ def _root(
     ),
 ) -> None:
     """Plan certified-safe motion for large formations modelled as one Cosserat rod."""
+
+
+app.command("check")(check_command)
+app.command("schema")(schema_command)
 
 
 def main() -> None:

@@ -1,0 +1,333 @@
+"""Load a scenario file: read, compose YAML, validate, and report every error at once.
+
+:func:`load_scenario` and :func:`loads_scenario` return a frozen
+:class:`~dsl.models.Scenario` (with its source map) or raise one
+:class:`~dsl.errors.ScenarioError` holding every error of the file, each
+placed at ``FILE:LINE:COLUMN`` through the source map.  Pydantic errors are
+translated by their error ``type`` (see :data:`TRANSLATIONS`), never by their
+English text.
+"""
+
+from __future__ import annotations
+
+import re
+import types
+import typing
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from dsl.errors import Diagnostic, KeyPath, ScenarioError, sort_diagnostics
+from dsl.models import UNION_TAGS, Scenario
+from dsl.types import closest, describe
+from dsl.yaml_source import SourceMap, load_yaml
+
+Translation = Callable[[dict[str, Any]], tuple[str, str | None]]
+"""error -> (message, expected)"""
+
+
+def _number(value: Any) -> str:
+    return f"{value:.6g}" if isinstance(value, float) else str(value)
+
+
+def _ctx(error: dict[str, Any], name: str, default: Any = None) -> Any:
+    return (error.get("ctx") or {}).get(name, default)
+
+
+TRANSLATIONS: dict[str, Translation] = {
+    "missing": lambda e: ("required key is missing", None),
+    "extra_forbidden": lambda e: ("unknown key", None),
+    "number_type": lambda e: ("not a number", "a number or an expression such as 'pi/2'"),
+    "number_expression": lambda e: (
+        f"invalid number expression: {_ctx(e, 'reason')}",
+        "numbers, pi, + - * / ( ) and an optional 'deg' suffix",
+    ),
+    "number_range": lambda e: (str(e["msg"]), f"a finite number of magnitude at most {1e12:g}"),
+    "integer_type": lambda e: ("not an integer", "an integer"),
+    "shape": lambda e: (str(e["msg"]), _ctx(e, "expected")),
+    "choice": lambda e: (str(e["msg"]), _ctx(e, "expected")),
+    "text": lambda e: (str(e["msg"]), _ctx(e, "expected")),
+    "cost_term": lambda e: ("not a cost term", _ctx(e, "expected")),
+    "rule": lambda e: (str(_ctx(e, "message")), _ctx(e, "expected")),
+    "greater_than": lambda e: ("too small", f"a value > {_number(_ctx(e, 'gt'))}"),
+    "greater_than_equal": lambda e: ("too small", f"a value >= {_number(_ctx(e, 'ge'))}"),
+    "less_than": lambda e: ("too large", f"a value < {_number(_ctx(e, 'lt'))}"),
+    "less_than_equal": lambda e: ("too large", f"a value <= {_number(_ctx(e, 'le'))}"),
+    "model_type": lambda e: ("not a mapping", "a mapping of keys"),
+    "model_attributes_type": lambda e: ("not a mapping", "a mapping of keys"),
+    "dict_type": lambda e: ("not a mapping", "a mapping of keys"),
+    "tuple_type": lambda e: ("not a list", "a list"),
+    "list_type": lambda e: ("not a list", "a list"),
+    "too_short": lambda e: ("too few items", f"at least {_ctx(e, 'min_length')}"),
+    "too_long": lambda e: ("too many items", f"at most {_ctx(e, 'max_length')}"),
+    "string_type": lambda e: ("not a string", "a string (quote it)"),
+    "string_too_short": lambda e: ("empty string", "a non-empty string"),
+    "string_pattern_mismatch": lambda e: (
+        "not an accepted name",
+        "letters, digits, '_', '.', '-' (starting with a letter or digit)",
+    ),
+    "bool_type": lambda e: ("not a boolean", "true or false"),
+    "literal_error": lambda e: ("not an accepted value", None),
+    "union_tag_not_found": lambda e: ("missing value", None),
+    "union_tag_invalid": lambda e: ("not an accepted value", None),
+}
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read, validate and normalize a scenario file.
+
+    Parameters
+    ----------
+    path
+        The file, named in messages exactly as given.
+
+    Raises
+    ------
+    ScenarioError
+        With every error of the file (or one line when the file cannot be read).
+    """
+    name = str(path)
+    file = Path(path)
+    try:
+        raw = file.read_bytes()
+    except FileNotFoundError:
+        raise _file_error(name, "no such file") from None
+    except IsADirectoryError:
+        raise _file_error(name, "is a directory, not a scenario file") from None
+    except PermissionError:
+        raise _file_error(name, "permission denied") from None
+    except OSError as error:
+        raise _file_error(
+            name, f"cannot be read ({error.strerror or type(error).__name__})"
+        ) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as error:
+        line = raw[: error.start].count(b"\n") + 1
+        column = error.start - (raw.rfind(b"\n", 0, error.start) + 1) + 1
+        raise ScenarioError(
+            [
+                Diagnostic(
+                    "error",
+                    "the file is not UTF-8 text",
+                    (),
+                    name,
+                    line,
+                    column,
+                    found=f"the byte 0x{raw[error.start]:02x}",
+                )
+            ]
+        ) from None
+    return loads_scenario(text, filename=name)
+
+
+def loads_scenario(text: str, filename: str = "<string>") -> Scenario:
+    """Validate and normalize a scenario given as YAML text.
+
+    ``filename`` names the text in messages and gives the default ``name``
+    (its stem).
+    """
+    try:
+        loaded = load_yaml(text, filename)
+    except yaml.MarkedYAMLError as error:
+        raise ScenarioError([_yaml_error(filename, error)]) from None
+    except yaml.YAMLError as error:
+        raise ScenarioError([_reader_error(filename, text, error)]) from None
+    data, source = loaded.data, loaded.source
+    if data is None and not loaded.errors:
+        raise ScenarioError(
+            [
+                Diagnostic(
+                    "error",
+                    "the file is empty",
+                    (),
+                    filename,
+                    1,
+                    1,
+                    expected="a mapping with at least 'formations' and 'bounds'",
+                )
+            ]
+        )
+    if not isinstance(data, dict):
+        position = source.position(())
+        raise ScenarioError(
+            [
+                *loaded.errors,
+                Diagnostic(
+                    "error",
+                    "the top level is not a mapping",
+                    (),
+                    filename,
+                    position.line,
+                    position.column,
+                    found=describe(data),
+                    expected="a mapping with at least 'formations' and 'bounds'",
+                ),
+            ]
+        )
+    if "name" not in data:
+        data["name"] = default_name(filename)
+    diagnostics = list(loaded.errors)
+    try:
+        scenario = Scenario.model_validate(data, context={"source": source})
+    except ValidationError as error:
+        for item in error.errors(include_url=False):
+            diagnostic = translate(item, source, data)
+            if not _under(diagnostic.path, loaded.invalid_paths):
+                diagnostics.append(diagnostic)
+        if not diagnostics:
+            raise
+        raise ScenarioError(sort_diagnostics(diagnostics)) from None
+    if diagnostics:
+        raise ScenarioError(sort_diagnostics(diagnostics))
+    return scenario
+
+
+def default_name(filename: str) -> str:
+    """The file stem made into a valid ``name`` (other characters become '_')."""
+    stem = Path(filename).stem if filename and not filename.startswith("<") else "scenario"
+    cleaned = re.sub(r"[^A-Za-z0-9_.-]", "_", stem).lstrip("_.-")
+    return cleaned or "scenario"
+
+
+def _under(path: KeyPath, invalid: set[KeyPath]) -> bool:
+    return any(path[: len(prefix)] == prefix for prefix in invalid)
+
+
+def _file_error(name: str, message: str) -> ScenarioError:
+    return ScenarioError([Diagnostic("error", message, (), name)])
+
+
+def _yaml_error(filename: str, error: yaml.MarkedYAMLError) -> Diagnostic:
+    mark = error.problem_mark or error.context_mark
+    problem = error.problem or "invalid YAML"
+    context = f" {error.context}" if error.context else ""
+    message = f"YAML syntax error: {problem}{context}"
+    line = mark.line + 1 if mark is not None else None
+    column = mark.column + 1 if mark is not None else None
+    return Diagnostic("error", message, (), filename, line, column)
+
+
+def _reader_error(filename: str, text: str, error: yaml.YAMLError) -> Diagnostic:
+    offset = getattr(error, "position", None)
+    line = column = None
+    if isinstance(offset, int):
+        line = text.count("\n", 0, offset) + 1
+        column = offset - (text.rfind("\n", 0, offset) + 1) + 1
+    character = getattr(error, "character", None)
+    if isinstance(character, int):
+        character = chr(character)
+    found = f"the character {character!r}" if character is not None else None
+    return Diagnostic(
+        "error",
+        "the file contains a character YAML does not allow",
+        (),
+        filename,
+        line,
+        column,
+        found=found,
+    )
+
+
+# --------------------------------------------------------------------------- translation
+
+
+def translate(error: dict[str, Any], source: SourceMap, data: Any) -> Diagnostic:
+    """One pydantic error (a dict of ``ValidationError.errors()``) -> a diagnostic."""
+    kind = str(error["type"])
+    loc = tuple(part for part in error["loc"] if part not in UNION_TAGS)
+    override = _ctx(error, "path")
+    path: KeyPath = tuple(loc) + tuple(override) if override is not None else tuple(loc)
+    translation = TRANSLATIONS.get(kind)
+    if translation is not None:
+        message, expected = translation(error)
+    else:
+        message, expected = str(error["msg"]), None
+    found = _ctx(error, "found")
+    if found is None and kind not in ("missing", "extra_forbidden"):
+        found = describe(error.get("input"))
+    suggestion = _ctx(error, "suggestion")
+    if kind == "extra_forbidden":
+        allowed = allowed_keys(path[:-1])
+        expected = "one of " + ", ".join(f"'{key}'" for key in allowed) if allowed else None
+        suggestion = closest(str(path[-1]), allowed)
+    if kind == "missing":
+        position = source.position(path[:-1], key=True)
+    else:
+        position = source.position(path, key=kind == "extra_forbidden")
+    column = position.column
+    offset = _ctx(error, "offset")
+    entry = source.entry(path)
+    if (
+        kind == "number_expression"
+        and isinstance(offset, int)
+        and entry is not None
+        and entry.text_offset is not None
+        and entry.value == position
+    ):
+        column += entry.text_offset + offset
+    return Diagnostic(
+        "error",
+        message,
+        path,
+        position.file,
+        position.line,
+        column,
+        found=found,
+        expected=expected,
+        suggestion=suggestion,
+    )
+
+
+def allowed_keys(path: KeyPath) -> list[str]:
+    """The keys a mapping at ``path`` accepts (the fields of its model)."""
+    candidates: list[Any] = [Scenario]
+    for part in path:
+        following: list[Any] = []
+        for candidate in candidates:
+            following.extend(_children(candidate, part))
+        candidates = following
+    keys: list[str] = []
+    for candidate in candidates:
+        for model in _models(candidate):
+            keys.extend(name for name in model.model_fields if name not in keys)
+    return keys
+
+
+def _children(annotation: Any, part: str | int) -> list[Any]:
+    found: list[Any] = []
+    for model in _models(annotation):
+        if isinstance(part, str) and part in model.model_fields:
+            found.append(model.model_fields[part].annotation)
+    if isinstance(part, int):
+        for inner in _unwrap(annotation):
+            origin = typing.get_origin(inner)
+            if origin in (tuple, list):
+                args = [arg for arg in typing.get_args(inner) if arg is not Ellipsis]
+                if args:
+                    found.append(args[min(part, len(args) - 1)])
+    return found
+
+
+def _models(annotation: Any) -> list[type[BaseModel]]:
+    return [
+        inner
+        for inner in _unwrap(annotation)
+        if isinstance(inner, type) and issubclass(inner, BaseModel)
+    ]
+
+
+def _unwrap(annotation: Any) -> list[Any]:
+    """Annotated, Optional and unions -> their member types."""
+    origin = typing.get_origin(annotation)
+    if origin is typing.Annotated:
+        return _unwrap(typing.get_args(annotation)[0])
+    if origin is typing.Union or origin is types.UnionType:
+        result: list[Any] = []
+        for arg in typing.get_args(annotation):
+            result.extend(_unwrap(arg))
+        return result
+    return [annotation]

@@ -1,0 +1,866 @@
+"""Frozen pydantic models of the whole scenario language (see the language reference).
+
+Every model forbids unknown keys.  Units are SI (m, s, rad).  Validation
+normalizes: numbers are evaluated, directions made unit, ellipse axes
+orthogonalized, bare-list shorthands expanded and defaults that depend on
+other keys filled in (:class:`Scenario` does the last), so that
+``Scenario.model_validate(scenario.model_dump(mode="json"))`` gives the same
+dump back.  Optional keys left unset are omitted from dumps.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, ClassVar, Literal
+
+import numpy as np
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    PrivateAttr,
+    Tag,
+    ValidationInfo,
+    field_validator,
+    model_serializer,
+    model_validator,
+)
+from pydantic.json_schema import GetJsonSchemaHandler, JsonSchemaValue
+from pydantic_core import CoreSchema, PydanticCustomError
+
+from dsl import geometry
+from dsl.errors import KeyPath
+from dsl.types import (
+    INTEGER_SCHEMA,
+    NUMBER_SCHEMA,
+    Fit,
+    Flag,
+    Formulation,
+    Integer,
+    NonNegativeNumber,
+    Number,
+    Pair,
+    Parameterization,
+    PositiveNumber,
+    PositivePair,
+    PositiveTriple,
+    Text,
+    Vector,
+    choice_validator,
+    closest,
+    describe,
+    point_list,
+    rule,
+    shaped,
+    to_number,
+)
+from dsl.yaml_source import SourceMap, SourcePosition
+
+ORTHOGONALITY_TOLERANCE = 1e-2
+"""Largest |u1 . u2| (after normalization) accepted for ``ellipse.axes``."""
+CONSISTENCY_TOLERANCE = 1e-3
+"""Relative tolerance between redundant helix keys (pitch/slope, turns/length)."""
+
+TwoOrMorePoints = point_list(2)
+FourOrMorePoints = point_list(4)
+
+UNION_TAGS = frozenset({"~name", "~euler"})
+"""Tags of the tagged unions: pydantic puts them in error locations; they are not keys."""
+MINIMUM_CURVE_LENGTH = 1e-9
+"""Shortest curve accepted (m)."""
+
+CURVE_KEYS = ("line", "arc", "ellipse", "helix", "bezier", "points")
+SHAPE_KEYS = ("sphere", "ellipsoid", "box", "polytope", "halfspace")
+
+
+class Model(BaseModel):
+    """Base of every model: frozen, unknown keys forbidden, unset optionals not dumped."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", validate_default=False)
+
+    @model_serializer(mode="wrap")
+    def _omit_unset(self, handler: Any) -> Any:
+        data = handler(self)
+        if isinstance(data, dict):
+            for name, info in type(self).model_fields.items():
+                if info.default is None and data.get(name, 0) is None:
+                    del data[name]
+        return data
+
+    def _set(self, name: str, value: Any) -> None:
+        """Replace a field during validation (the model is frozen afterwards)."""
+        object.__setattr__(self, name, value)
+
+
+def _nonzero_unit(value: tuple[float, float, float]) -> tuple[float, float, float]:
+    if float(np.linalg.norm(value)) <= 1e-12:
+        raise rule("a direction must not be the zero vector", found=describe(list(value)))
+    return geometry.unit(value)
+
+
+# --------------------------------------------------------------------------- curves
+
+
+class Line(Model):
+    """Straight segment from ``start`` to ``end``."""
+
+    kind: ClassVar[str] = "line"
+    start: Vector
+    end: Vector
+
+    @field_validator("end")
+    @classmethod
+    def _distinct(cls, end: tuple[float, ...], info: ValidationInfo) -> tuple[float, ...]:
+        if info.data.get("start") == end:
+            raise rule("a line needs two different end points")
+        return end
+
+
+class Arc(Model):
+    """Circular arc c + radius (cos a e1 + sin a e2), a from start_angle to end_angle."""
+
+    kind: ClassVar[str] = "arc"
+    center: Vector
+    radius: PositiveNumber
+    normal: Vector
+    start_angle: Number
+    end_angle: Number
+    reference: Vector | None = None
+
+    _unit_normal = field_validator("normal")(classmethod(lambda cls, v: _nonzero_unit(v)))
+
+    @field_validator("end_angle")
+    @classmethod
+    def _sweeps(cls, end: float, info: ValidationInfo) -> float:
+        if info.data.get("start_angle") == end:
+            raise rule("the arc must sweep a non-zero angle (start_angle == end_angle)")
+        return end
+
+    @field_validator("reference")
+    @classmethod
+    def _in_plane(cls, reference: Any, info: ValidationInfo) -> Any:
+        return _check_reference(reference, info.data.get("normal"))
+
+
+def _check_reference(reference: Any, normal: Any) -> Any:
+    if reference is not None and normal is not None:
+        n = np.asarray(normal, dtype=float)
+        r = np.asarray(reference, dtype=float)
+        if np.linalg.norm(r - np.dot(r, n) * n) <= 1e-9 * max(float(np.linalg.norm(r)), 1e-300):
+            raise rule("the reference direction must not be parallel to the normal/axis")
+    return reference
+
+
+class Ellipse(Model):
+    """Ellipse arc c + a cos(th) u1 + b sin(th) u2, th from theta0 to theta1."""
+
+    kind: ClassVar[str] = "ellipse"
+    center: Vector
+    semi_axes: PositivePair
+    axes: Annotated[tuple[Vector, Vector], shaped(2, what="vectors")]
+    angles: Pair
+    _orthogonalized: float = PrivateAttr(default=0.0)
+
+    @field_validator("axes")
+    @classmethod
+    def _orthogonal(cls, axes: tuple[Any, Any]) -> tuple[Any, Any]:
+        u1, u2 = (np.asarray(axis, dtype=float) for axis in axes)
+        n1, n2 = float(np.linalg.norm(u1)), float(np.linalg.norm(u2))
+        if n1 <= 1e-12 or n2 <= 1e-12:
+            raise rule("an axis must not be the zero vector")
+        dot = abs(float(u1 @ u2)) / (n1 * n2)
+        if dot > ORTHOGONALITY_TOLERANCE:
+            raise rule(
+                "the axes are not orthogonal",
+                found=f"|u1 . u2| = {dot:.3g} after normalization",
+                expected=f"at most {ORTHOGONALITY_TOLERANCE:g}",
+            )
+        return axes
+
+    @field_validator("angles")
+    @classmethod
+    def _sweeps(cls, angles: tuple[float, float]) -> tuple[float, float]:
+        if angles[0] == angles[1]:
+            raise rule("the angles must differ")
+        return angles
+
+    @model_validator(mode="after")
+    def _normalize(self) -> Ellipse:
+        u1 = np.asarray(geometry.unit(self.axes[0]))
+        u2 = np.asarray(geometry.unit(self.axes[1]))
+        dot = float(u1 @ u2)
+        if abs(dot) > 1e-12:
+            u2 = np.asarray(geometry.unit(u2 - dot * u1))
+            self._orthogonalized = dot
+        self._set("axes", (_tuple(u1), _tuple(u2)))
+        return self
+
+    @property
+    def orthogonalized(self) -> float:
+        """|u1 . u2| of the given (normalized) axes when u2 was corrected, else 0."""
+        return abs(self._orthogonalized)
+
+
+def _tuple(array: Any) -> tuple[float, float, float]:
+    return (float(array[0]), float(array[1]), float(array[2]))
+
+
+class Helix(Model):
+    """Right-handed helix about ``axis``; ``pitch`` is the rise per turn (m)."""
+
+    kind: ClassVar[str] = "helix"
+    center: Vector
+    axis: Vector
+    radius: PositiveNumber
+    pitch: PositiveNumber | None = None
+    slope: Annotated[Number, Field(gt=0, lt=math.pi / 2)] | None = None
+    turns: PositiveNumber | None = None
+    length: PositiveNumber | None = None
+    phase: Number = 0.0
+    reference: Vector | None = None
+
+    _unit_axis = field_validator("axis")(classmethod(lambda cls, v: _nonzero_unit(v)))
+
+    @field_validator("reference")
+    @classmethod
+    def _in_plane(cls, reference: Any, info: ValidationInfo) -> Any:
+        return _check_reference(reference, info.data.get("axis"))
+
+    @model_validator(mode="after")
+    def _complete(self) -> Helix:
+        circumference = 2.0 * math.pi * self.radius
+        if self.pitch is None and self.slope is None:
+            raise rule("a helix needs 'pitch' or 'slope'", expected="'pitch' (m) or 'slope' (rad)")
+        if self.pitch is not None and self.slope is not None:
+            implied = circumference * math.tan(self.slope)
+            if abs(implied - self.pitch) > CONSISTENCY_TOLERANCE * self.pitch:
+                raise rule(
+                    "'pitch' and 'slope' disagree",
+                    path=("slope",),
+                    found=f"slope {self.slope:.6g} (a pitch of {implied:.6g} m)",
+                    expected=f"atan(pitch / (2 pi radius)) = "
+                    f"{math.atan(self.pitch / circumference):.6g}",
+                )
+        pitch = self.pitch if self.pitch is not None else circumference * math.tan(self.slope)
+        self._set("pitch", pitch)
+        self._set("slope", math.atan(pitch / circumference))
+        per_turn = 2.0 * math.pi * geometry.helix_speed(self.radius, pitch)
+        if self.turns is not None and self.length is not None:
+            implied = self.turns * per_turn
+            if abs(implied - self.length) > CONSISTENCY_TOLERANCE * self.length:
+                raise rule(
+                    "'turns' and 'length' disagree",
+                    path=("turns",),
+                    found=f"{self.turns:.6g} turns ({implied:.6g} m)",
+                    expected=f"length / {per_turn:.6g} m per turn = {self.length / per_turn:.6g}",
+                )
+        if self.turns is not None and self.length is None:
+            self._set("length", self.turns * per_turn)
+        if self.length is not None:
+            self._set("turns", self.length / per_turn)
+        if self.reference is None:
+            self._set("reference", _tuple(geometry.default_reference(self.axis)))
+        return self
+
+    def with_length(self, length: float) -> Helix:
+        """A copy with ``length`` set (and ``turns`` to match)."""
+        per_turn = 2.0 * math.pi * geometry.helix_speed(self.radius, float(self.pitch))
+        return self.model_copy(update={"length": length, "turns": length / per_turn})
+
+
+def _bare_points(data: Any) -> Any:
+    return {"points": data} if isinstance(data, list) else data
+
+
+def _list_or_model_schema(
+    core_schema: CoreSchema, handler: GetJsonSchemaHandler
+) -> JsonSchemaValue:
+    schema = handler(core_schema)
+    points = handler.resolve_ref_schema(schema)["properties"]["points"]
+    return {"anyOf": [schema, {k: v for k, v in points.items() if k != "title"}]}
+
+
+class Bezier(Model):
+    """Bezier curve of its control points (degree = count - 1); a bare list is shorthand."""
+
+    kind: ClassVar[str] = "bezier"
+    points: TwoOrMorePoints
+
+    _shorthand = model_validator(mode="before")(classmethod(lambda cls, d: _bare_points(d)))
+
+    @field_validator("points")
+    @classmethod
+    def _not_a_point(cls, points: tuple[Any, ...]) -> tuple[Any, ...]:
+        if all(point == points[0] for point in points):
+            raise rule("the control points must not all coincide")
+        return points
+
+    @classmethod
+    def __get_pydantic_json_schema__(
+        cls, core_schema: CoreSchema, handler: GetJsonSchemaHandler
+    ) -> JsonSchemaValue:
+        return _list_or_model_schema(core_schema, handler)
+
+
+class Points(Model):
+    """Agent positions along the formation; the curve is the polyline through them."""
+
+    kind: ClassVar[str] = "points"
+    points: TwoOrMorePoints
+
+    _shorthand = model_validator(mode="before")(classmethod(lambda cls, d: _bare_points(d)))
+
+    @field_validator("points")
+    @classmethod
+    def _distinct_neighbours(cls, points: tuple[Any, ...]) -> tuple[Any, ...]:
+        for index in range(1, len(points)):
+            if points[index] == points[index - 1]:
+                raise rule(
+                    "two consecutive points coincide",
+                    path=("points", index),
+                    found=describe(list(points[index])),
+                )
+        return points
+
+    @classmethod
+    def __get_pydantic_json_schema__(
+        cls, core_schema: CoreSchema, handler: GetJsonSchemaHandler
+    ) -> JsonSchemaValue:
+        return _list_or_model_schema(core_schema, handler)
+
+
+Curve = Line | Arc | Ellipse | Helix | Bezier | Points
+
+
+# --------------------------------------------------------------------------- formations
+
+
+class EulerAttitude(Model):
+    """The same attitude for every agent: Z-Y-X ``[roll, pitch, yaw]`` (rad)."""
+
+    euler: Vector
+
+
+def _attitude_tag(value: Any) -> str | None:
+    if isinstance(value, str):
+        return "~name"
+    if isinstance(value, dict | EulerAttitude):
+        return "~euler"
+    return None
+
+
+def _attitude_before(value: Any) -> Any:
+    if isinstance(value, str | dict | EulerAttitude):
+        return value
+    raise PydanticCustomError(
+        "choice",
+        "not an accepted attitude",
+        {"expected": "'free', 'tangent' or {euler: [roll, pitch, yaw]}", "found": describe(value)},
+    )
+
+
+AttitudeName = Annotated[Literal["free", "tangent"], choice_validator(("free", "tangent"))]
+Attitude = Annotated[
+    Annotated[AttitudeName, Tag("~name")] | Annotated[EulerAttitude, Tag("~euler")],
+    Discriminator(_attitude_tag),
+]
+
+
+class Formation(Model):
+    """One edge of the surface, r(s, 0) or r(s, t_f): one curve key plus options."""
+
+    line: Line = None  # type: ignore[assignment]
+    arc: Arc = None  # type: ignore[assignment]
+    ellipse: Ellipse = None  # type: ignore[assignment]
+    helix: Helix = None  # type: ignore[assignment]
+    bezier: Bezier = None  # type: ignore[assignment]
+    points: Points = None  # type: ignore[assignment]
+    parameterization: Parameterization = "arc_length"
+    fit: Fit = "project"
+    attitude: Attitude = "free"
+    at_rest: Flag = False
+    weight: PositiveNumber = 100.0
+    up: Vector = (0.0, 0.0, 1.0)
+
+    _unit_up = field_validator("up")(classmethod(lambda cls, v: _nonzero_unit(v)))
+    _attitude_kind = field_validator("attitude", mode="before")(
+        classmethod(lambda cls, v: _attitude_before(v))
+    )
+
+    @model_validator(mode="after")
+    def _one_curve(self) -> Formation:
+        given = [key for key in CURVE_KEYS if getattr(self, key) is not None]
+        if len(given) != 1:
+            found = "none" if not given else ", ".join(f"'{key}'" for key in given)
+            raise rule(
+                "a formation needs exactly one curve",
+                found=found,
+                expected="one of " + ", ".join(f"'{key}'" for key in CURVE_KEYS),
+            )
+        return self
+
+    @property
+    def curve_key(self) -> str:
+        """The name of the curve key given (``"line"``, ``"ellipse"``, ...)."""
+        return next(key for key in CURVE_KEYS if getattr(self, key) is not None)
+
+    @property
+    def curve(self) -> Curve:
+        """The formation's single curve model."""
+        return getattr(self, self.curve_key)
+
+
+class InitialFormation(Formation):
+    """``formations.initial``: attitude defaults to ``{euler: [0, 0, 0]}``, at rest."""
+
+    attitude: Attitude = EulerAttitude(euler=(0.0, 0.0, 0.0))
+    at_rest: Flag = True
+
+
+class FinalFormation(Formation):
+    """``formations.final``: attitude defaults to ``free``, not at rest."""
+
+
+class Formations(Model):
+    """The initial and final formations."""
+
+    initial: InitialFormation
+    final: FinalFormation
+
+
+class Rod(Model):
+    """``formation``: the rod's reference length s_f and the agents extracted from it."""
+
+    length: PositiveNumber | None = None
+    agents: Annotated[Integer, Field(ge=2)] = 10
+
+    def agent_positions(self) -> np.ndarray:
+        """s_i = i s_f / (agents - 1), i = 0 .. agents - 1 (needs ``length``)."""
+        if self.length is None:
+            raise ValueError("the rod length is not set")
+        return np.linspace(0.0, self.length, self.agents)
+
+
+# --------------------------------------------------------------------------- obstacles
+
+
+class Sphere(Model):
+    """Ball of ``radius`` about ``center``."""
+
+    kind: ClassVar[str] = "sphere"
+    center: Vector
+    radius: PositiveNumber
+
+
+class Ellipsoid(Model):
+    """Ellipsoid with ``semi_axes`` along the body axes of the rotation ``euler``."""
+
+    kind: ClassVar[str] = "ellipsoid"
+    center: Vector
+    semi_axes: PositiveTriple
+    euler: Vector = (0.0, 0.0, 0.0)
+
+
+class Box(Model):
+    """Rectangular box of edge lengths ``size`` along the body axes of ``euler``."""
+
+    kind: ClassVar[str] = "box"
+    center: Vector
+    size: PositiveTriple
+    euler: Vector = (0.0, 0.0, 0.0)
+
+
+class Polytope(Model):
+    """Convex hull of ``vertices`` (at least 4, not coplanar)."""
+
+    kind: ClassVar[str] = "polytope"
+    vertices: FourOrMorePoints
+
+    @field_validator("vertices")
+    @classmethod
+    def _solid(cls, vertices: tuple[Any, ...]) -> tuple[Any, ...]:
+        if geometry.is_coplanar(vertices):
+            raise rule("the vertices are coplanar", expected="a solid (not flat) hull")
+        return vertices
+
+
+class Halfspace(Model):
+    """The forbidden side (x - point) . normal < 0, e.g. the ground with normal [0, 0, 1]."""
+
+    kind: ClassVar[str] = "halfspace"
+    normal: Vector
+    point: Vector
+
+    _unit_normal = field_validator("normal")(classmethod(lambda cls, v: _nonzero_unit(v)))
+
+
+Shape = Sphere | Ellipsoid | Box | Polytope | Halfspace
+
+
+class Obstacle(Model):
+    """One convex obstacle: exactly one shape key, and an optional margin and name."""
+
+    sphere: Sphere = None  # type: ignore[assignment]
+    ellipsoid: Ellipsoid = None  # type: ignore[assignment]
+    box: Box = None  # type: ignore[assignment]
+    polytope: Polytope = None  # type: ignore[assignment]
+    halfspace: Halfspace = None  # type: ignore[assignment]
+    margin: NonNegativeNumber | None = None
+    name: Text | None = None
+
+    @model_validator(mode="after")
+    def _one_shape(self) -> Obstacle:
+        given = [key for key in SHAPE_KEYS if getattr(self, key) is not None]
+        if len(given) != 1:
+            found = "none" if not given else ", ".join(f"'{key}'" for key in given)
+            raise rule(
+                "an obstacle needs exactly one shape",
+                found=found,
+                expected="one of " + ", ".join(f"'{key}'" for key in SHAPE_KEYS),
+            )
+        return self
+
+    @property
+    def shape_key(self) -> str:
+        """The name of the shape key given (``"sphere"``, ``"box"``, ...)."""
+        return next(key for key in SHAPE_KEYS if getattr(self, key) is not None)
+
+    @property
+    def shape(self) -> Shape:
+        """The obstacle's single shape model."""
+        return getattr(self, self.shape_key)
+
+
+# --------------------------------------------------------------------------- bounds, time, cost
+
+
+class Bounds(Model):
+    """Feasibility bounds (Eq. 3 of the paper) and the pitch limit."""
+
+    strain: Annotated[
+        tuple[NonNegativeNumber, PositiveNumber], shaped(2, what="numbers: [nu_min, nu_max]")
+    ]
+    bending: PositiveNumber
+    speed: PositiveNumber
+    angular_rate: PositiveNumber
+    acceleration: PositiveNumber | None = None
+    pitch: Annotated[Number, Field(gt=0, lt=math.pi / 2)] = math.radians(80.0)
+
+
+Horizon = Annotated[Literal["free"] | PositiveNumber, Field(union_mode="left_to_right")]
+
+
+def _free_or_number(value: Any) -> Any:
+    if value == "free":
+        return value
+    try:
+        number = to_number(value)
+    except PydanticCustomError:
+        if isinstance(value, str) and value.strip().isidentifier():
+            ctx: dict[str, Any] = {"expected": "'free' or a number > 0", "found": describe(value)}
+            suggestion = closest(value.strip(), ["free"])
+            if suggestion is not None:
+                ctx["suggestion"] = suggestion
+            raise PydanticCustomError("choice", "not an accepted horizon", ctx) from None
+        raise
+    if number <= 0:
+        raise PydanticCustomError(
+            "number_range", "the horizon must be positive", {"found": describe(value)}
+        )
+    return number
+
+
+class Time(Model):
+    """The time horizon t_f: fixed, or free within ``bounds``."""
+
+    horizon: Horizon = "free"
+    bounds: PositivePair = (0.01, 1000.0)
+    guess: PositiveNumber | None = None
+
+    _horizon = field_validator("horizon", mode="before")(
+        classmethod(lambda cls, v: _free_or_number(v))
+    )
+
+    @property
+    def is_free(self) -> bool:
+        """Whether t_f is a decision variable."""
+        return self.horizon == "free"
+
+
+def _weight_shorthand(value: Any) -> Any:
+    if isinstance(value, dict | BaseModel):
+        return value
+    if isinstance(value, int | float | str) and not isinstance(value, bool):
+        return {"weight": value}
+    raise PydanticCustomError(
+        "cost_term",
+        "expected a weight",
+        {"expected": "a number or a mapping with 'weight'", "found": describe(value)},
+    )
+
+
+def _weight_or_model_schema(
+    core_schema: CoreSchema, handler: GetJsonSchemaHandler
+) -> JsonSchemaValue:
+    return {"anyOf": [handler(core_schema), *NUMBER_SCHEMA["anyOf"]]}
+
+
+class CostTerm(Model):
+    """A cost term's weight; a bare number is shorthand for ``{weight: number}``."""
+
+    weight: NonNegativeNumber = 1.0
+
+    _shorthand = model_validator(mode="before")(classmethod(lambda cls, v: _weight_shorthand(v)))
+
+    @classmethod
+    def __get_pydantic_json_schema__(
+        cls, core_schema: CoreSchema, handler: GetJsonSchemaHandler
+    ) -> JsonSchemaValue:
+        return _weight_or_model_schema(core_schema, handler)
+
+
+class LeaderTarget(Model):
+    """Where a leader should be; unset parts default from the final formation."""
+
+    position: Vector | None = None
+    euler: Vector | None = None
+
+
+class LeaderTargets(Model):
+    """Targets of the two leaders: ``first`` (s = 0) and ``last`` (s = s_f)."""
+
+    first: LeaderTarget = LeaderTarget()
+    last: LeaderTarget = LeaderTarget()
+
+
+class LeaderTracking(CostTerm):
+    """The paper's cost: squared position and Euler-angle errors of the two leaders."""
+
+    targets: LeaderTargets = LeaderTargets()
+
+
+class Cost(Model):
+    """Weighted cost terms, summed; a term left out is not in the cost."""
+
+    leader_tracking: LeaderTracking = None  # type: ignore[assignment]
+    time: CostTerm = None  # type: ignore[assignment]
+    energy: CostTerm = None  # type: ignore[assignment]
+    acceleration: CostTerm = None  # type: ignore[assignment]
+
+    def terms(self) -> dict[str, CostTerm]:
+        """The terms given, by name."""
+        return {
+            name: getattr(self, name)
+            for name in type(self).model_fields
+            if getattr(self, name) is not None
+        }
+
+
+# --------------------------------------------------------------------------- discretization, solver
+
+
+def _pair_shorthand(value: Any) -> Any:
+    return [value, value] if isinstance(value, int | float | str) else value
+
+
+class Discretization(Model):
+    """Bernstein orders [m, n] along s and t, elevation, splitting and formulation."""
+
+    degree: Annotated[
+        tuple[Annotated[Integer, Field(ge=1)], Annotated[Integer, Field(ge=1)]],
+        shaped(2, what="integers: [m, n]"),
+    ] = (6, 6)
+    elevate: Annotated[
+        tuple[Annotated[Integer, Field(ge=0)], Annotated[Integer, Field(ge=0)]],
+        shaped(2, what="integers: [ks, kt]"),
+    ] = (0, 0)
+    split: Annotated[
+        tuple[Annotated[Integer, Field(ge=1)], Annotated[Integer, Field(ge=1)]],
+        shaped(2, what="integers: [p, q]"),
+    ] = (1, 1)
+    formulation: Formulation = "certified"
+
+    _elevate_shorthand = field_validator("elevate", mode="before")(
+        classmethod(lambda cls, v: _pair_shorthand(v) if not isinstance(v, bool) else v)
+    )
+
+    @classmethod
+    def __get_pydantic_json_schema__(
+        cls, core_schema: CoreSchema, handler: GetJsonSchemaHandler
+    ) -> JsonSchemaValue:
+        schema = handler(core_schema)
+        target = handler.resolve_ref_schema(schema)
+        elevate = target["properties"]["elevate"]
+        default = elevate.pop("default", None)
+        target["properties"]["elevate"] = {
+            "anyOf": [*INTEGER_SCHEMA["anyOf"], elevate],
+            "default": default,
+        }
+        return schema
+
+
+class Solver(Model):
+    """The NLP backend and its options (passed to the backend unchanged)."""
+
+    name: Annotated[Text, Field(pattern=r"^[A-Za-z][A-Za-z0-9_.-]*$")] = "ipopt"
+    max_iter: Annotated[Integer, Field(ge=1)] = 3000
+    max_time: PositiveNumber | None = None
+    tol: PositiveNumber = 1e-6
+    initial_guess: Annotated[Text, Field(min_length=1)] = "interpolate"
+    options: dict[str, Any] = Field(default_factory=dict)
+
+    @property
+    def warm_start_path(self) -> str | None:
+        """The solution file of a warm start (relative to the scenario), or ``None``."""
+        return None if self.initial_guess in ("interpolate", "static") else self.initial_guess
+
+
+# --------------------------------------------------------------------------- scenario
+
+DEFAULT_COST = Cost(leader_tracking=LeaderTracking(weight=1.0))
+
+
+class Scenario(Model):
+    """One formation manoeuvre: the whole language.
+
+    Loaded from a file, it keeps its :class:`~dsl.yaml_source.SourceMap`
+    (:attr:`source`, :meth:`position`).  Validation fills in the defaults that
+    depend on other keys: ``formation.length`` (the arc length of the initial
+    curve), a helix ``length`` (s_f), the leaders' targets (the final
+    formation's end points and attitude) and ``time.guess``.
+    """
+
+    name: Annotated[Text, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")] = "scenario"
+    description: Text = ""
+    formation: Rod = Rod()
+    formations: Formations
+    obstacles: tuple[Obstacle, ...] = ()
+    margin: NonNegativeNumber = 0.0
+    bounds: Bounds
+    time: Time = Time()
+    cost: Cost = DEFAULT_COST
+    discretization: Discretization = Discretization()
+    solver: Solver = Solver()
+    _source: SourceMap | None = PrivateAttr(default=None)
+
+    def model_post_init(self, context: Any, /) -> None:
+        if isinstance(context, dict) and isinstance(context.get("source"), SourceMap):
+            self._source = context["source"]
+
+    @model_validator(mode="after")
+    def _fill_defaults(self) -> Scenario:
+        initial, final = self.formations.initial, self.formations.final
+        for key, formation in (("initial", initial), ("final", final)):
+            curve = formation.curve
+            if isinstance(curve, Helix) and curve.length is None:
+                continue
+            with np.errstate(all="ignore"):
+                size = geometry.curve_length(curve)
+            if not MINIMUM_CURVE_LENGTH < size < math.inf:
+                raise rule(
+                    f"the curve's length is not usable ({size:.3g} m)",
+                    path=("formations", key, formation.curve_key),
+                    expected=f"a length between {MINIMUM_CURVE_LENGTH:g} m and a finite value",
+                )
+        length = self.formation.length
+        if length is None:
+            curve = initial.curve
+            if isinstance(curve, Helix) and curve.length is None:
+                raise rule(
+                    "the initial helix needs 'length' or 'turns' when formation.length is not set",
+                    path=("formations", "initial", "helix"),
+                )
+            length = geometry.curve_length(curve)
+            self._set("formation", self.formation.model_copy(update={"length": length}))
+        formations = {}
+        for key, formation in (("initial", initial), ("final", final)):
+            curve = formation.curve
+            if isinstance(curve, Helix) and curve.length is None:
+                formations[key] = formation.model_copy(update={"helix": curve.with_length(length)})
+        if formations:
+            self._set("formations", self.formations.model_copy(update=formations))
+        if self.cost.leader_tracking is not None:
+            tracking = self.cost.leader_tracking
+            targets = _leader_targets(tracking.targets, self.formations.final, length)
+            self._set(
+                "cost",
+                self.cost.model_copy(
+                    update={"leader_tracking": tracking.model_copy(update={"targets": targets})}
+                ),
+            )
+        if self.time.is_free and self.time.guess is None:
+            self._set("time", self.time.model_copy(update={"guess": _time_guess(self)}))
+        return self
+
+    @property
+    def length(self) -> float:
+        """s_f, the reference length of the rod (m)."""
+        return float(self.formation.length)  # type: ignore[arg-type]
+
+    @property
+    def source(self) -> SourceMap | None:
+        """Where each key was written, when loaded from a file."""
+        return self._source
+
+    @property
+    def source_file(self) -> str | None:
+        """The file name as given to the loader, if any."""
+        return self._source.file if self._source is not None else None
+
+    def position(self, path: KeyPath, *, key: bool = False) -> SourcePosition | None:
+        """``FILE:LINE:COLUMN`` of a key path such as ``("bounds", "speed")``.
+
+        Falls back to the deepest ancestor written in the file; ``None`` when
+        the scenario was not loaded from text.
+        """
+        return self._source.position(path, key=key) if self._source is not None else None
+
+    def obstacle_margin(self, obstacle: Obstacle) -> float:
+        """The margin of an obstacle: its own, else the global ``margin``."""
+        return float(obstacle.margin) if obstacle.margin is not None else float(self.margin)
+
+
+def _leader_targets(targets: LeaderTargets, final: Formation, length: float) -> LeaderTargets:
+    """Fill unset leader targets from the final formation's end points and attitude."""
+    s = np.array([0.0, length])
+    ends = geometry.formation_points(final, s, length)
+    eulers: Any = None
+    if isinstance(final.attitude, EulerAttitude):
+        eulers = [final.attitude.euler, final.attitude.euler]
+    elif final.attitude == "tangent":
+        try:
+            eulers = geometry.matrix_to_euler(geometry.formation_frames(final, s, length))
+        except ValueError:
+            eulers = None
+    filled = {}
+    for index, name in enumerate(("first", "last")):
+        target: LeaderTarget = getattr(targets, name)
+        update: dict[str, Any] = {}
+        if target.position is None:
+            update["position"] = _tuple(ends[index])
+        if target.euler is None and eulers is not None:
+            update["euler"] = tuple(float(value) for value in eulers[index])
+        filled[name] = target.model_copy(update=update) if update else target
+    return targets.model_copy(update=filled)
+
+
+def _time_guess(scenario: Scenario) -> float:
+    """1.2 x (the largest distance a point must travel) / speed, within time.bounds."""
+    distance = travel_distance(scenario)[0]
+    low, high = scenario.time.bounds
+    guess = 1.2 * distance / scenario.bounds.speed if distance > 0 else 1.0
+    return float(min(max(guess, low), high)) if low <= high else float(guess)
+
+
+def travel_distance(scenario: Scenario, samples: int = 1001) -> tuple[float, float]:
+    """The largest straight-line distance from r(s, 0) to r(s, t_f), and the s where it is.
+
+    Both formations are taken as their curves under their parameterizations.
+    """
+    s = np.linspace(0.0, scenario.length, samples)
+    start = geometry.formation_points(scenario.formations.initial, s, scenario.length)
+    end = geometry.formation_points(scenario.formations.final, s, scenario.length)
+    distance = np.linalg.norm(end - start, axis=1)
+    index = int(np.argmax(distance))
+    return float(distance[index]), float(s[index])

@@ -1,0 +1,3 @@
+# Invalid on purpose: the top level is a list.
+- formations
+- bounds

@@ -1,0 +1,3 @@
+# Invalid on purpose: not UTF-8 (Latin-1 e acute).
+name: café
+bounds: {}

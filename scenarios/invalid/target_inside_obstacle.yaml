@@ -1,0 +1,13 @@
+# Invalid on purpose: the target formation inside a box.
+formations:
+  initial:
+    line: {start: [0, 0, 0], end: [0, 0, 0.24]}
+  final:
+    line: {start: [1, 0, 0], end: [1, 0, 0.24]}
+obstacles:
+  - box: {center: [1, 0, 0.1], size: [0.5, 0.5, 0.5]}
+bounds:
+  strain: [0.7, 2.25]
+  bending: 1.55
+  speed: 0.35
+  angular_rate: 2.5

@@ -1,0 +1,180 @@
+"""`rodplan check` and `rodplan schema`: exit codes, outputs, no tracebacks."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from rodplan.cli import app
+from rodplan.commands.schema import schema_text
+
+ROOT = Path(__file__).resolve().parents[2]
+VALID = sorted((ROOT / "scenarios").glob("*.yaml"))
+INVALID = sorted((ROOT / "scenarios" / "invalid").glob("*.yaml"))
+runner = CliRunner()
+
+
+def invoke(*args: str):
+    return runner.invoke(app, list(args), catch_exceptions=False)
+
+
+def test_every_shipped_scenario_checks_with_exit_0(monkeypatch):
+    monkeypatch.chdir(ROOT)
+    names = [str(path.relative_to(ROOT)) for path in VALID]
+    result = invoke("check", *names)
+    assert result.exit_code == 0, result.output
+    summaries = [line for line in result.output.splitlines() if ": rod length " in line]
+    assert len(summaries) == len(VALID)
+    assert summaries[0].startswith(f"{names[0]}: {VALID[0].stem}: rod length ")
+    case1 = next(line for line in result.output.splitlines() if "paper_case1_ellipse:" in line)
+    assert case1 == (
+        "scenarios/paper_case1_ellipse.yaml: paper_case1_ellipse: rod length 0.24 m, 10 agents, "
+        "degree (6, 6), 1 obstacle, horizon free in [0.01, 1000] s"
+    )
+
+
+@pytest.mark.parametrize("path", INVALID, ids=lambda p: p.stem)
+def test_golden_invalid_files_print_exactly_their_message(path, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    result = invoke("check", str(path.relative_to(ROOT)))
+    assert result.exit_code == 2
+    assert result.output == path.with_suffix(".expected").read_text(encoding="utf-8")
+    assert "Traceback" not in result.output
+
+
+def test_one_invalid_file_among_valid_ones_gives_2(monkeypatch):
+    monkeypatch.chdir(ROOT)
+    result = invoke(
+        "check",
+        "scenarios/paper_case1_ellipse.yaml",
+        "scenarios/invalid/empty.yaml",
+        "scenarios/nonexistent.yaml",
+        "scenarios",
+    )
+    assert result.exit_code == 2
+    lines = result.output.splitlines()
+    assert lines[-3:] == [
+        "scenarios/invalid/empty.yaml:1:1: the file is empty "
+        "(expected a mapping with at least 'formations' and 'bounds')",
+        "scenarios/nonexistent.yaml: no such file",
+        "scenarios: is a directory, not a scenario file",
+    ]
+
+
+def test_warnings_alone_keep_exit_0(tmp_path):
+    path = tmp_path / "w.yaml"
+    path.write_text(
+        "formations:\n  initial: {line: {start: [0, 0, 0], end: [0, 0, 1]}}\n"
+        "  final: {line: {start: [1, 0, 0], end: [1, 0, 1]}}\n"
+        "bounds: {strain: [0.7, 2.25], bending: 1, speed: 1, angular_rate: 1}\n"
+        "solver: {name: someday}\n"
+    )
+    result = invoke("check", str(path))
+    assert result.exit_code == 0
+    assert f"{path}:5:16: warning: solver.name: not a known backend" in result.output
+
+
+def test_json_output(monkeypatch):
+    monkeypatch.chdir(ROOT)
+    result = invoke(
+        "check", "--json", "scenarios/paper_case1_ellipse.yaml", "scenarios/invalid/two_curves.yaml"
+    )
+    assert result.exit_code == 2
+    report = json.loads(result.output)
+    assert report["valid"] is False
+    good, bad = report["files"]
+    assert good["valid"] is True
+    assert good["scenario"]["formation"]["length"] == 0.24
+    assert good["diagnostics"][0]["severity"] == "note"
+    assert bad["scenario"] is None
+    first = bad["diagnostics"][0]
+    assert (first["file"], first["line"], first["column"]) == (
+        "scenarios/invalid/two_curves.yaml",
+        4,
+        5,
+    )
+    assert first["path"] == ["formations", "initial"]
+
+
+def test_schema_command_prints_the_shipped_schema():
+    result = invoke("schema")
+    assert result.exit_code == 0
+    assert json.loads(result.output) == json.loads(
+        (ROOT / "scenarios" / "rodplan.schema.json").read_text()
+    )
+    assert result.output.rstrip("\n") == schema_text()
+
+
+def test_no_arguments_is_a_usage_error():
+    result = runner.invoke(app, ["check"])
+    assert result.exit_code == 2
+
+
+TEXTS = [path.read_text(encoding="utf-8") for path in VALID]
+
+
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(st.data())
+def test_fuzzed_files_never_show_a_traceback(tmp_path, data):
+    text = data.draw(st.sampled_from(TEXTS))
+    document = yaml.safe_load(text)
+    key = data.draw(st.sampled_from(sorted(document)))
+    document[key] = data.draw(
+        st.one_of(
+            st.none(), st.integers(), st.text(max_size=8), st.lists(st.integers(), max_size=3)
+        )
+    )
+    content = yaml.safe_dump(document)[: data.draw(st.integers(min_value=0, max_value=4000))]
+    path = tmp_path / "fuzz.yaml"
+    path.write_text(content, encoding="utf-8")
+    result = runner.invoke(app, ["check", str(path)])
+    assert result.exception is None or isinstance(result.exception, SystemExit)
+    assert result.exit_code in (0, 2)
+    assert "Traceback" not in result.output
+
+
+@pytest.mark.parametrize(
+    ("content", "lines"),
+    [
+        (b"", 1),
+        (b"- a list\n", 1),
+        (b"name: \xff\n", 1),
+        (b"a: [1\n", 1),
+        (b"bounds: !!python/name:os.system\n", 2),
+    ],
+)
+def test_as_a_subprocess_user_errors_exit_2_without_traceback(tmp_path, content, lines):
+    path = tmp_path / "bad.yaml"
+    path.write_bytes(content)
+    completed = subprocess.run(
+        [sys.executable, "-m", "rodplan", "check", str(path)],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=120,
+    )
+    assert completed.returncode == 2
+    assert completed.stdout.startswith(str(path))
+    assert len(completed.stdout.splitlines()) == lines
+    assert "Traceback" not in completed.stdout + completed.stderr
+
+
+def test_as_a_subprocess_valid_files_exit_0():
+    completed = subprocess.run(
+        [sys.executable, "-m", "rodplan", "check", *map(str, VALID)],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=120,
+    )
+    assert completed.returncode == 0, completed.stdout + completed.stderr
