@@ -62,6 +62,7 @@ __all__ = [
     "subdivide_surface",
     "subdivision_matrix",
     "surface_range",
+    "transform_surface",
 ]
 
 _CASADI_TYPES = (ca.SX, ca.MX, ca.DM)
@@ -96,8 +97,11 @@ def _apply_axis0(operator: np.ndarray, coefficients: Any) -> Any:
     return np.tensordot(operator, coefficients, axes=(1, 0))
 
 
-def _apply_surface(s_operator: np.ndarray | None, t_operator: np.ndarray | None, surface: Any):
-    """``S @ C @ T^T`` on the first two axes of a surface (either may be ``None``)."""
+def transform_surface(surface: Any, s_operator: np.ndarray | None, t_operator: np.ndarray | None):
+    """``S @ C @ T^T``: apply an operator along ``s`` and one along ``t`` (either may be ``None``).
+
+    Every surface operation of this module is one or two such products.
+    """
     if _is_casadi(surface):
         out = surface
         if s_operator is not None:
@@ -149,7 +153,7 @@ def evaluate_surface(surface: Any, s: Any, t: Any) -> Any:
     Returns shape ``(len(s), len(t), ...)``.
     """
     m, n = _surface_degrees(surface)
-    return _apply_surface(basis(m, s), basis(n, t), surface)
+    return transform_surface(surface, basis(m, s), basis(n, t))
 
 
 # --------------------------------------------------------------------------
@@ -208,9 +212,9 @@ def derivative_surface(surface: Any, axis: int, elevated: bool = False) -> Any:
     """
     m, n = _surface_degrees(surface)
     if axis == 0:
-        return _apply_surface(derivative_matrix(m, elevated), None, surface)
+        return transform_surface(surface, derivative_matrix(m, elevated), None)
     if axis == 1:
-        return _apply_surface(None, derivative_matrix(n, elevated), surface)
+        return transform_surface(surface, None, derivative_matrix(n, elevated))
     raise ValueError(f"axis must be 0 (s) or 1 (t), got {axis}")
 
 
@@ -222,7 +226,7 @@ def elevate_curve(c: Any, k: int) -> Any:
 def elevate_surface(surface: Any, ks: int, kt: int) -> Any:
     """The same surface written at degrees ``(m + ks, n + kt)``."""
     m, n = _surface_degrees(surface)
-    return _apply_surface(elevation_matrix(m, ks), elevation_matrix(n, kt), surface)
+    return transform_surface(surface, elevation_matrix(m, ks), elevation_matrix(n, kt))
 
 
 # --------------------------------------------------------------------------
@@ -273,8 +277,8 @@ def product_surface(a: Any, b: Any) -> Any:
     (ma, na), (mb, nb) = _surface_degrees(a), _surface_degrees(b)
     lift_sa, lift_sb, combine_s = product_matrices(ma, mb)
     lift_ta, lift_tb, combine_t = product_matrices(na, nb)
-    lifted = _apply_surface(lift_sa, lift_ta, a) * _apply_surface(lift_sb, lift_tb, b)
-    return _apply_surface(combine_s, combine_t, lifted)
+    lifted = transform_surface(a, lift_sa, lift_ta) * transform_surface(b, lift_sb, lift_tb)
+    return transform_surface(lifted, combine_s, combine_t)
 
 
 def squared_norm_surface(surface: Any) -> Any:
@@ -362,7 +366,7 @@ def subdivide_surface(surface: Any, p: int, q: int) -> Any:
     matrices.
     """
     m, n = _surface_degrees(surface)
-    stacked = _apply_surface(subdivision_matrix(m, p), subdivision_matrix(n, q), surface)
+    stacked = transform_surface(surface, subdivision_matrix(m, p), subdivision_matrix(n, q))
     if _is_casadi(stacked):
         return [
             [
@@ -396,8 +400,8 @@ def integral_surface(surface: Any) -> Any:
     ``L * T``.  Returns the trailing component shape (a 1 x 1 matrix for CasADi).
     """
     m, n = _surface_degrees(surface)
-    out = _apply_surface(np.full((1, m + 1), 1.0 / (m + 1)), np.full((1, n + 1), 1.0 / (n + 1)),
-                         surface)
+    out = transform_surface(surface, np.full((1, m + 1), 1.0 / (m + 1)),
+                            np.full((1, n + 1), 1.0 / (n + 1)))
     return out if _is_casadi(out) else out[0, 0]
 
 

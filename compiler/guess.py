@@ -1,0 +1,64 @@
+"""Initial guesses for the decision vector.
+
+``interpolate`` blends the initial and final edges linearly in t, holds the
+attitude at its initial value, and sets the strain and velocity fields
+consistently with that motion.  ``static`` is the seed paper's start: the
+initial formation held still (infeasible, since it never reaches the target).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from compiler import bernstein as bz
+from compiler import rotations
+
+
+def horizon_guess(start: np.ndarray, end: np.ndarray, speed: float) -> float:
+    """A horizon at which the straight blend from ``start`` to ``end`` keeps ``speed``.
+
+    The blend's t-derivative control points are ``end - start`` (unit time),
+    so ``T = 1.2 max ||end_i - start_i|| / v_max`` leaves a margin of 20 %.
+    """
+    distance = float(np.linalg.norm(end - start, axis=1).max())
+    return max(1.2 * distance / speed, 1e-2)
+
+
+def consistent_fields(r: np.ndarray, theta: np.ndarray, length: float,
+                      horizon: float) -> dict[str, np.ndarray]:
+    """l, h, v, w that satisfy the kinematics at the control points for given r, theta."""
+    rotation = rotations.rotation_matrix(theta)  # (m+1, n+1, 3, 3)
+    rate = np.stack([np.stack(row, axis=-1) for row in rotations.rate_entries(
+        theta[..., 0], theta[..., 1])], axis=-2)
+    r_s = bz.derivative_surface(r, 0, elevated=True) / length
+    r_t = bz.derivative_surface(r, 1, elevated=True) / horizon
+    theta_s = bz.derivative_surface(theta, 0, elevated=True) / length
+    theta_t = bz.derivative_surface(theta, 1, elevated=True) / horizon
+    return {
+        "l": np.einsum("ijba,ijb->ija", rotation, r_s),
+        "v": np.einsum("ijba,ijb->ija", rotation, r_t),
+        "h": np.einsum("ijab,ijb->ija", rate, theta_s),
+        "w": np.einsum("ijab,ijb->ija", rate, theta_t),
+    }
+
+
+def blend(start: np.ndarray, end: np.ndarray, n: int) -> np.ndarray:
+    """Control points ``(m+1, n+1, 3)`` of the linear blend of two edges in t."""
+    tau = np.linspace(0.0, 1.0, n + 1)[None, :, None]
+    return (1.0 - tau) * start[:, None, :] + tau * end[:, None, :]
+
+
+def interpolate(start: np.ndarray, end: np.ndarray, attitude: np.ndarray, n: int,
+                length: float, horizon: float) -> dict[str, np.ndarray]:
+    """The ``interpolate`` guess: the edges blended in t, the attitude held."""
+    r = blend(start, end, n)
+    theta = np.repeat(attitude[:, None, :], n + 1, axis=1)
+    return {"r": r, "theta": theta, **consistent_fields(r, theta, length, horizon)}
+
+
+def static(start: np.ndarray, attitude: np.ndarray, n: int, length: float,
+           horizon: float) -> dict[str, np.ndarray]:
+    """The seed paper's guess: the initial formation, still, for the whole horizon."""
+    r = np.repeat(start[:, None, :], n + 1, axis=1)
+    theta = np.repeat(attitude[:, None, :], n + 1, axis=1)
+    return {"r": r, "theta": theta, **consistent_fields(r, theta, length, horizon)}

@@ -1,0 +1,66 @@
+"""Auxiliary variables that keep the constraint Jacobian sparse.
+
+Elevated and split control points are dense linear combinations of the
+original ones: bounded directly, every row would touch every control point and
+the KKT system would fill in.  Instead each stage of the refinement (and each
+product surface) becomes a block of auxiliary variables ``z`` with linear (or
+product) defining rows ``z - expr = 0``, so rows stay short and the rows of
+elevation and splitting have constant Jacobians.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from compiler.rows import Origin, Rows, rows
+
+
+@dataclass
+class Lifting:
+    """Collects the auxiliary variables of one compilation (a builder, local to it)."""
+
+    symbols: list[ca.SX] = field(default_factory=list)
+    definitions: list[ca.SX] = field(default_factory=list)
+    origins: list[Origin] = field(default_factory=list)
+
+    def lift(self, expr: ca.SX, origin: Origin) -> ca.SX:
+        """New variables of the shape of ``expr``, defined equal to it."""
+        expr = ca.SX(expr)
+        symbol = ca.SX.sym(f"aux{len(self.symbols)}", expr.size1(), expr.size2())
+        self.symbols.append(symbol)
+        self.definitions.append(expr)
+        self.origins.append(origin)
+        return symbol
+
+    @property
+    def size(self) -> int:
+        return sum(symbol.numel() for symbol in self.symbols)
+
+    def vector(self) -> ca.SX:
+        return ca.vertcat(*[ca.vec(s) for s in self.symbols]) if self.symbols else ca.SX(0, 1)
+
+    def rows(self) -> list[Rows]:
+        """The defining rows ``z - expr = 0``, one block per lifted expression."""
+        out = []
+        for symbol, expr, origin in zip(self.symbols, self.definitions, self.origins, strict=True):
+            count = symbol.numel()
+            out.append(rows(ca.vec(symbol - expr), 0.0, 0.0, origin, np.full((count, 2), np.nan)))
+        return out
+
+    def initial_values(self, x: ca.SX, x0: np.ndarray) -> np.ndarray:
+        """Values of the auxiliary variables consistent with ``x0``."""
+        if not self.symbols:
+            return np.zeros(0)
+        values = np.zeros(self.size)
+        evaluate = ca.Function("lifted", [x, self.vector()],
+                               [ca.vertcat(*[ca.vec(d) for d in self.definitions])])
+        # definitions may use earlier auxiliaries: fix-point in definition order
+        for _ in range(len(self.symbols)):
+            updated = np.array(evaluate(x0, values)).reshape(-1)
+            if np.allclose(updated, values, rtol=0, atol=0):
+                break
+            values = updated
+        return values

@@ -1,0 +1,118 @@
+"""The compiled problem: plain, frozen data that any NLP backend can take.
+
+    minimize    f(x)
+    subject to  lbg <= g(x) <= ubg,   lbx <= x <= ubx
+
+``x``, ``f`` and ``g`` are CasADi SX expressions; the rest is numeric.  Each
+block of rows of ``g`` keeps the scenario key it came from, so a violated row
+can be traced back to the line of the scenario that asked for it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from compiler.layout import Layout
+from compiler.rows import CostTerm, Origin, Rows
+
+
+@dataclass(frozen=True)
+class RowBlock:
+    """Rows ``start:stop`` of ``g`` and where they came from."""
+
+    origin: Origin
+    start: int
+    stop: int
+    points: np.ndarray = field(repr=False)
+
+    @property
+    def count(self) -> int:
+        return self.stop - self.start
+
+
+@dataclass(frozen=True)
+class CompiledNLP:
+    """One transcribed scenario (see the module docstring for its form).
+
+    ``length`` is L; ``horizon`` is T when fixed, ``None`` when T is the
+    decision variable ``layout.block('horizon')``; ``degree`` is (m, n).
+    """
+
+    x: ca.SX
+    f: ca.SX
+    g: ca.SX
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    x0: np.ndarray
+    layout: Layout
+    blocks: tuple[RowBlock, ...]
+    costs: tuple[CostTerm, ...]
+    degree: tuple[int, int]
+    length: float
+    horizon: float | None
+    formulation: str
+
+    @property
+    def variables(self) -> int:
+        return self.x.numel()
+
+    @property
+    def constraints(self) -> int:
+        return self.g.numel()
+
+    def rows_by_key(self) -> dict[str, int]:
+        """Number of constraint rows per scenario key path, in order of appearance."""
+        counts: dict[str, int] = {}
+        for block in self.blocks:
+            counts[block.origin.key] = counts.get(block.origin.key, 0) + block.count
+        return counts
+
+    def rows_by_family(self) -> dict[str, int]:
+        """Number of constraint rows per family label."""
+        counts: dict[str, int] = {}
+        for block in self.blocks:
+            counts[block.origin.label] = counts.get(block.origin.label, 0) + block.count
+        return counts
+
+    def block_of_row(self, row: int) -> RowBlock:
+        for block in self.blocks:
+            if block.start <= row < block.stop:
+                return block
+        raise IndexError(f"row {row} is outside the {self.constraints} constraint rows")
+
+
+def assemble(layout: Layout, constraints: Sequence[Rows], costs: Sequence[CostTerm],
+             x: ca.SX, lbx: np.ndarray, ubx: np.ndarray, x0: np.ndarray, *,
+             degree: tuple[int, int], length: float, horizon: float | None,
+             formulation: str) -> CompiledNLP:
+    """Stack the rows and sum the costs into one :class:`CompiledNLP`."""
+    blocks, start = [], 0
+    for part in constraints:
+        blocks.append(RowBlock(part.origin, start, start + part.count, part.points))
+        start += part.count
+    g = ca.vertcat(*[part.expr for part in constraints]) if constraints else ca.SX(0, 1)
+    f = sum((term.expr for term in costs), ca.SX(0.0))
+    empty = np.zeros(0)
+    return CompiledNLP(
+        x=x,
+        f=ca.SX(f),
+        g=g,
+        lbx=np.asarray(lbx, dtype=float),
+        ubx=np.asarray(ubx, dtype=float),
+        lbg=np.concatenate([part.lower for part in constraints]) if constraints else empty,
+        ubg=np.concatenate([part.upper for part in constraints]) if constraints else empty,
+        x0=np.asarray(x0, dtype=float),
+        layout=layout,
+        blocks=tuple(blocks),
+        costs=tuple(costs),
+        degree=degree,
+        length=length,
+        horizon=horizon,
+        formulation=formulation,
+    )

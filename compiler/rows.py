@@ -1,0 +1,74 @@
+"""Constraint rows and cost terms, each tagged with the scenario key it came from."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Origin:
+    """Where a block of rows comes from: a scenario key path and its source position.
+
+    ``key`` is a key path of the scenario language (``bounds.speed``,
+    ``obstacles[1]``, ``formations.final``); ``label`` says which family
+    produced the rows (``speed (certified)``, ``kinematics r_s = R l``);
+    ``position`` is ``FILE:LINE:COLUMN`` of the key, when the scenario came
+    from a file.
+    """
+
+    key: str
+    label: str
+    position: str | None = None
+
+
+@dataclass(frozen=True)
+class Rows:
+    """``lower <= expr <= upper``, one row per entry, with where each row applies.
+
+    ``points[k]`` is the (s/L, t/T) location a row constrains (the Greville
+    abscissae of its control point), used to say where a violation is.
+    """
+
+    expr: ca.SX
+    lower: np.ndarray
+    upper: np.ndarray
+    origin: Origin
+    points: np.ndarray = field(repr=False)
+
+    def __post_init__(self) -> None:
+        count = self.expr.numel()
+        if self.lower.shape != (count,) or self.upper.shape != (count,):
+            raise ValueError(f"{self.origin.key}: bounds do not match {count} rows")
+        if self.points.shape != (count, 2):
+            raise ValueError(f"{self.origin.key}: points do not match {count} rows")
+
+    @property
+    def count(self) -> int:
+        return self.expr.numel()
+
+
+@dataclass(frozen=True)
+class CostTerm:
+    """One weighted term of the objective (already multiplied by its weight)."""
+
+    expr: ca.SX
+    origin: Origin
+
+
+def rows(expr, lower, upper, origin: Origin, points) -> Rows:
+    """A :class:`Rows` from an expression and scalar or per-row bounds."""
+    expr = ca.vec(ca.SX(expr)) if not isinstance(expr, ca.SX) else ca.vec(expr)
+    count = expr.numel()
+    lower = np.broadcast_to(np.asarray(lower, dtype=float), (count,)).copy()
+    upper = np.broadcast_to(np.asarray(upper, dtype=float), (count,)).copy()
+    points = np.asarray(points, dtype=float).reshape(count, 2)
+    return Rows(expr, lower, upper, origin, points)
+
+
+def grid_points(s: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Row locations of a vectorized (column-major, as ``casadi.vec``) grid."""
+    ss, tt = np.meshgrid(s, t, indexing="ij")
+    return np.stack([ss.T.reshape(-1), tt.T.reshape(-1)], axis=1)

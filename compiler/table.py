@@ -1,0 +1,256 @@
+"""The one table of constraint families and cost terms, by scenario key.
+
+Each entry's function takes ``(scenario, context)`` and returns the rows (or
+cost terms) of that part of the scenario, each tagged with its origin.  The
+compiler walks these tables in order and nothing else; a test compares them
+with the language reference, so a key without a term cannot go unnoticed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from compiler.formations import EdgeTarget
+from compiler.hull import Refinement
+from compiler.layout import Layout
+from compiler.lifting import Lifting
+from compiler.rows import CostTerm, Origin, Rows
+from compiler.surfaces import Surfaces
+from compiler.terms import bounds, costs, edges, kinematics, obstacles
+from dsl import geometry
+
+
+@dataclass(frozen=True)
+class Context:
+    """What every term may use besides the scenario."""
+
+    surfaces: Surfaces
+    layout: Layout
+    x: Any
+    elevate: tuple[int, int]
+    split: tuple[int, int]
+    lifting: Lifting | None
+    formulation: str
+    initial: EdgeTarget
+    final: EdgeTarget
+    position: Callable[[tuple], str | None]
+
+    def origin(self, path: tuple, label: str) -> Origin:
+        return Origin(_key(path), label, self.position(path))
+
+    def refinement(self, origin: Origin) -> Refinement:
+        """``elevate`` and ``split``, lifting each stage into auxiliary variables."""
+        if self.lifting is None:
+            return Refinement(self.elevate, self.split)
+        stage = Origin(origin.key, f"{origin.label} (refined control points)", origin.position)
+        return Refinement(self.elevate, self.split,
+                          lambda expr: self.lifting.lift(expr, stage))
+
+
+def _key(path: tuple) -> str:
+    text = ""
+    for part in path:
+        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else part)
+    return text
+
+
+# ------------------------------------------------------------- constraints
+
+
+def kinematics_rows(scenario, ctx: Context) -> list[Rows]:
+    return kinematics.kinematics(ctx.surfaces, ctx.position(("formation",)))
+
+
+def strain_rows(scenario, ctx: Context) -> list[Rows]:
+    nu_min, nu_max = scenario.bounds.strain
+    path = ("bounds", "strain")
+    if ctx.formulation == "paper":
+        origin = ctx.origin(path, "strain (paper, on l)")
+        return [bounds.squared_norm_bound(ctx.surfaces.l, nu_min, nu_max,
+                                          ctx.refinement(origin), origin)]
+    origin = ctx.origin(path, "strain (certified, on r_s)")
+    return bounds.strain_certified(ctx.surfaces, nu_min, nu_max, ctx.refinement(origin), origin)
+
+
+def bending_rows(scenario, ctx: Context) -> list[Rows]:
+    mu_max, path = scenario.bounds.bending, ("bounds", "bending")
+    if ctx.formulation == "paper":
+        origin = ctx.origin(path, "bending (paper, on h)")
+        return [bounds.squared_norm_bound(ctx.surfaces.h, None, mu_max, ctx.refinement(origin),
+                                          origin)]
+    origin = ctx.origin(path, "bending (certified, on theta_s)")
+    return [bounds.bending_certified(ctx.surfaces, mu_max, scenario.bounds.pitch,
+                                     ctx.refinement(origin), origin)]
+
+
+def speed_rows(scenario, ctx: Context) -> list[Rows]:
+    v_max, path = scenario.bounds.speed, ("bounds", "speed")
+    if ctx.formulation == "paper":
+        origin = ctx.origin(path, "speed (paper, on v)")
+        return [bounds.squared_norm_bound(ctx.surfaces.v, None, v_max, ctx.refinement(origin),
+                                          origin)]
+    origin = ctx.origin(path, "speed (certified, on r_t)")
+    return [bounds.speed_certified(ctx.surfaces, v_max, ctx.refinement(origin), origin)]
+
+
+def angular_rate_rows(scenario, ctx: Context) -> list[Rows]:
+    w_max, path = scenario.bounds.angular_rate, ("bounds", "angular_rate")
+    if ctx.formulation == "paper":
+        origin = ctx.origin(path, "angular rate (paper, on w)")
+        return [bounds.squared_norm_bound(ctx.surfaces.w, None, w_max, ctx.refinement(origin),
+                                          origin)]
+    origin = ctx.origin(path, "angular rate (certified, on theta_t)")
+    return [bounds.angular_rate_certified(ctx.surfaces, w_max, scenario.bounds.pitch,
+                                          ctx.refinement(origin), origin)]
+
+
+def acceleration_rows(scenario, ctx: Context) -> list[Rows]:
+    a_max = scenario.bounds.acceleration
+    if a_max is None:
+        return []
+    origin = ctx.origin(("bounds", "acceleration"), "acceleration (certified, on r_tt)")
+    return [bounds.acceleration_certified(ctx.surfaces, a_max, ctx.refinement(origin), origin)]
+
+
+def pitch_rows(scenario, ctx: Context) -> list[Rows]:
+    return [bounds.pitch(ctx.surfaces, scenario.bounds.pitch,
+                         ctx.origin(("bounds", "pitch"), "pitch (on theta control points)"))]
+
+
+def obstacle_rows(scenario, ctx: Context) -> list[Rows]:
+    out: list[Rows] = []
+    for index, obstacle in enumerate(scenario.obstacles):
+        shape = obstacle.shape
+        margin = scenario.obstacle_margin(obstacle)
+        origin = ctx.origin(("obstacles", index),
+                            f"obstacle {obstacle_label(obstacle, index)} ({shape.kind})")
+        refinement = ctx.refinement(origin)
+        if shape.kind == "sphere":
+            out.append(obstacles.sphere(ctx.surfaces, shape.center, shape.radius, margin,
+                                        refinement, origin))
+        elif shape.kind == "ellipsoid":
+            out.append(obstacles.ellipsoid(ctx.surfaces, shape.center, shape.semi_axes,
+                                           geometry.euler_to_matrix(shape.euler), margin,
+                                           refinement, origin))
+        elif shape.kind == "halfspace":
+            out.append(obstacles.halfspace(ctx.surfaces, shape.normal, shape.point, margin,
+                                           refinement, origin))
+        else:
+            planes = ctx.layout.entries(ctx.x, plane_block(index))
+            out.extend(obstacles.separating_planes(ctx.surfaces, planes, obstacle_vertices(shape),
+                                                   margin, refinement, origin))
+    return out
+
+
+def edge_rows(scenario, ctx: Context) -> list[Rows]:
+    out = []
+    for target in (ctx.initial, ctx.final):
+        path = tuple(target.key.split("."))
+        out.extend(edges.edge_conditions(ctx.surfaces, target, ctx.position(path)))
+    return out
+
+
+CONSTRAINTS: tuple[tuple[str, Callable[[Any, Context], list[Rows]]], ...] = (
+    ("formation", kinematics_rows),
+    ("formations", edge_rows),
+    ("bounds.strain", strain_rows),
+    ("bounds.bending", bending_rows),
+    ("bounds.speed", speed_rows),
+    ("bounds.angular_rate", angular_rate_rows),
+    ("bounds.acceleration", acceleration_rows),
+    ("bounds.pitch", pitch_rows),
+    ("obstacles", obstacle_rows),
+)
+"""Every constraint family, by the scenario key it implements, in row order."""
+
+
+# ------------------------------------------------------------------- costs
+
+
+def _weight(value) -> float:
+    return float(value if isinstance(value, (int, float)) else value.weight)
+
+
+def leader_tracking_cost(scenario, ctx: Context, spec) -> CostTerm:
+    targets = getattr(spec, "targets", None)
+    final = ctx.final
+    first_position, last_position = final.position[0], final.position[-1]
+    first_euler = last_euler = None
+    if final.attitude is not None:
+        first_euler, last_euler = final.attitude[0], final.attitude[-1]
+    if targets is not None:
+        if targets.first is not None:
+            first_position = _or(targets.first.position, first_position)
+            first_euler = _or(targets.first.euler, first_euler)
+        if targets.last is not None:
+            last_position = _or(targets.last.position, last_position)
+            last_euler = _or(targets.last.euler, last_euler)
+    return costs.leader_tracking(ctx.surfaces, _weight(spec), first_position, first_euler,
+                                 last_position, last_euler,
+                                 ctx.origin(("cost", "leader_tracking"), "leader tracking"))
+
+
+def _or(value, default):
+    return default if value is None else np.asarray(value, dtype=float)
+
+
+def time_cost(scenario, ctx: Context, spec) -> CostTerm:
+    return costs.time(ctx.surfaces, _weight(spec), ctx.origin(("cost", "time"), "time"))
+
+
+def energy_cost(scenario, ctx: Context, spec) -> CostTerm:
+    return costs.energy(ctx.surfaces, _weight(spec), ctx.origin(("cost", "energy"), "energy"))
+
+
+def acceleration_cost(scenario, ctx: Context, spec) -> CostTerm:
+    return costs.acceleration(ctx.surfaces, _weight(spec),
+                              ctx.origin(("cost", "acceleration"), "acceleration"))
+
+
+COSTS: dict[str, Callable[[Any, Context, Any], CostTerm]] = {
+    "leader_tracking": leader_tracking_cost,
+    "time": time_cost,
+    "energy": energy_cost,
+    "acceleration": acceleration_cost,
+}
+"""Every cost term of ``cost``, by its name in the language."""
+
+
+def soft_edge_costs(ctx: Context) -> list[CostTerm]:
+    """The terminal penalties of formations with ``fit: soft``."""
+    return [
+        costs.soft_edge(ctx.surfaces, target.column, target.position, target.weight,
+                        ctx.origin(tuple(target.key.split(".")), f"{target.key} (soft fit)"))
+        for target in (ctx.initial, ctx.final)
+        if target.fit == "soft"
+    ]
+
+
+# ------------------------------------------------------------------ helpers
+
+
+def plane_block(index: int) -> str:
+    """The layout block of the separating planes of obstacle ``index``."""
+    return f"planes[{index}]"
+
+
+def obstacle_label(obstacle, index: int) -> str:
+    return obstacle.name if getattr(obstacle, "name", None) else str(index)
+
+
+def obstacle_vertices(shape) -> np.ndarray:
+    """The vertices of a box or polytope obstacle, ``(V, 3)``."""
+    if shape.kind == "polytope":
+        return np.asarray(shape.vertices, dtype=float)
+    half = np.asarray(shape.size, dtype=float) / 2.0
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    rotation = geometry.euler_to_matrix(shape.euler)
+    return np.asarray(shape.center, dtype=float) + (signs * half) @ rotation.T
+
+
+def needs_planes(shape) -> bool:
+    return shape.kind in ("box", "polytope")

@@ -1,0 +1,1 @@
+"""One function per constraint family and per cost term (see ``compiler.table``)."""

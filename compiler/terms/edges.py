@@ -1,0 +1,42 @@
+"""Initial and final formations on the edges t = 0 and t = T (end-point values)."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from compiler.formations import EdgeTarget
+from compiler.hull import greville
+from compiler.rows import Origin, Rows, rows
+from compiler.surfaces import Surfaces
+
+
+def _edge(components: list[ca.SX], column: int) -> ca.SX:
+    """The edge control points ``(m+1) x 3`` flattened column-major (component-wise)."""
+    return ca.vertcat(*[c[:, column] for c in components])
+
+
+def _points(surfaces: Surfaces, column: int) -> np.ndarray:
+    m = surfaces.degree[0]
+    t = 0.0 if column == 0 else 1.0
+    along = greville(m)
+    return np.tile(np.stack([along, np.full_like(along, t)], axis=1), (3, 1))
+
+
+def edge_conditions(surfaces: Surfaces, target: EdgeTarget, position: str | None) -> list[Rows]:
+    """Equality rows of one formation: position (unless soft), attitude, rest."""
+    column = target.column
+    points = _points(surfaces, column)
+    out = []
+    if target.fit != "soft":
+        out.append(rows(_edge(surfaces.r, column) - ca.DM(target.position.T.reshape(-1)), 0.0, 0.0,
+                        Origin(target.key, f"{target.key} position ({target.fit})", position),
+                        points))
+    if target.attitude is not None:
+        out.append(rows(_edge(surfaces.theta, column) - ca.DM(target.attitude.T.reshape(-1)),
+                        0.0, 0.0, Origin(target.key, f"{target.key} attitude", position), points))
+    if target.at_rest:
+        rest = ca.vertcat(_edge(surfaces.v, column), _edge(surfaces.w, column))
+        out.append(rows(rest, 0.0, 0.0, Origin(target.key, f"{target.key} at rest", position),
+                        np.tile(points, (2, 1))))
+    return out

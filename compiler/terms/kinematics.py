@@ -1,0 +1,57 @@
+"""The rod kinematics, collocated at the control points (Cichella et al.).
+
+With the square differentiation matrices (degree kept), control point (i, j)
+of each side must agree:
+
+    D_s r / L = R(theta_ij) l_ij          (r_s = R l)
+    D_t r     = T R(theta_ij) v_ij        (r_t = R v)
+    J(theta_ij) D_s theta / L = h_ij      (R_s = R h^)
+    J(theta_ij) D_t theta = T w_ij        (R_t = R w^)
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from compiler import rotations
+from compiler.hull import greville
+from compiler.rows import Origin, Rows, grid_points, rows
+from compiler.surfaces import Surfaces
+
+KEY = "formation"
+
+
+def _collocation_points(surfaces: Surfaces, components: int) -> np.ndarray:
+    m, n = surfaces.degree
+    return np.tile(grid_points(greville(m), greville(n)), (components, 1))
+
+
+def _stack(residuals: list[ca.SX]) -> ca.SX:
+    return ca.vertcat(*[ca.vec(r) for r in residuals])
+
+
+def kinematics(surfaces: Surfaces, position: str | None = None) -> list[Rows]:
+    """The four kinematic equations as equality rows (3 per control point each)."""
+    roll, pitch, yaw = surfaces.theta
+    rotation = rotations.rotation_entries(roll, pitch, yaw)
+    rate = rotations.rate_entries(roll, pitch)
+    length, horizon = surfaces.length, surfaces.horizon
+    r_s = [d / length for d in Surfaces.d_s(surfaces.r, elevated=True)]
+    r_t = Surfaces.d_t(surfaces.r, elevated=True)
+    theta_s = [d / length for d in Surfaces.d_s(surfaces.theta, elevated=True)]
+    theta_t = Surfaces.d_t(surfaces.theta, elevated=True)
+    def residual(left: list[ca.SX], right: list[ca.SX], factor=1.0) -> list[ca.SX]:
+        return [left[k] - factor * right[k] for k in range(3)]
+
+    equations = {
+        "r_s = R l": residual(r_s, rotations.apply(rotation, surfaces.l)),
+        "r_t = R v": residual(r_t, rotations.apply(rotation, surfaces.v), horizon),
+        "R_s = R h^": residual(rotations.apply(rate, theta_s), surfaces.h),
+        "R_t = R w^": residual(rotations.apply(rate, theta_t), surfaces.w, horizon),
+    }
+    return [
+        rows(_stack(residual), 0.0, 0.0, Origin(KEY, f"kinematics {label}", position),
+             _collocation_points(surfaces, 3))
+        for label, residual in equations.items()
+    ]

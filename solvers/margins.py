@@ -1,0 +1,91 @@
+"""How the motion itself meets each bound, sampled densely on the (s, t) grid.
+
+This is a check, not a certificate: it evaluates the motion derived from r and
+theta (not the auxiliary fields) on a grid and reports, per scenario key, the
+extreme value, the bound, the relative margin and where it is smallest.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from compiler import bernstein as bz
+from compiler import rotations
+from dsl import geometry
+from solvers.solution import Solution
+
+
+@dataclass(frozen=True)
+class Margin:
+    """One bound: ``value`` against ``bound`` (``kind`` 'max' or 'min'), and where.
+
+    ``margin`` is relative: ``(bound - value) / bound`` for an upper bound,
+    ``(value - bound) / bound`` for a lower one (for obstacles, the clearance
+    minus the obstacle's margin, in metres).  Negative means violated.
+    """
+
+    key: str
+    kind: str
+    value: float
+    bound: float
+    margin: float
+    s: float
+    t: float
+
+
+def _rates(theta: np.ndarray, derivative: np.ndarray) -> np.ndarray:
+    rate = rotations.rate_entries(theta[..., 0], theta[..., 1])
+    return np.linalg.norm(np.stack(rotations.apply(rate, [derivative[..., k] for k in range(3)]),
+                                   axis=-1), axis=-1)
+
+
+def motion_margins(solution: Solution, scenario, samples: int = 201) -> list[Margin]:
+    """Every bound and obstacle of ``scenario`` checked on a ``samples x samples`` grid."""
+    unit = np.linspace(0.0, 1.0, samples)
+    s, t = unit * solution.length, unit * solution.horizon
+    fields = solution.fields
+
+    def grid(coefficients: np.ndarray) -> np.ndarray:
+        return bz.evaluate_surface(coefficients, unit, unit)
+
+    r = grid(fields["r"])
+    theta = grid(fields["theta"])
+    r_s = grid(bz.derivative_surface(fields["r"], 0)) / solution.length
+    r_t = grid(bz.derivative_surface(fields["r"], 1)) / solution.horizon
+    theta_s = grid(bz.derivative_surface(fields["theta"], 0)) / solution.length
+    theta_t = grid(bz.derivative_surface(fields["theta"], 1)) / solution.horizon
+
+    def upper(key: str, values: np.ndarray, bound: float) -> Margin:
+        i, j = np.unravel_index(np.argmax(values), values.shape)
+        value = float(values[i, j])
+        return Margin(key, "max", value, bound, (bound - value) / bound, s[i], t[j])
+
+    def lower(key: str, values: np.ndarray, bound: float, relative: bool = True) -> Margin:
+        i, j = np.unravel_index(np.argmin(values), values.shape)
+        value = float(values[i, j])
+        margin = (value - bound) / bound if relative and bound else value - bound
+        return Margin(key, "min", value, bound, margin, s[i], t[j])
+
+    bounds = scenario.bounds
+    strain = np.linalg.norm(r_s, axis=-1)
+    out = [
+        upper("bounds.speed", np.linalg.norm(r_t, axis=-1), bounds.speed),
+        upper("bounds.strain", strain, bounds.strain[1]),
+        lower("bounds.strain", strain, bounds.strain[0]),
+        upper("bounds.bending", _rates(theta, theta_s), bounds.bending),
+        upper("bounds.angular_rate", _rates(theta, theta_t), bounds.angular_rate),
+        upper("bounds.pitch", np.abs(theta[..., 1]), bounds.pitch),
+    ]
+    if bounds.acceleration is not None:
+        second = bz.derivative_surface(bz.derivative_surface(fields["r"], 1), 1)
+        out.append(upper("bounds.acceleration",
+                         np.linalg.norm(grid(second), axis=-1) / solution.horizon**2,
+                         bounds.acceleration))
+    points = r.reshape(-1, 3)
+    for index, obstacle in enumerate(scenario.obstacles):
+        clearance = geometry.obstacle_distance(obstacle.shape, points).reshape(r.shape[:2])
+        out.append(lower(f"obstacles[{index}]", clearance, scenario.obstacle_margin(obstacle),
+                         relative=False))
+    return out

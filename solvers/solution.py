@@ -1,0 +1,136 @@
+"""Solutions: the flat solver output mapped back to named Bernstein surfaces."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from compiler import bernstein as bz
+from compiler import rotations
+from compiler.nlp import CompiledNLP
+from compiler.surfaces import FIELDS
+from solvers.backends import RawResult, Status
+
+
+@dataclass(frozen=True)
+class Solution:
+    """A solved (or failed) plan: every field's control points and how it was obtained.
+
+    ``fields[name][i, j]`` multiplies ``B_i^m(s/L) B_j^n(t/T)``.
+    """
+
+    fields: dict[str, np.ndarray]
+    length: float
+    horizon: float
+    degree: tuple[int, int]
+    status: Status
+    return_status: str
+    backend: str
+    iterations: int
+    objective: float
+    build_seconds: float
+    solve_seconds: float
+    diagnosis: tuple[dict[str, Any], ...] = field(default=())
+
+    def sample(self, name: str, s: Any, t: Any) -> np.ndarray:
+        """Values of a field on the grid ``s x t`` (metres and seconds): ``(len(s), len(t), 3)``."""
+        s = np.atleast_1d(np.asarray(s, dtype=float)) / self.length
+        t = np.atleast_1d(np.asarray(t, dtype=float)) / self.horizon
+        return bz.evaluate_surface(self.fields[name], s, t)
+
+    def derivative(self, name: str, axis: int) -> np.ndarray:
+        """Control points of d/ds (axis 0, per metre) or d/dt (axis 1, per second)."""
+        scale = self.length if axis == 0 else self.horizon
+        return bz.derivative_surface(self.fields[name], axis) / scale
+
+    def agent_positions(self, agents: int) -> np.ndarray:
+        """The s of each agent: ``s_i = i L / (N - 1)``."""
+        if agents < 2:
+            raise ValueError(f"at least 2 agents, got {agents}")
+        return np.linspace(0.0, self.length, agents)
+
+    def agent_curves(self, agents: int) -> np.ndarray:
+        """Each agent's exact trajectory: Bernstein control points in t/T, ``(N, n+1, 3)``."""
+        weights = bz.basis(self.degree[0], self.agent_positions(agents) / self.length)
+        return np.einsum("ai,ijk->ajk", weights, self.fields["r"])
+
+    def agents(self, agents: int, times: Any) -> dict[str, np.ndarray]:
+        """Positions, attitudes and rates of ``agents`` agents at ``times`` (seconds).
+
+        Returns arrays ``(N, len(times), ...)``: ``s``, ``position`` (world),
+        ``quaternion`` ([x, y, z, w]), ``velocity`` (world, r_t) and
+        ``body_rate`` (omega = J(theta) theta_t, from the attitude surface).
+        """
+        s = self.agent_positions(agents)
+        times = np.atleast_1d(np.asarray(times, dtype=float))
+        tau = times / self.horizon
+        weights_s = bz.basis(self.degree[0], s / self.length)
+
+        def at(coefficients: np.ndarray) -> np.ndarray:
+            n = coefficients.shape[1] - 1
+            return np.einsum("ai,ijk,bj->abk", weights_s, coefficients, bz.basis(n, tau))
+
+        theta = at(self.fields["theta"])
+        theta_t = at(bz.derivative_surface(self.fields["theta"], 1)) / self.horizon
+        rate = rotations.rate_entries(theta[..., 0], theta[..., 1])
+        body_rate = np.stack(rotations.apply(rate, [theta_t[..., k] for k in range(3)]), axis=-1)
+        return {
+            "s": s,
+            "position": at(self.fields["r"]),
+            "quaternion": rotations.quaternion_from_matrix(rotations.rotation_matrix(theta)),
+            "velocity": at(bz.derivative_surface(self.fields["r"], 1)) / self.horizon,
+            "body_rate": body_rate,
+        }
+
+
+def _violations(nlp: CompiledNLP, g: np.ndarray) -> np.ndarray:
+    return np.maximum.reduce([nlp.lbg - g, g - nlp.ubg, np.zeros_like(g)])
+
+
+def diagnose(nlp: CompiledNLP, x: np.ndarray, g: np.ndarray, horizon: float,
+             worst: int = 5) -> tuple[dict[str, Any], ...]:
+    """The most violated constraint blocks: scenario key, amount, and (s, t) where."""
+    violation = _violations(nlp, g)
+    found = []
+    for block in nlp.blocks:
+        part = violation[block.start:block.stop]
+        if part.size == 0 or part.max() <= 0.0:
+            continue
+        k = int(part.argmax())
+        s_unit, t_unit = block.points[k]
+        found.append({
+            "key": block.origin.key,
+            "constraint": block.origin.label,
+            "position": block.origin.position,
+            "violation": float(part[k]),
+            "s": None if np.isnan(s_unit) else float(s_unit * nlp.length),
+            "t": None if np.isnan(t_unit) else float(t_unit * horizon),
+        })
+    found.sort(key=lambda item: -item["violation"])
+    return tuple(found[:worst])
+
+
+def invert(nlp: CompiledNLP, raw: RawResult, build_seconds: float = 0.0) -> Solution:
+    """Map a backend's flat result back to named surfaces (the inverse of the layout)."""
+    values = nlp.layout.unpack(raw.x)
+    horizon = float(values["horizon"][0]) if "horizon" in values else float(nlp.horizon)
+    g = np.array(ca.Function("g", [nlp.x], [nlp.g])(raw.x)).reshape(-1)
+    status = raw.status
+    diagnosis = diagnose(nlp, raw.x, g, horizon) if status != "solved" else ()
+    return Solution(
+        fields={name: values[name] for name in FIELDS},
+        length=nlp.length,
+        horizon=horizon,
+        degree=nlp.degree,
+        status=status,
+        return_status=raw.return_status,
+        backend=raw.backend,
+        iterations=raw.iterations,
+        objective=raw.objective,
+        build_seconds=build_seconds,
+        solve_seconds=raw.solve_seconds,
+        diagnosis=diagnosis,
+    )
