@@ -1,0 +1,121 @@
+"""The transcription: structure of the NLP, independent of the agents, traceable rows."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from compiler import table
+from compiler.compile import compile_scenario
+from dsl import load_scenario
+from dsl.models import Bounds, Cost
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+
+
+def scenario(name: str, **discretization):
+    loaded = load_scenario(SCENARIOS / f"{name}.yaml")
+    if discretization:
+        loaded = loaded.model_copy(update={
+            "discretization": loaded.discretization.model_copy(update=discretization)})
+    return loaded
+
+
+def with_agents(loaded, agents: int):
+    return loaded.model_copy(update={"formation": loaded.formation.model_copy(
+        update={"agents": agents})})
+
+
+def nlp_fingerprint(nlp) -> tuple:
+    function = ca.Function("nlp", [nlp.x], [nlp.f, nlp.g])
+    return (function.serialize(), nlp.lbx.tobytes(), nlp.ubx.tobytes(), nlp.lbg.tobytes(),
+            nlp.ubg.tobytes(), nlp.x0.tobytes())
+
+
+def test_the_nlp_does_not_depend_on_the_number_of_agents():
+    base = scenario("paper_case1_ellipse")
+    two = compile_scenario(with_agents(base, 2))
+    million = compile_scenario(with_agents(base, 10**6))
+    assert nlp_fingerprint(two) == nlp_fingerprint(million)
+
+
+def test_compiling_leaves_the_scenario_unchanged():
+    loaded = scenario("obstacle_course")
+    before = loaded.model_dump(mode="json")
+    compile_scenario(loaded)
+    assert loaded.model_dump(mode="json") == before
+
+
+def test_problem_size_is_that_of_the_fields():
+    nlp = compile_scenario(scenario("paper_case1_ellipse"))
+    m, n = nlp.degree
+    # 6 fields of 3 components and the free horizon; no auxiliaries without refinement
+    assert nlp.variables == 18 * (m + 1) * (n + 1) + 1
+    assert nlp.layout.names == ("r", "theta", "l", "h", "v", "w", "horizon")
+
+
+def test_every_row_names_its_scenario_key_and_source_line():
+    nlp = compile_scenario(scenario("obstacle_course"))
+    keys = set(nlp.rows_by_key())
+    assert {"formation", "formations.initial", "formations.final", "bounds.strain",
+            "bounds.bending", "bounds.speed", "bounds.angular_rate", "bounds.pitch"} <= keys
+    assert {f"obstacles[{i}]" for i in range(5)} <= keys
+    for block in nlp.blocks:
+        assert block.origin.position is not None
+        assert block.origin.position.startswith(str(SCENARIOS / "obstacle_course.yaml"))
+    assert sum(nlp.rows_by_key().values()) == nlp.constraints
+
+
+def test_the_table_covers_every_bound_and_cost_term_of_the_language():
+    families = {key for key, _ in table.CONSTRAINTS}
+    assert {f"bounds.{name}" for name in Bounds.model_fields} <= families
+    assert {"formation", "formations", "obstacles"} <= families
+    assert set(table.COSTS) == set(Cost.model_fields)
+
+
+def test_the_interpolated_guess_satisfies_the_kinematics():
+    nlp = compile_scenario(scenario("paper_case1_ellipse"))
+    g = np.array(ca.Function("g", [nlp.x], [nlp.g])(nlp.x0)).reshape(-1)
+    for block in nlp.blocks:
+        if block.origin.label.startswith("kinematics") or "formations.initial" in block.origin.key:
+            assert np.abs(g[block.start:block.stop]).max() < 1e-9, block.origin.label
+
+
+def test_auxiliary_variables_start_consistent_and_keep_the_jacobian_sparse():
+    refined = scenario("paper_case1_ellipse", split=(2, 2), elevate=(1, 1))
+    lifted, direct = compile_scenario(refined), compile_scenario(refined, lift=False)
+    g = np.array(ca.Function("g", [lifted.x], [lifted.g])(lifted.x0)).reshape(-1)
+    for block in lifted.blocks:
+        if "refined control points" in block.origin.label:
+            assert np.abs(g[block.start:block.stop]).max() < 1e-12
+    jacobian = ca.jacobian(lifted.g, lifted.x)
+    dense = ca.jacobian(direct.g, direct.x)
+    assert jacobian.nnz() < dense.nnz() / 2
+    # the same constraint values on the original rows at the same point
+    g_direct = np.array(ca.Function("g", [direct.x], [direct.g])(direct.x0)).reshape(-1)
+    for block in direct.blocks:
+        match = next(b for b in lifted.blocks if b.origin == block.origin)
+        assert np.allclose(g[match.start:match.stop], g_direct[block.start:block.stop],
+                           atol=1e-12)
+
+
+def test_boxes_and_polytopes_get_one_separating_plane_per_patch():
+    loaded = scenario("obstacle_course")
+    nlp = compile_scenario(loaded)
+    p, q = loaded.discretization.split
+    for index, obstacle in enumerate(loaded.obstacles):
+        name = table.plane_block(index)
+        if obstacle.shape.kind in ("box", "polytope"):
+            assert nlp.layout.block(name).shape == (p * q, 4)
+        else:
+            assert name not in nlp.layout
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in SCENARIOS.glob("*.yaml")))
+def test_every_shipped_scenario_compiles(name):
+    nlp = compile_scenario(scenario(name))
+    assert nlp.constraints > 0
+    assert np.all(np.isfinite(nlp.x0))
