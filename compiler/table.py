@@ -65,47 +65,43 @@ def kinematics_rows(scenario, ctx: Context) -> list[Rows]:
     return kinematics.kinematics(ctx.surfaces, ctx.position(("formation",)))
 
 
+def _formulated(ctx: Context, name: str, auxiliary: list, lower: float | None, upper: float,
+                certified_on: str, certified: Callable[[Refinement, Origin], list[Rows]]):
+    """Rows of one bound: the seed's on an auxiliary field, or the certified ones."""
+    path, label = ("bounds", name), name.replace("_", " ")
+    if ctx.formulation == "paper":
+        origin = ctx.origin(path, f"{label} (paper, on the auxiliary field)")
+        return [bounds.squared_norm_bound(auxiliary, lower, upper, ctx.refinement(origin), origin)]
+    origin = ctx.origin(path, f"{label} (certified, on {certified_on})")
+    return certified(ctx.refinement(origin), origin)
+
+
 def strain_rows(scenario, ctx: Context) -> list[Rows]:
     nu_min, nu_max = scenario.bounds.strain
-    path = ("bounds", "strain")
-    if ctx.formulation == "paper":
-        origin = ctx.origin(path, "strain (paper, on l)")
-        return [bounds.squared_norm_bound(ctx.surfaces.l, nu_min, nu_max,
-                                          ctx.refinement(origin), origin)]
-    origin = ctx.origin(path, "strain (certified, on r_s)")
-    return bounds.strain_certified(ctx.surfaces, nu_min, nu_max, ctx.refinement(origin), origin)
+    return _formulated(ctx, "strain", ctx.surfaces.l, nu_min, nu_max, "r_s",
+                       lambda refinement, origin: bounds.strain_certified(
+                           ctx.surfaces, nu_min, nu_max, refinement, origin))
 
 
 def bending_rows(scenario, ctx: Context) -> list[Rows]:
-    mu_max, path = scenario.bounds.bending, ("bounds", "bending")
-    if ctx.formulation == "paper":
-        origin = ctx.origin(path, "bending (paper, on h)")
-        return [bounds.squared_norm_bound(ctx.surfaces.h, None, mu_max, ctx.refinement(origin),
-                                          origin)]
-    origin = ctx.origin(path, "bending (certified, on theta_s)")
-    return [bounds.bending_certified(ctx.surfaces, mu_max, scenario.bounds.pitch,
-                                     ctx.refinement(origin), origin)]
+    mu_max, pitch = scenario.bounds.bending, scenario.bounds.pitch
+    return _formulated(ctx, "bending", ctx.surfaces.h, None, mu_max, "theta_s",
+                       lambda refinement, origin: [bounds.bending_certified(
+                           ctx.surfaces, mu_max, pitch, refinement, origin)])
 
 
 def speed_rows(scenario, ctx: Context) -> list[Rows]:
-    v_max, path = scenario.bounds.speed, ("bounds", "speed")
-    if ctx.formulation == "paper":
-        origin = ctx.origin(path, "speed (paper, on v)")
-        return [bounds.squared_norm_bound(ctx.surfaces.v, None, v_max, ctx.refinement(origin),
-                                          origin)]
-    origin = ctx.origin(path, "speed (certified, on r_t)")
-    return [bounds.speed_certified(ctx.surfaces, v_max, ctx.refinement(origin), origin)]
+    v_max = scenario.bounds.speed
+    return _formulated(ctx, "speed", ctx.surfaces.v, None, v_max, "r_t",
+                       lambda refinement, origin: [bounds.speed_certified(
+                           ctx.surfaces, v_max, refinement, origin)])
 
 
 def angular_rate_rows(scenario, ctx: Context) -> list[Rows]:
-    w_max, path = scenario.bounds.angular_rate, ("bounds", "angular_rate")
-    if ctx.formulation == "paper":
-        origin = ctx.origin(path, "angular rate (paper, on w)")
-        return [bounds.squared_norm_bound(ctx.surfaces.w, None, w_max, ctx.refinement(origin),
-                                          origin)]
-    origin = ctx.origin(path, "angular rate (certified, on theta_t)")
-    return [bounds.angular_rate_certified(ctx.surfaces, w_max, scenario.bounds.pitch,
-                                          ctx.refinement(origin), origin)]
+    w_max, pitch = scenario.bounds.angular_rate, scenario.bounds.pitch
+    return _formulated(ctx, "angular_rate", ctx.surfaces.w, None, w_max, "theta_t",
+                       lambda refinement, origin: [bounds.angular_rate_certified(
+                           ctx.surfaces, w_max, pitch, refinement, origin)])
 
 
 def acceleration_rows(scenario, ctx: Context) -> list[Rows]:

@@ -74,6 +74,17 @@ CURVE_KEYS = ("line", "arc", "ellipse", "helix", "bezier", "points")
 SHAPE_KEYS = ("sphere", "ellipsoid", "box", "polytope", "halfspace")
 
 
+def _require_one(model: Any, keys: tuple[str, ...], message: str) -> None:
+    """Exactly one of ``keys`` must be given (a formation's curve, an obstacle's shape)."""
+    given = [key for key in keys if getattr(model, key) is not None]
+    if len(given) != 1:
+        raise rule(
+            message,
+            found="none" if not given else ", ".join(f"'{key}'" for key in given),
+            expected="one of " + ", ".join(f"'{key}'" for key in keys),
+        )
+
+
 class Model(BaseModel):
     """Base of every model: frozen, unknown keys forbidden, unset optionals not dumped."""
 
@@ -390,14 +401,7 @@ class Formation(Model):
 
     @model_validator(mode="after")
     def _one_curve(self) -> Formation:
-        given = [key for key in CURVE_KEYS if getattr(self, key) is not None]
-        if len(given) != 1:
-            found = "none" if not given else ", ".join(f"'{key}'" for key in given)
-            raise rule(
-                "a formation needs exactly one curve",
-                found=found,
-                expected="one of " + ", ".join(f"'{key}'" for key in CURVE_KEYS),
-            )
+        _require_one(self, CURVE_KEYS, "a formation needs exactly one curve")
         return self
 
     @property
@@ -511,14 +515,7 @@ class Obstacle(Model):
 
     @model_validator(mode="after")
     def _one_shape(self) -> Obstacle:
-        given = [key for key in SHAPE_KEYS if getattr(self, key) is not None]
-        if len(given) != 1:
-            found = "none" if not given else ", ".join(f"'{key}'" for key in given)
-            raise rule(
-                "an obstacle needs exactly one shape",
-                found=found,
-                expected="one of " + ", ".join(f"'{key}'" for key in SHAPE_KEYS),
-            )
+        _require_one(self, SHAPE_KEYS, "an obstacle needs exactly one shape")
         return self
 
     @property

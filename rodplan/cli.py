@@ -6,7 +6,9 @@ import typer
 
 from rodplan._version import __version__
 from rodplan.commands.check import check_command
+from rodplan.commands.export import export_command
 from rodplan.commands.schema import schema_command
+from rodplan.commands.solve import solve_command
 
 app = typer.Typer(
     name="rodplan",
@@ -42,6 +44,8 @@ def _root(
 
 app.command("check")(check_command)
 app.command("schema")(schema_command)
+app.command("solve")(solve_command)
+app.command("export")(export_command)
 
 
 def main() -> None:

@@ -10,18 +10,9 @@ import pytest
 
 from compiler import table
 from compiler.compile import compile_scenario
-from dsl import load_scenario
 from dsl.models import Bounds, Cost
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
-
-
-def scenario(name: str, **discretization):
-    loaded = load_scenario(SCENARIOS / f"{name}.yaml")
-    if discretization:
-        loaded = loaded.model_copy(update={
-            "discretization": loaded.discretization.model_copy(update=discretization)})
-    return loaded
 
 
 def with_agents(loaded, agents: int):
@@ -35,30 +26,30 @@ def nlp_fingerprint(nlp) -> tuple:
             nlp.ubg.tobytes(), nlp.x0.tobytes())
 
 
-def test_the_nlp_does_not_depend_on_the_number_of_agents():
-    base = scenario("paper_case1_ellipse")
+def test_the_nlp_does_not_depend_on_the_number_of_agents(load_case):
+    base = load_case("paper_case1_ellipse")
     two = compile_scenario(with_agents(base, 2))
     million = compile_scenario(with_agents(base, 10**6))
     assert nlp_fingerprint(two) == nlp_fingerprint(million)
 
 
-def test_compiling_leaves_the_scenario_unchanged():
-    loaded = scenario("obstacle_course")
+def test_compiling_leaves_the_scenario_unchanged(load_case):
+    loaded = load_case("obstacle_course")
     before = loaded.model_dump(mode="json")
     compile_scenario(loaded)
     assert loaded.model_dump(mode="json") == before
 
 
-def test_problem_size_is_that_of_the_fields():
-    nlp = compile_scenario(scenario("paper_case1_ellipse"))
+def test_problem_size_is_that_of_the_fields(load_case):
+    nlp = compile_scenario(load_case("paper_case1_ellipse"))
     m, n = nlp.degree
     # 6 fields of 3 components and the free horizon; no auxiliaries without refinement
     assert nlp.variables == 18 * (m + 1) * (n + 1) + 1
     assert nlp.layout.names == ("r", "theta", "l", "h", "v", "w", "horizon")
 
 
-def test_every_row_names_its_scenario_key_and_source_line():
-    nlp = compile_scenario(scenario("obstacle_course"))
+def test_every_row_names_its_scenario_key_and_source_line(load_case):
+    nlp = compile_scenario(load_case("obstacle_course"))
     keys = set(nlp.rows_by_key())
     assert {"formation", "formations.initial", "formations.final", "bounds.strain",
             "bounds.bending", "bounds.speed", "bounds.angular_rate", "bounds.pitch"} <= keys
@@ -76,16 +67,16 @@ def test_the_table_covers_every_bound_and_cost_term_of_the_language():
     assert set(table.COSTS) == set(Cost.model_fields)
 
 
-def test_the_interpolated_guess_satisfies_the_kinematics():
-    nlp = compile_scenario(scenario("paper_case1_ellipse"))
+def test_the_interpolated_guess_satisfies_the_kinematics(load_case):
+    nlp = compile_scenario(load_case("paper_case1_ellipse"))
     g = np.array(ca.Function("g", [nlp.x], [nlp.g])(nlp.x0)).reshape(-1)
     for block in nlp.blocks:
         if block.origin.label.startswith("kinematics") or "formations.initial" in block.origin.key:
             assert np.abs(g[block.start:block.stop]).max() < 1e-9, block.origin.label
 
 
-def test_auxiliary_variables_start_consistent_and_keep_the_jacobian_sparse():
-    refined = scenario("paper_case1_ellipse", split=(2, 2), elevate=(1, 1))
+def test_auxiliary_variables_start_consistent_and_keep_the_jacobian_sparse(load_case):
+    refined = load_case("paper_case1_ellipse", split=(2, 2), elevate=(1, 1))
     lifted, direct = compile_scenario(refined), compile_scenario(refined, lift=False)
     g = np.array(ca.Function("g", [lifted.x], [lifted.g])(lifted.x0)).reshape(-1)
     for block in lifted.blocks:
@@ -102,8 +93,8 @@ def test_auxiliary_variables_start_consistent_and_keep_the_jacobian_sparse():
                            atol=1e-12)
 
 
-def test_boxes_and_polytopes_get_one_separating_plane_per_patch():
-    loaded = scenario("obstacle_course")
+def test_boxes_and_polytopes_get_one_separating_plane_per_patch(load_case):
+    loaded = load_case("obstacle_course")
     nlp = compile_scenario(loaded)
     p, q = loaded.discretization.split
     for index, obstacle in enumerate(loaded.obstacles):
@@ -115,7 +106,7 @@ def test_boxes_and_polytopes_get_one_separating_plane_per_patch():
 
 
 @pytest.mark.parametrize("name", sorted(p.stem for p in SCENARIOS.glob("*.yaml")))
-def test_every_shipped_scenario_compiles(name):
-    nlp = compile_scenario(scenario(name))
+def test_every_shipped_scenario_compiles(name, load_case):
+    nlp = compile_scenario(load_case(name))
     assert nlp.constraints > 0
     assert np.all(np.isfinite(nlp.x0))

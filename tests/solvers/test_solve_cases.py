@@ -6,27 +6,19 @@ theta and their derivatives, not the auxiliary fields) at every grid point.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from compiler import bernstein as bz
 from compiler.compile import compile_scenario
 from compiler.formations import edge_target
-from dsl import geometry, load_scenario
+from dsl import geometry
 from solvers.backends import SolveOptions, solve
 from solvers.margins import motion_margins
 from solvers.solution import invert
 
-SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
-
-def solved(name: str, **discretization):
-    scenario = load_scenario(SCENARIOS / f"{name}.yaml")
-    if discretization:
-        scenario = scenario.model_copy(update={
-            "discretization": scenario.discretization.model_copy(update=discretization)})
+def solved(scenario):
     nlp = compile_scenario(scenario)
     raw = solve(nlp, "ipopt", SolveOptions(max_time=300))
     return scenario, nlp, invert(nlp, raw)
@@ -54,8 +46,8 @@ def assert_formations_met(scenario, solution):
 
 
 @pytest.mark.parametrize("degree", [(4, 4), (6, 6)])
-def test_case1_certified_holds_every_bound_for_the_motion(degree):
-    scenario, _, solution = solved("paper_case1_ellipse", degree=degree)
+def test_case1_certified_holds_every_bound_for_the_motion(degree, load_case):
+    scenario, _, solution = solved(load_case("paper_case1_ellipse", degree=degree))
     assert solution.status == "solved", solution.return_status
     assert_certified_motion(scenario, solution)
     assert_formations_met(scenario, solution)
@@ -63,24 +55,25 @@ def test_case1_certified_holds_every_bound_for_the_motion(degree):
 
 
 @pytest.mark.slow
-def test_case1_certified_at_degree_8():
-    scenario, _, solution = solved("paper_case1_ellipse", degree=(8, 8))
+def test_case1_certified_at_degree_8(load_case):
+    scenario, _, solution = solved(load_case("paper_case1_ellipse", degree=(8, 8)))
     assert solution.status == "solved"
     assert_certified_motion(scenario, solution)
     assert_formations_met(scenario, solution)
 
 
-def test_case1_paper_formulation_solves_and_its_motion_is_measured():
-    scenario, _, solution = solved("paper_case1_ellipse", degree=(4, 4), formulation="paper")
+def test_case1_paper_formulation_solves_and_its_motion_is_measured(load_case):
+    paper = load_case("paper_case1_ellipse", degree=(4, 4), formulation="paper")
+    scenario, _, solution = solved(paper)
     assert solution.status == "solved"
     speed = next(m for m in motion_margins(solution, scenario) if m.key == "bounds.speed")
     # the paper bounds v, not r_t: the motion's speed is whatever the collocation gives
     assert speed.value > 0.0
 
 
-def test_case2_at_the_papers_degree_is_infeasible_and_the_diagnosis_says_why():
+def test_case2_at_the_papers_degree_is_infeasible_and_the_diagnosis_says_why(load_case):
     """The degree-6 projection of the 2.7-turn helix has a strain of 3.75 > nu_max itself."""
-    _, _, solution = solved("paper_case2_helix")
+    _, _, solution = solved(load_case("paper_case2_helix"))
     assert solution.status == "infeasible"
     assert solution.diagnosis[0]["key"] == "formations.final"
     assert solution.diagnosis[0]["s"] is not None
@@ -89,9 +82,9 @@ def test_case2_at_the_papers_degree_is_infeasible_and_the_diagnosis_says_why():
 @pytest.mark.slow
 @pytest.mark.parametrize(("elevate", "split"), [((1, 1), (1, 1)), ((0, 0), (2, 1)),
                                                 ((0, 0), (2, 2)), ((2, 2), (1, 1))])
-def test_case1_every_refinement_solves_no_cheaper_than_unrefined(elevate, split):
-    _, _, plain = solved("paper_case1_ellipse")
-    scenario, _, refined = solved("paper_case1_ellipse", elevate=elevate, split=split)
+def test_case1_every_refinement_solves_no_cheaper_than_unrefined(elevate, split, load_case):
+    _, _, plain = solved(load_case("paper_case1_ellipse"))
+    scenario, _, refined = solved(load_case("paper_case1_ellipse", elevate=elevate, split=split))
     assert refined.status == "solved"
     assert refined.objective >= plain.objective - 1e-6
     assert_certified_motion(scenario, refined)

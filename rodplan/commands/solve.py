@@ -1,0 +1,284 @@
+"""``rodplan solve SCENARIO``: check, compile, solve, invert, check the motion, write.
+
+Writes ``solution.json`` (``rodplan.solution/1``) and, when solved,
+``agents.csv``.  Exit status: 0 solved, 2 scenario error, 3 not solved (the
+solution file is still written, with its status and diagnosis), 130 when
+interrupted (Ctrl-C; no file of this run is left behind).
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+
+from compiler.compile import compile_scenario
+from dsl import Scenario, ScenarioError, check, load_scenario
+from solvers.backends import SolveOptions, UnknownBackend, backend, solve
+from solvers.files import atomic_write_text
+from solvers.margins import Margin, motion_margins
+from solvers.solution import Solution, invert
+from solvers.solution_file import solution_document, write_solution
+
+AGENT_COLUMNS = ("agent", "s", "t", "x", "y", "z", "qx", "qy", "qz", "qw",
+                 "vx", "vy", "vz", "wx", "wy", "wz")
+RATE = 20.0
+"""Samples per second of ``agents.csv``."""
+
+
+def sample_times(horizon: float, rate: float) -> np.ndarray:
+    """Times ``0, 1/rate, 2/rate, ...`` over ``[0, horizon]``, the last one exactly ``horizon``."""
+    count = max(1, math.ceil(horizon * rate - 1e-6))
+    times = np.arange(count + 1) / rate
+    times[-1] = horizon
+    return times
+
+
+def agents_table(solution: Solution, agents: int, times: np.ndarray) -> np.ndarray:
+    """One row per agent and time, columns :data:`AGENT_COLUMNS`: ``(N * len(times), 16)``."""
+    data = solution.agents(agents, times)
+    count, samples = len(data["s"]), len(times)
+    columns = [
+        np.repeat(np.arange(count, dtype=float), samples)[:, None],
+        np.repeat(data["s"], samples)[:, None],
+        np.tile(times, count)[:, None],
+        *(data[name].reshape(count * samples, -1)
+          for name in ("position", "quaternion", "velocity", "body_rate")),
+    ]
+    return np.hstack(columns)
+
+
+def agents_csv(table: np.ndarray) -> str:
+    """The table as CSV text with a header: agent index as an integer, numbers as %.10g."""
+    lines = [",".join(AGENT_COLUMNS)]
+    template = "%d," + ",".join(["%.10g"] * (len(AGENT_COLUMNS) - 1))
+    lines.extend(template % tuple(row) for row in table.tolist())
+    return "\n".join(lines) + "\n"
+
+
+def _pair(text: str | None, option: str, low: int) -> tuple[int, int] | None:
+    """``"M,N"`` (or ``"K"`` for both) as two integers ``>= low``."""
+    if text is None:
+        return None
+    parts = [part.strip() for part in text.split(",")]
+    try:
+        values = [int(part) for part in parts]
+    except ValueError:
+        values = []
+    if len(values) == 1:
+        values = values * 2
+    if len(values) != 2 or min(values) < low:
+        raise typer.BadParameter(
+            f"expected two integers >= {low} as A,B (or one for both), found {text!r}",
+            param_hint=option)
+    return values[0], values[1]
+
+
+def with_overrides(scenario: Scenario, degree=None, elevate=None, split=None, solver=None,
+                   max_time=None) -> Scenario:
+    """A new scenario with the command line's choices (the given one is not changed)."""
+    discretization = {key: value for key, value in
+                      (("degree", degree), ("elevate", elevate), ("split", split))
+                      if value is not None}
+    solver_update = {key: value for key, value in (("name", solver), ("max_time", max_time))
+                     if value is not None}
+    update: dict[str, Any] = {}
+    if discretization:
+        update["discretization"] = scenario.discretization.model_copy(update=discretization)
+    if solver_update:
+        update["solver"] = scenario.solver.model_copy(update=solver_update)
+    return scenario.model_copy(update=update) if update else scenario
+
+
+def _fail(lines: list[str], code: int) -> typer.Exit:
+    for line in lines:
+        typer.echo(line, err=True)
+    return typer.Exit(code=code)
+
+
+@contextmanager
+def _interrupt_flag() -> Iterator[dict[str, bool]]:
+    """Record a Ctrl-C even when a solver swallows the KeyboardInterrupt it raises.
+
+    CasADi catches the exception inside IPOPT and returns a 'failed' result;
+    the flag lets the caller tell an interrupt from a solver failure.
+    """
+    flag = {"interrupted": False}
+    if threading.current_thread() is not threading.main_thread():
+        yield flag
+        return
+
+    def handler(number, frame):
+        flag["interrupted"] = True
+        signal.default_int_handler(number, frame)
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield flag
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _progress_printer() -> tuple[Callable[[dict[str, float]], None], Callable[[], None]]:
+    shown = {"any": False}
+
+    def report(values: dict[str, float]) -> None:
+        shown["any"] = True
+        sys.stderr.write(
+            f"\riteration {values['iteration']:5d}  objective {values['objective']: .6e}  "
+            f"violation {values['violation']:.2e}  elapsed {values['elapsed']:7.2f} s\x1b[K")
+        sys.stderr.flush()
+
+    def close() -> None:
+        if shown["any"]:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+    return report, close
+
+
+def _margin_line(margin: Margin) -> str:
+    relation = "<=" if margin.kind == "max" else ">="
+    name = margin.key if margin.kind == "max" or not margin.key.startswith("bounds.") \
+        else f"{margin.key} (min)"
+    what = "clearance" if margin.key.startswith("obstacles") else "value"
+    unit = "m" if margin.key.startswith("obstacles") else "relative"
+    flag = "" if margin.margin >= 0 else "  VIOLATED"
+    return (f"  {name:<26} {what} {margin.value:.6g} {relation} {margin.bound:.6g}  "
+            f"margin {margin.margin:+.3g} ({unit}) at s={margin.s:.4g} m, t={margin.t:.4g} s"
+            f"{flag}")
+
+
+def summary_lines(solution: Solution, margins: list[Margin]) -> list[str]:
+    """The final summary: status, horizon, cost, iterations, times, margins."""
+    lines = [
+        f"status: {solution.status} ({solution.backend}: {solution.return_status})",
+        f"horizon: {solution.horizon:.6g} s",
+        f"cost: {solution.objective:.6g}",
+        f"iterations: {solution.iterations}",
+        f"build: {solution.build_seconds:.3f} s, solve: {solution.solve_seconds:.3f} s",
+        "margins of the motion (dense check on a 201 x 201 grid of (s, t)):",
+        *(_margin_line(margin) for margin in margins),
+    ]
+    if solution.diagnosis:
+        lines.append("most violated constraints:")
+        for item in solution.diagnosis:
+            where = ", ".join(f"{axis}={item[axis]:.4g}" for axis in ("s", "t")
+                              if item.get(axis) is not None)
+            lines.append(f"  {item.get('position') or '-'}: {item['key']}: "
+                         f"{item['constraint']} violated by {item['violation']:.3g}"
+                         f"{' at ' + where if where else ''}")
+    return lines
+
+
+def solve_command(
+    scenario_file: Annotated[str, typer.Argument(help="Scenario file (YAML).",
+                                                 metavar="SCENARIO")],
+    out: Annotated[str | None, typer.Option("--out", help="Output folder (default runs/<name>).",
+                                            metavar="DIR")] = None,
+    agents: Annotated[int | None, typer.Option(
+        "--agents", min=2, help="Agents in agents.csv (default formation.agents).")] = None,
+    degree: Annotated[str | None, typer.Option(
+        "--degree", help="Bernstein degrees along s and t.", metavar="M,N")] = None,
+    elevate: Annotated[str | None, typer.Option(
+        "--elevate", help="Degree elevation before bounding (K, or KS,KT).", metavar="K")] = None,
+    split: Annotated[str | None, typer.Option(
+        "--split", help="De Casteljau splits along s and t before bounding.",
+        metavar="P,Q")] = None,
+    solver: Annotated[str | None, typer.Option("--solver", help="NLP backend.",
+                                               metavar="NAME")] = None,
+    max_time: Annotated[float | None, typer.Option(
+        "--max-time", help="Wall-time limit of the solve, seconds.",
+        metavar="S")] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress display.")] = False,
+) -> None:
+    """Solve a scenario: write solution.json and (when solved) agents.csv.
+
+    Exits with 0 when solved, 2 for a scenario error, 3 when the solve did not
+    succeed (solution.json is still written, with its diagnosis), 130 when
+    interrupted.
+    """
+    if max_time is not None and not max_time > 0:
+        raise typer.BadParameter(f"expected seconds > 0, found {max_time:g}",
+                                 param_hint="--max-time")
+    overrides = {
+        "degree": _pair(degree, "--degree", 1),
+        "elevate": _pair(elevate, "--elevate", 0),
+        "split": _pair(split, "--split", 1),
+        "solver": solver,
+        "max_time": max_time,
+    }
+    try:
+        scenario = with_overrides(load_scenario(scenario_file), **overrides)
+    except ScenarioError as error:
+        raise _fail([str(error)], 2) from None
+    diagnostics = check(scenario)
+    for diagnostic in diagnostics:
+        typer.echo(diagnostic.render(), err=True)
+    if any(d.is_error for d in diagnostics):
+        raise typer.Exit(code=2)
+    try:
+        backend(scenario.solver.name)
+    except UnknownBackend as error:
+        raise _fail([f"{scenario_file}: solver.name: {error}"], 2) from None
+
+    folder = Path(out) if out is not None else Path("runs") / scenario.name
+    count = agents if agents is not None else scenario.formation.agents
+    show = not quiet and sys.stderr.isatty()
+    written: list[Path] = []
+    with _interrupt_flag() as flag:
+        try:
+            start = time.perf_counter()
+            try:
+                nlp = compile_scenario(scenario)
+            except ScenarioError as error:
+                raise _fail([str(error)], 2) from None
+            build_seconds = time.perf_counter() - start
+            report, close = _progress_printer() if show else (None, lambda: None)
+            options = SolveOptions(
+                max_iter=scenario.solver.max_iter,
+                max_time=scenario.solver.max_time,
+                tol=scenario.solver.tol,
+                options=dict(scenario.solver.options),
+                progress=report,
+            )
+            try:
+                raw = solve(nlp, scenario.solver.name, options)
+            finally:
+                close()
+            if flag["interrupted"]:
+                raise KeyboardInterrupt
+            solution = invert(nlp, raw, build_seconds)
+            margins = motion_margins(solution, scenario)
+            document = solution_document(solution, scenario, scenario_file, margins)
+            folder.mkdir(parents=True, exist_ok=True)
+            if document["status"] == "solved":
+                table = agents_table(solution, count, sample_times(solution.horizon, RATE))
+                written.append(atomic_write_text(folder / "agents.csv", agents_csv(table)))
+            else:
+                stale = folder / "agents.csv"
+                if stale.exists():
+                    stale.unlink()
+                    typer.echo(f"removed {stale}: it belonged to an earlier run", err=True)
+            written.append(write_solution(folder / "solution.json", document))
+        except KeyboardInterrupt:
+            for path in written:
+                path.unlink(missing_ok=True)
+            raise _fail(["interrupted: stopped the solve; no files written"], 130) from None
+
+    for line in summary_lines(solution, margins):
+        typer.echo(line)
+    if document["status"] != solution.status:
+        typer.echo(f"status set to {document['status']}: the solver returned non-finite values")
+    typer.echo(f"wrote {', '.join(str(path) for path in written)}")
+    if document["status"] != "solved":
+        raise typer.Exit(code=3)

@@ -1,0 +1,90 @@
+"""Atomic file writes: a temporary file in the same folder, flushed, then renamed.
+
+A reader (or a crash, or Ctrl-C) sees either the old file or the new one, never
+a partial one: the text goes to a temporary file next to the target, is
+flushed to disk (``fsync``), and replaces the target with ``os.replace``, which
+is atomic within one file system.  Any exception, ``KeyboardInterrupt``
+included, removes the temporary file before it propagates.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+
+def _mode(base: int = 0o666) -> int:
+    """The permissions a plain ``open`` (or ``mkdir`` with 0o777) would give: less the umask."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return base & ~umask
+
+
+def _sync_folder(folder: Path) -> None:
+    """Make a rename in ``folder`` durable (POSIX only; Windows has no folder handles)."""
+    if os.name != "posix":
+        return
+    descriptor = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(descriptor)
+    finally:
+        os.close(descriptor)
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically; the folder must exist.  Returns the path."""
+    target = Path(path)
+    folder = target.parent if str(target.parent) else Path(".")
+    descriptor, temporary = tempfile.mkstemp(dir=folder, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(descriptor, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.chmod(temporary, _mode())
+        os.replace(temporary, target)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    _sync_folder(folder)
+    return target
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
+    """Write ``text`` (UTF-8, newlines unchanged) to ``path`` atomically."""
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_write_folder(path: str | os.PathLike[str], fill: Callable[[Path], None]) -> Path:
+    """Make the folder ``path`` atomically: ``fill(temporary_folder)`` writes its files.
+
+    The files go to a temporary folder next to ``path``, which then takes the
+    place of ``path`` (an existing folder there is replaced as a whole).  The
+    files themselves are not fsynced one by one (a folder may hold 10^5 of
+    them); the renames are.
+    """
+    target = Path(path)
+    parent = target.parent if str(target.parent) else Path(".")
+    temporary = Path(tempfile.mkdtemp(dir=parent, prefix=f".{target.name}.", suffix=".tmp"))
+    old: Path | None = None
+    try:
+        os.chmod(temporary, _mode(0o777))
+        fill(temporary)
+        if target.exists():
+            old = Path(tempfile.mkdtemp(dir=parent, prefix=f".{target.name}.", suffix=".old"))
+            os.replace(target, old / target.name)
+        os.replace(temporary, target)
+    except BaseException:
+        shutil.rmtree(temporary, ignore_errors=True)
+        if old is not None and (old / target.name).exists() and not target.exists():
+            os.replace(old / target.name, target)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    _sync_folder(parent)
+    return target
