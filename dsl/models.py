@@ -74,16 +74,6 @@ CURVE_KEYS = ("line", "arc", "ellipse", "helix", "bezier", "points")
 SHAPE_KEYS = ("sphere", "ellipsoid", "box", "polytope", "halfspace")
 
 
-def _require_one(model: Any, keys: tuple[str, ...], message: str) -> None:
-    """Exactly one of ``keys`` must be given (a formation's curve, an obstacle's shape)."""
-    given = [key for key in keys if getattr(model, key) is not None]
-    if len(given) != 1:
-        raise rule(
-            message,
-            found="none" if not given else ", ".join(f"'{key}'" for key in given),
-            expected="one of " + ", ".join(f"'{key}'" for key in keys),
-        )
-
 
 class Model(BaseModel):
     """Base of every model: frozen, unknown keys forbidden, unset optionals not dumped."""
@@ -111,6 +101,29 @@ def _nonzero_unit(value: tuple[float, float, float]) -> tuple[float, float, floa
 
 
 # --------------------------------------------------------------------------- curves
+
+
+class OneOf(Model):
+    """A mapping that takes exactly one of the keys ``one_of`` (a curve, a shape)."""
+
+    one_of: ClassVar[tuple[str, ...]] = ()
+    one_of_message: ClassVar[str] = ""
+
+    @model_validator(mode="after")
+    def _exactly_one(self) -> OneOf:
+        given = [key for key in self.one_of if getattr(self, key) is not None]
+        if len(given) != 1:
+            raise rule(
+                self.one_of_message,
+                found="none" if not given else ", ".join(f"'{key}'" for key in given),
+                expected="one of " + ", ".join(f"'{key}'" for key in self.one_of),
+            )
+        return self
+
+    @property
+    def given_key(self) -> str:
+        """The one key of :attr:`one_of` that is given."""
+        return next(key for key in self.one_of if getattr(self, key) is not None)
 
 
 class Line(Model):
@@ -378,7 +391,7 @@ Attitude = Annotated[
 ]
 
 
-class Formation(Model):
+class Formation(OneOf):
     """One edge of the surface, r(s, 0) or r(s, t_f): one curve key plus options."""
 
     line: Line = None  # type: ignore[assignment]
@@ -399,15 +412,13 @@ class Formation(Model):
         classmethod(lambda cls, v: _attitude_before(v))
     )
 
-    @model_validator(mode="after")
-    def _one_curve(self) -> Formation:
-        _require_one(self, CURVE_KEYS, "a formation needs exactly one curve")
-        return self
+    one_of: ClassVar[tuple[str, ...]] = CURVE_KEYS
+    one_of_message: ClassVar[str] = "a formation needs exactly one curve"
 
     @property
     def curve_key(self) -> str:
         """The name of the curve key given (``"line"``, ``"ellipse"``, ...)."""
-        return next(key for key in CURVE_KEYS if getattr(self, key) is not None)
+        return self.given_key
 
     @property
     def curve(self) -> Curve:
@@ -502,7 +513,7 @@ class Halfspace(Model):
 Shape = Sphere | Ellipsoid | Box | Polytope | Halfspace
 
 
-class Obstacle(Model):
+class Obstacle(OneOf):
     """One convex obstacle: exactly one shape key, and an optional margin and name."""
 
     sphere: Sphere = None  # type: ignore[assignment]
@@ -513,15 +524,13 @@ class Obstacle(Model):
     margin: NonNegativeNumber | None = None
     name: Text | None = None
 
-    @model_validator(mode="after")
-    def _one_shape(self) -> Obstacle:
-        _require_one(self, SHAPE_KEYS, "an obstacle needs exactly one shape")
-        return self
+    one_of: ClassVar[tuple[str, ...]] = SHAPE_KEYS
+    one_of_message: ClassVar[str] = "an obstacle needs exactly one shape"
 
     @property
     def shape_key(self) -> str:
         """The name of the shape key given (``"sphere"``, ``"box"``, ...)."""
-        return next(key for key in SHAPE_KEYS if getattr(self, key) is not None)
+        return self.given_key
 
     @property
     def shape(self) -> Shape:
