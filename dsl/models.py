@@ -125,6 +125,11 @@ class OneOf(Model):
         """The one key of :attr:`one_of` that is given."""
         return next(key for key in self.one_of if getattr(self, key) is not None)
 
+    @property
+    def given(self) -> Any:
+        """The model under the one given key."""
+        return getattr(self, self.given_key)
+
 
 class Line(Model):
     """Straight segment from ``start`` to ``end``."""
@@ -415,15 +420,10 @@ class Formation(OneOf):
     one_of: ClassVar[tuple[str, ...]] = CURVE_KEYS
     one_of_message: ClassVar[str] = "a formation needs exactly one curve"
 
-    @property
-    def curve_key(self) -> str:
-        """The name of the curve key given (``"line"``, ``"ellipse"``, ...)."""
-        return self.given_key
-
-    @property
-    def curve(self) -> Curve:
-        """The formation's single curve model."""
-        return getattr(self, self.curve_key)
+    curve_key = OneOf.given_key
+    """The name of the curve key given (``"line"``, ``"ellipse"``, ...)."""
+    curve = OneOf.given
+    """The formation's single curve model."""
 
 
 class InitialFormation(Formation):
@@ -527,15 +527,10 @@ class Obstacle(OneOf):
     one_of: ClassVar[tuple[str, ...]] = SHAPE_KEYS
     one_of_message: ClassVar[str] = "an obstacle needs exactly one shape"
 
-    @property
-    def shape_key(self) -> str:
-        """The name of the shape key given (``"sphere"``, ``"box"``, ...)."""
-        return self.given_key
-
-    @property
-    def shape(self) -> Shape:
-        """The obstacle's single shape model."""
-        return getattr(self, self.shape_key)
+    shape_key = OneOf.given_key
+    """The name of the shape key given (``"sphere"``, ``"box"``, ...)."""
+    shape = OneOf.given
+    """The obstacle's single shape model."""
 
 
 # --------------------------------------------------------------------------- bounds, time, cost
