@@ -42,6 +42,7 @@ import numpy as np
 __all__ = [
     "RangeResult",
     "basis",
+    "combine_products",
     "derivative_curve",
     "derivative_matrix",
     "derivative_surface",
@@ -52,6 +53,7 @@ __all__ = [
     "evaluate_surface",
     "integral_curve",
     "integral_surface",
+    "pairwise_products",
     "product_curve",
     "product_matrices",
     "product_surface",
@@ -268,17 +270,32 @@ def product_curve(a: Any, b: Any) -> Any:
     return _apply_axis0(combine, _apply_axis0(lift_a, a) * _apply_axis0(lift_b, b))
 
 
+def pairwise_products(a: Any, b: Any) -> Any:
+    """Every product ``a[q, r] * b[x, y]`` of two surfaces' control points.
+
+    Shape ``((m+1)(p+1), (n+1)(k+1), ...)``, row ``q (p+1) + x`` and column
+    ``r (k+1) + y``: the element-wise step of :func:`product_surface`, which
+    :func:`combine_products` turns into the product's control points.
+    """
+    (ma, na), (mb, nb) = _surface_degrees(a), _surface_degrees(b)
+    lift_sa, lift_sb, _ = product_matrices(ma, mb)
+    lift_ta, lift_tb, _ = product_matrices(na, nb)
+    return (transform_surface(a, lift_sa, lift_ta) * transform_surface(b, lift_sb, lift_tb))
+
+
+def combine_products(pairs: Any, degrees_a: tuple[int, int], degrees_b: tuple[int, int]) -> Any:
+    """Control points of a product from its :func:`pairwise_products` (a linear map)."""
+    (ma, na), (mb, nb) = degrees_a, degrees_b
+    return transform_surface(pairs, product_matrices(ma, mb)[2], product_matrices(na, nb)[2])
+
+
 def product_surface(a: Any, b: Any) -> Any:
     """Control points of the product of two surfaces: degrees ``(m + a, n + b)``.
 
     The paper's Property 1, for any two degrees.  Trailing component axes are
     multiplied element-wise (broadcast).
     """
-    (ma, na), (mb, nb) = _surface_degrees(a), _surface_degrees(b)
-    lift_sa, lift_sb, combine_s = product_matrices(ma, mb)
-    lift_ta, lift_tb, combine_t = product_matrices(na, nb)
-    lifted = transform_surface(a, lift_sa, lift_ta) * transform_surface(b, lift_sb, lift_tb)
-    return transform_surface(lifted, combine_s, combine_t)
+    return combine_products(pairwise_products(a, b), _surface_degrees(a), _surface_degrees(b))
 
 
 def squared_norm_surface(surface: Any) -> Any:

@@ -19,7 +19,7 @@ from compiler.formations import EdgeTarget, NotRepresentable, edge_target
 from compiler.layout import Layout
 from compiler.lifting import Lifting
 from compiler.nlp import CompiledNLP, assemble
-from compiler.surfaces import FIELDS, Surfaces
+from compiler.surfaces import FIELDS, POSE_FIELDS, Surfaces
 from compiler.table import (
     CONSTRAINTS,
     COSTS,
@@ -29,6 +29,7 @@ from compiler.table import (
     plane_block,
     soft_edge_costs,
 )
+from compiler.terms.kinematics import consistent_strains
 from compiler.terms.obstacles import plane_guess
 from dsl.errors import Diagnostic, ScenarioError
 from dsl.models import Scenario
@@ -61,7 +62,8 @@ def _targets(scenario: Scenario, m: int) -> tuple[EdgeTarget, EdgeTarget]:
 def layout_of(scenario: Scenario) -> Layout:
     """The decision vector's blocks for a scenario (independent of the agents)."""
     m, n = scenario.discretization.degree
-    shapes: dict[str, tuple[int, ...]] = dict.fromkeys(FIELDS, (m + 1, n + 1, 3))
+    variables = FIELDS if scenario.discretization.formulation == "paper" else POSE_FIELDS
+    shapes: dict[str, tuple[int, ...]] = dict.fromkeys(variables, (m + 1, n + 1, 3))
     if scenario.time.is_free:
         shapes["horizon"] = (1,)
     p, q = scenario.discretization.split
@@ -135,8 +137,10 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True) -> CompiledNLP:
     x = ca.SX.sym("x", layout.size)
     free = scenario.time.is_free
     horizon = layout.entries(x, "horizon") if free else ca.SX(float(scenario.time.horizon))
-    surfaces = Surfaces(**{name: layout.components(x, name) for name in FIELDS},
-                        horizon=horizon, length=length, degree=(m, n))
+    fields = {name: layout.components(x, name) for name in FIELDS if name in layout}
+    if "l" not in fields:  # certified: the auxiliary fields follow from the pose
+        fields.update(consistent_strains(fields["r"], fields["theta"], length, horizon))
+    surfaces = Surfaces(**fields, horizon=horizon, length=length, degree=(m, n))
 
     def position(path: tuple) -> str | None:
         found = scenario.position(path)
@@ -175,7 +179,9 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True) -> CompiledNLP:
         x, x0 = ca.vertcat(x, lifting.vector()), np.concatenate([x0, aux_x0])
         lbx = np.concatenate([lbx, np.full(lifting.size, -np.inf)])
         ubx = np.concatenate([ubx, np.full(lifting.size, np.inf)])
-    return assemble(layout, constraints, cost_terms, x, lbx, ubx, x0,
+    field_values = ca.vertcat(*[ca.vec(ca.horzcat(*[ca.vec(c.T) for c in fields[name]]).T)
+                                for name in FIELDS])
+    return assemble(layout, constraints, cost_terms, x, lbx, ubx, x0, field_values,
                     degree=(m, n), length=length,
                     horizon=None if free else float(scenario.time.horizon),
                     formulation=discretization.formulation)

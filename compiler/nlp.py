@@ -18,6 +18,7 @@ import numpy as np
 
 from compiler.layout import Layout
 from compiler.rows import CostTerm, Origin, Rows
+from compiler.surfaces import FIELDS as FIELD_ORDER
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,9 @@ class CompiledNLP:
 
     ``length`` is L; ``horizon`` is T when fixed, ``None`` when T is the
     decision variable ``layout.block('horizon')``; ``degree`` is (m, n).
+    ``fields`` gives the control points of r, theta, l, h, v, w as a function
+    of ``x`` (variables or expressions, by formulation), stacked in that order,
+    each ``(m+1, n+1, 3)`` in C order (see :meth:`field_values`).
     """
 
     x: ca.SX
@@ -51,6 +55,7 @@ class CompiledNLP:
     ubg: np.ndarray
     x0: np.ndarray
     layout: Layout
+    fields: ca.SX
     blocks: tuple[RowBlock, ...]
     costs: tuple[CostTerm, ...]
     degree: tuple[int, int]
@@ -65,6 +70,14 @@ class CompiledNLP:
     @property
     def constraints(self) -> int:
         return self.g.numel()
+
+    def field_values(self, x: np.ndarray) -> dict[str, np.ndarray]:
+        """Every field's control points ``(m+1, n+1, 3)`` at a numeric ``x``."""
+        m, n = self.degree
+        flat = np.array(ca.Function("fields", [self.x], [self.fields])(x)).reshape(-1)
+        size = (m + 1) * (n + 1) * 3
+        return {name: flat[k * size:(k + 1) * size].reshape(m + 1, n + 1, 3)
+                for k, name in enumerate(FIELD_ORDER)}
 
     def rows_by_key(self) -> dict[str, int]:
         """Number of constraint rows per scenario key path, in order of appearance."""
@@ -88,7 +101,7 @@ class CompiledNLP:
 
 
 def assemble(layout: Layout, constraints: Sequence[Rows], costs: Sequence[CostTerm],
-             x: ca.SX, lbx: np.ndarray, ubx: np.ndarray, x0: np.ndarray, *,
+             x: ca.SX, lbx: np.ndarray, ubx: np.ndarray, x0: np.ndarray, fields: ca.SX, *,
              degree: tuple[int, int], length: float, horizon: float | None,
              formulation: str) -> CompiledNLP:
     """Stack the rows and sum the costs into one :class:`CompiledNLP`."""
@@ -109,6 +122,7 @@ def assemble(layout: Layout, constraints: Sequence[Rows], costs: Sequence[CostTe
         ubg=np.concatenate([part.upper for part in constraints]) if constraints else empty,
         x0=np.asarray(x0, dtype=float),
         layout=layout,
+        fields=fields,
         blocks=tuple(blocks),
         costs=tuple(costs),
         degree=degree,

@@ -17,6 +17,9 @@ from compiler import bernstein as bz
 FIELDS = ("r", "theta", "l", "h", "v", "w")
 """The surface fields of the rod, in the order of the decision vector."""
 
+POSE_FIELDS = ("r", "theta")
+"""The fields that are decision variables in every formulation."""
+
 
 @dataclass(frozen=True)
 class Surfaces:

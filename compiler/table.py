@@ -62,6 +62,9 @@ def _key(path: tuple) -> str:
 
 
 def kinematics_rows(scenario, ctx: Context) -> list[Rows]:
+    """Collocated kinematics (paper); by substitution, without rows (certified)."""
+    if ctx.formulation != "paper":
+        return []
     return kinematics.kinematics(ctx.surfaces, ctx.position(("formation",)))
 
 

@@ -11,7 +11,6 @@ import numpy as np
 from compiler import bernstein as bz
 from compiler import rotations
 from compiler.nlp import CompiledNLP
-from compiler.surfaces import FIELDS
 from solvers.backends import RawResult, Status
 
 
@@ -121,7 +120,7 @@ def invert(nlp: CompiledNLP, raw: RawResult, build_seconds: float = 0.0) -> Solu
     status = raw.status
     diagnosis = diagnose(nlp, raw.x, g, horizon) if status != "solved" else ()
     return Solution(
-        fields={name: values[name] for name in FIELDS},
+        fields=nlp.field_values(raw.x),
         length=nlp.length,
         horizon=horizon,
         degree=nlp.degree,

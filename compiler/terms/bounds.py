@@ -36,11 +36,18 @@ def refined_ball(components: list[ca.SX], refinement: Refinement):
     return ca.vec(squared), grid_points(s, t)
 
 
-def refined_points(surface: ca.SX, refinement: Refinement):
-    """Every refined control point of a product surface (itself lifted first)."""
+def refined_squared_norm(components: list[ca.SX], refinement: Refinement):
+    """Every refined control point of the product surface ``||f||^2``.
+
+    With a lift, the product's control points become auxiliary variables, so
+    their elevation and splits are linear rows with constant Jacobians.
+    (Lifting the pairwise products too makes the rows shorter but, measured
+    on Case 1, makes MUMPS's factorization a hundred times slower.)
+    """
+    squared = bz.squared_norm_surface(components)
     if refinement.lift is not None and not refinement.identity:
-        surface = refinement.lift(surface)
-    refined, s, t = refine(surface, refinement)
+        squared = refinement.lift(squared)
+    refined, s, t = refine(squared, refinement)
     return ca.vec(refined), grid_points(s, t)
 
 
@@ -77,7 +84,7 @@ def strain_certified(surfaces: Surfaces, nu_min: float, nu_max: float, refinemen
     derivative = Surfaces.d_s(surfaces.r)
     scale = surfaces.length**2
     upper, upper_points = refined_ball(derivative, refinement)
-    lower, lower_points = refined_points(bz.squared_norm_surface(derivative), refinement)
+    lower, lower_points = refined_squared_norm(derivative, refinement)
     return [
         rows(upper / (nu_max**2 * scale), -np.inf, 1.0,
              Origin(origin.key, f"{origin.label}, upper", origin.position), upper_points),
@@ -116,6 +123,6 @@ def squared_norm_bound(components: list[ca.SX], lower: float | None, upper: floa
                        refinement: Refinement, origin: Origin) -> Rows:
     """The seed's bound on an auxiliary field: ``lower^2 <= ||f||^2 <= upper^2``
     on every (refined) control point of the product surface ``||f||^2``."""
-    squared, points = refined_points(bz.squared_norm_surface(components), refinement)
+    squared, points = refined_squared_norm(components, refinement)
     low = -np.inf if lower is None else lower**2 / upper**2
     return rows(squared / upper**2, low, 1.0, origin, points)

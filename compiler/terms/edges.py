@@ -1,4 +1,9 @@
-"""Initial and final formations on the edges t = 0 and t = T (end-point values)."""
+"""Initial and final formations on the edges t = 0 and t = T (end-point values).
+
+``at_rest`` is imposed on the pose: the first (or last) row of the square
+t-derivative is exactly the derivative's edge, so ``r_t(s, edge) = 0`` and
+``theta_t(s, edge) = 0`` for every s, hence v = 0 and omega = 0 there.
+"""
 
 from __future__ import annotations
 
@@ -36,7 +41,10 @@ def edge_conditions(surfaces: Surfaces, target: EdgeTarget, position: str | None
         out.append(rows(_edge(surfaces.theta, column) - ca.DM(target.attitude.T.reshape(-1)),
                         0.0, 0.0, Origin(target.key, f"{target.key} attitude", position), points))
     if target.at_rest:
-        rest = ca.vertcat(_edge(surfaces.v, column), _edge(surfaces.w, column))
+        # r_t = 0 and theta_t = 0 on the edge: linear, and (with R and J invertible)
+        # the same as v = 0 and omega = 0 there
+        rest = ca.vertcat(_edge(Surfaces.d_t(surfaces.r, elevated=True), column),
+                          _edge(Surfaces.d_t(surfaces.theta, elevated=True), column))
         out.append(rows(rest, 0.0, 0.0, Origin(target.key, f"{target.key} at rest", position),
                         np.tile(points, (2, 1))))
     return out

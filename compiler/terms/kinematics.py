@@ -7,6 +7,13 @@ of each side must agree:
     D_t r     = T R(theta_ij) v_ij        (r_t = R v)
     J(theta_ij) D_s theta / L = h_ij      (R_s = R h^)
     J(theta_ij) D_t theta = T w_ij        (R_t = R w^)
+
+In the ``certified`` formulation no bound rests on l, h, v, w, so they are not
+decision variables: :func:`consistent_strains` gives them as these same
+equations solved for the auxiliary control points, and the kinematics hold by
+construction (a third of the variables, no trigonometric rows, the same
+optimum).  In the ``paper`` formulation they are variables and
+:func:`kinematics` collocates the four equations as rows.
 """
 
 from __future__ import annotations
@@ -29,6 +36,28 @@ def _collocation_points(surfaces: Surfaces, components: int) -> np.ndarray:
 
 def _stack(residuals: list[ca.SX]) -> ca.SX:
     return ca.vertcat(*[ca.vec(r) for r in residuals])
+
+
+def consistent_strains(r: list[ca.SX], theta: list[ca.SX], length: float,
+                       horizon: ca.SX) -> dict[str, list[ca.SX]]:
+    """l, h, v, w at the control points, solved from the collocated kinematics.
+
+    ``l = R^T D_s r / L``, ``v = R^T D_t r / T``, ``h = J D_s theta / L``,
+    ``w = J D_t theta / T`` at every control point (square derivatives).
+    """
+    roll, pitch, yaw = theta
+    rotation = rotations.rotation_entries(roll, pitch, yaw)
+    rate = rotations.rate_entries(roll, pitch)
+    r_s = [d / length for d in Surfaces.d_s(r, elevated=True)]
+    r_t = [d / horizon for d in Surfaces.d_t(r, elevated=True)]
+    theta_s = [d / length for d in Surfaces.d_s(theta, elevated=True)]
+    theta_t = [d / horizon for d in Surfaces.d_t(theta, elevated=True)]
+    return {
+        "l": rotations.apply_transpose(rotation, r_s),
+        "v": rotations.apply_transpose(rotation, r_t),
+        "h": rotations.apply(rate, theta_s),
+        "w": rotations.apply(rate, theta_t),
+    }
 
 
 def kinematics(surfaces: Surfaces, position: str | None = None) -> list[Rows]:

@@ -13,14 +13,14 @@ from compiler import bernstein as bz
 from compiler.hull import Refinement, refine
 from compiler.rows import Origin, Rows, grid_points, rows
 from compiler.surfaces import Surfaces
-from compiler.terms.bounds import refined_points
+from compiler.terms.bounds import refined_squared_norm
 
 
 def sphere(surfaces: Surfaces, center, radius: float, margin: float, refinement: Refinement,
            origin: Origin) -> Rows:
     """``||r - c||^2 >= (rho + eps)^2`` on the product surface (degree (2m, 2n))."""
     offset = [component - float(c) for component, c in zip(surfaces.r, center, strict=True)]
-    refined, points = refined_points(bz.squared_norm_surface(offset), refinement)
+    refined, points = refined_squared_norm(offset, refinement)
     return rows(refined / (radius + margin) ** 2, 1.0, np.inf, origin, points)
 
 
@@ -41,7 +41,7 @@ def ellipsoid(surfaces: Surfaces, center, semi_axes, rotation: np.ndarray, margi
     axes = ellipsoid_scale(semi_axes, margin)
     offset = [component - float(c) for component, c in zip(surfaces.r, center, strict=True)]
     local = [sum(float(rotation[b, k]) * offset[b] for b in range(3)) / axes[k] for k in range(3)]
-    refined, points = refined_points(bz.squared_norm_surface(local), refinement)
+    refined, points = refined_squared_norm(local, refinement)
     return rows(refined, 1.0, np.inf, origin, points)
 
 

@@ -41,17 +41,40 @@ def test_compiling_leaves_the_scenario_unchanged(load_case):
 
 
 def test_problem_size_is_that_of_the_fields(load_case):
-    nlp = compile_scenario(load_case("paper_case1_ellipse"))
-    m, n = nlp.degree
-    # 6 fields of 3 components and the free horizon; no auxiliaries without refinement
-    assert nlp.variables == 18 * (m + 1) * (n + 1) + 1
-    assert nlp.layout.names == ("r", "theta", "l", "h", "v", "w", "horizon")
+    certified = compile_scenario(load_case("paper_case1_ellipse"))
+    m, n = certified.degree
+    # certified: r and theta (3 components each) and the free horizon; no auxiliaries
+    # without refinement, and l, h, v, w follow from the pose (no kinematics rows)
+    assert certified.variables == 6 * (m + 1) * (n + 1) + 1
+    assert certified.layout.names == ("r", "theta", "horizon")
+    assert "formation" not in certified.rows_by_key()
+    paper = compile_scenario(load_case("paper_case1_ellipse", formulation="paper"))
+    assert paper.variables == 18 * (m + 1) * (n + 1) + 1
+    assert paper.layout.names == ("r", "theta", "l", "h", "v", "w", "horizon")
+    assert paper.rows_by_key()["formation"] == 4 * 3 * (m + 1) * (n + 1)
+
+
+def test_certified_strains_satisfy_the_collocated_kinematics(load_case):
+    """The substituted l, h, v, w are exactly the paper's collocation solved for them."""
+    scenario = load_case("paper_case1_ellipse")
+    certified = compile_scenario(scenario)
+    paper = compile_scenario(scenario.model_copy(update={"discretization":
+                             scenario.discretization.model_copy(update={"formulation": "paper"})}))
+    rng = np.random.default_rng(0)
+    x = certified.x0 + 0.01 * rng.normal(size=certified.variables)
+    fields = certified.field_values(x)
+    values = {**fields, "horizon": x[certified.layout.block("horizon").slice]}
+    x_paper = paper.layout.pack({name: values[name] for name in paper.layout.names})
+    g = np.array(ca.Function("g", [paper.x], [paper.g])(x_paper)).reshape(-1)
+    for block in paper.blocks:
+        if block.origin.key == "formation":
+            assert np.abs(g[block.start:block.stop]).max() < 1e-12, block.origin.label
 
 
 def test_every_row_names_its_scenario_key_and_source_line(load_case):
     nlp = compile_scenario(load_case("obstacle_course"))
     keys = set(nlp.rows_by_key())
-    assert {"formation", "formations.initial", "formations.final", "bounds.strain",
+    assert {"formations.initial", "formations.final", "bounds.strain",
             "bounds.bending", "bounds.speed", "bounds.angular_rate", "bounds.pitch"} <= keys
     assert {f"obstacles[{i}]" for i in range(5)} <= keys
     for block in nlp.blocks:
