@@ -18,9 +18,6 @@ from compiler import bernstein as bz
 from compiler import rotations
 from dsl import geometry
 
-SAMPLES = 401
-"""Samples of a target curve for its projection and its reported error."""
-
 
 @dataclass(frozen=True)
 class EdgeTarget:
@@ -89,15 +86,14 @@ def edge_target(formation: Any, key: str, column: int, length: float, m: int) ->
     NotRepresentable
         For ``fit: exact`` when the curve is not a degree-m polynomial in s.
     """
-    s = np.linspace(0.0, length, SAMPLES)
-    curve_points = geometry.formation_points(formation, s, length)
+    projection, s, curve_points = geometry.project_formation(formation, length, m)
     exact = exact_control_points(formation.curve, formation.parameterization, m)
     if formation.fit == "exact" and exact is None:
         raise NotRepresentable(
             f"a {formation.curve.kind} under {formation.parameterization} parameterization is "
             f"not a polynomial of degree {m} in s; use fit: project"
         )
-    position = exact if exact is not None else bz.project_curve(s / length, curve_points, m)
+    position = exact if exact is not None else projection
     achieved = bz.evaluate_curve(position, s / length)
     error = float(np.linalg.norm(achieved - curve_points, axis=1).max())
     return EdgeTarget(

@@ -208,6 +208,25 @@ def bernstein_basis(degree: int, u: ArrayLike) -> FloatArray:
     return coefficients * u**i * (1.0 - u) ** (degree - i)
 
 
+PROJECTION_SAMPLES = 401
+"""Samples of a target curve for its least-squares projection (and its reported error)."""
+
+
+def project_formation(
+    formation: Any, length: float, degree: int, samples: int = PROJECTION_SAMPLES
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Least-squares Bernstein coefficients of degree ``degree`` for a formation's curve.
+
+    The curve is sampled at ``samples`` equally spaced s in [0, length] under
+    its parameterization.  Returns ``(coefficients (degree+1, 3), s, points)``:
+    what ``fit: project`` imposes on the edge, and the samples it was fitted to.
+    """
+    s = np.linspace(0.0, float(length), samples)
+    points = formation_points(formation, s, length)
+    coefficients, *_ = np.linalg.lstsq(bernstein_basis(degree, s / length), points, rcond=None)
+    return coefficients, s, points
+
+
 def curve_length(curve: Any) -> float:
     """Arc length of the whole curve (m)."""
     kind = curve.kind
