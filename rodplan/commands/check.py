@@ -7,6 +7,8 @@ from typing import Annotated, Any
 
 import typer
 
+from compiler.compile import compile_scenario
+from compiler.nlp import CompiledNLP
 from dsl import Diagnostic, Scenario, ScenarioError, check, load_scenario
 
 
@@ -25,6 +27,18 @@ def summary(file: str, scenario: Scenario) -> str:
         f"{scenario.formation.agents} agents, degree ({m}, {n}), "
         f"{count} obstacle{'s' if count != 1 else ''}, {horizon}"
     )
+
+
+def problem_size(nlp: CompiledNLP) -> dict[str, Any]:
+    """Variables, constraint rows, and rows per scenario key, of a compiled scenario."""
+    return {"variables": nlp.variables, "constraints": nlp.constraints,
+            "rows": nlp.rows_by_key()}
+
+
+def describe_size(size: dict[str, Any]) -> str:
+    rows = ", ".join(f"{key} {count}" for key, count in size["rows"].items())
+    return (f"  problem: {size['variables']} variables, {size['constraints']} constraint rows "
+            f"({rows})")
 
 
 def check_file(file: str) -> tuple[Scenario | None, list[Diagnostic]]:
@@ -53,6 +67,12 @@ def check_command(
     for file in files:
         scenario, diagnostics = check_file(file)
         ok = scenario is not None and not any(d.is_error for d in diagnostics)
+        size = None
+        if ok:
+            try:
+                size = problem_size(compile_scenario(scenario))
+            except ScenarioError as error:
+                diagnostics, ok = [*diagnostics, *error.diagnostics], False
         valid = valid and ok
         if json_output:
             reports.append(
@@ -61,11 +81,14 @@ def check_command(
                     "valid": ok,
                     "scenario": scenario.model_dump(mode="json") if scenario else None,
                     "diagnostics": [d.to_json() for d in diagnostics],
+                    "problem": size,
                 }
             )
             continue
         if scenario is not None:
             typer.echo(summary(file, scenario))
+        if size is not None:
+            typer.echo(describe_size(size))
         for diagnostic in diagnostics:
             typer.echo(diagnostic.render())
     if json_output:

@@ -102,6 +102,19 @@ def test_json_output(monkeypatch):
         5,
     )
     assert first["path"] == ["formations", "initial"]
+    assert bad["problem"] is None
+    assert good["problem"]["variables"] == 6 * 7 * 7 + 1
+    assert sum(good["problem"]["rows"].values()) == good["problem"]["constraints"]
+
+
+def test_check_prints_the_problem_size_by_scenario_key(monkeypatch):
+    monkeypatch.chdir(ROOT)
+    result = invoke("check", "scenarios/paper_case1_ellipse.yaml")
+    assert result.exit_code == 0
+    (line,) = [text for text in result.output.splitlines() if "problem:" in text]
+    assert line.startswith("  problem: 295 variables, 634 constraint rows (formations.initial 84,")
+    assert "bounds.speed 42" in line
+    assert "obstacles[0] 169" in line
 
 
 def test_schema_command_prints_the_shipped_schema():
