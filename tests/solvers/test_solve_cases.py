@@ -88,3 +88,26 @@ def test_case1_every_refinement_solves_no_cheaper_than_unrefined(elevate, split,
     assert refined.status == "solved"
     assert refined.objective >= plain.objective - 1e-6
     assert_certified_motion(scenario, refined)
+
+
+def test_case2_with_the_10x_helix_solves_and_holds_every_bound(load_case):
+    scenario, _, solution = solved(load_case("paper_case2_helix_10x"))
+    assert solution.status == "solved", solution.return_status
+    assert_certified_motion(scenario, solution)
+    assert_formations_met(scenario, solution)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("degree", [(4, 4), (8, 8)])
+def test_case2_10x_at_other_degrees(degree, load_case):
+    scenario, _, solution = solved(load_case("paper_case2_helix_10x", degree=degree))
+    assert solution.status == "solved", solution.return_status
+    assert_certified_motion(scenario, solution)
+
+
+@pytest.mark.slow
+def test_the_infeasible_detour_is_reported_with_the_constraints_that_clash(load_case):
+    """6 s at 0.35 m/s is not enough to go round the sphere (check passes: 2 m / 0.35 < 6)."""
+    _, _, solution = solved(load_case("infeasible_detour"))
+    assert solution.status in ("infeasible", "not_converged")
+    assert solution.diagnosis[0]["key"] in ("bounds.speed", "obstacles[0]")
