@@ -222,45 +222,9 @@ def _check_formation(
                 found=f"strain {_g(extreme)}",
                 expected=f"strain in [{_g(nu_min)}, {_g(nu_max)}] (bounds.strain)",
             )
-    own_strain_fine = bool(checks) and not any(np.any(mask) for mask, _, _ in checks)
-    if formation.fit == "project" and own_strain_fine:
-        _check_projection(scenario, key, formation, s, report)
     _check_attitude(scenario, key, formation, s, report, bound_severity)
     if formation.fit == "exact":
         _check_exact(scenario, key, formation, report)
-
-
-def _check_projection(
-    scenario: Scenario, key: str, formation: Formation, s: np.ndarray, report: _Reporter
-) -> None:
-    """The degree-m projection that ``fit: project`` imposes may leave the strain bounds.
-
-    The edge of r equals the least-squares projection of the curve onto the
-    degree-m basis, so its strain is the motion's strain on that edge: where it
-    leaves [nu_min, nu_max] the certified problem is infeasible whatever the
-    splitting.  A warning (the paper formulation bounds l, not r_s).
-    """
-    m = scenario.discretization.degree[0]
-    length = scenario.length
-    coefficients, samples, _ = geometry.project_formation(formation, length, m)
-    derivative = m * np.diff(coefficients, axis=0) / length
-    strain = np.linalg.norm(geometry.bernstein_basis(m - 1, samples / length) @ derivative, axis=1)
-    s = samples
-    nu_min, nu_max = scenario.bounds.strain
-    for mask, word, bound, extreme in (
-        (strain < nu_min * (1 - 1e-9), "below nu_min", nu_min, strain.min()),
-        (strain > nu_max * (1 + 1e-9), "above nu_max", nu_max, strain.max()),
-    ):
-        if np.any(mask):
-            report(
-                "warning",
-                ("formations", key, formation.curve_key),
-                f"the degree-{m} projection of the {key} formation (fit: project) has a strain "
-                f"{word} = {_g(bound)} {_interval(s, mask)}, so the certified problem is "
-                f"infeasible at this degree; raise discretization.degree[0] or use fit: soft",
-                found=f"strain {_g(float(extreme))}",
-                expected=f"strain in [{_g(nu_min)}, {_g(nu_max)}] (bounds.strain)",
-            )
 
 
 def _check_attitude(

@@ -3,8 +3,10 @@
 # Case 2 of the seed paper (see paper_case2_helix.yaml for every reading), at degree
 # (12, 6) instead of the paper's (6, 6): a degree-12 edge holds the helix to about 0.0004 m,
 # where degree 6 misses it by 0.016 m.  Everything else is Case 2 value for value.
-# Note (design notes, section 6): a prototype found the unsplit bounds of the fitted edge
-# too conservative at any degree; discretization.split along s is the lever to try.
+# Splitting: unsplit, the fitted edge's derivative control points imply strains up to 116
+# against nu_max = 2.25 although its own strain is within [0.985, 1.08] (design notes,
+# section 6).  Splitting the bounded surfaces in three along s tightens that hull enough
+# (`rodplan check` computes the smallest such split), hence split: [3, 1].
 #
 # Readings where the paper is ambiguous:
 # - The helix has a radius (0.01 m), a pitch (0.02 pi m) and a slope (pi/4), which agree with
@@ -41,3 +43,4 @@ cost:
   leader_tracking: 1
 discretization:
   degree: [12, 6]
+  split: [3, 1]

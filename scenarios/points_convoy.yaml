@@ -31,3 +31,6 @@ time:
 cost:
   time: 1
   energy: 0.1
+discretization:
+  degree: [6, 6]
+  split: [2, 1]   # the bent column's fitted edge needs two pieces along s (see rodplan check)

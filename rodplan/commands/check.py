@@ -9,6 +9,7 @@ import typer
 
 from compiler.compile import compile_scenario
 from compiler.nlp import CompiledNLP
+from compiler.presolve import edge_diagnostics
 from dsl import Diagnostic, Scenario, ScenarioError, check, load_scenario
 
 
@@ -73,6 +74,8 @@ def check_command(
                 size = problem_size(compile_scenario(scenario))
             except ScenarioError as error:
                 diagnostics, ok = [*diagnostics, *error.diagnostics], False
+            else:
+                diagnostics = [*diagnostics, *edge_diagnostics(scenario)]
         valid = valid and ok
         if json_output:
             reports.append(

@@ -22,6 +22,7 @@ import numpy as np
 import typer
 
 from compiler.compile import compile_scenario
+from compiler.presolve import edge_diagnostics
 from dsl import Scenario, ScenarioError, check, load_scenario
 from solvers.backends import SolveOptions, UnknownBackend, backend, solve
 from solvers.files import atomic_write_text
@@ -222,6 +223,8 @@ def solve_command(
     except ScenarioError as error:
         raise _fail([str(error)], 2) from None
     diagnostics = check(scenario)
+    if not any(d.is_error for d in diagnostics):
+        diagnostics = [*diagnostics, *edge_diagnostics(scenario)]
     for diagnostic in diagnostics:
         typer.echo(diagnostic.render(), err=True)
     if any(d.is_error for d in diagnostics):

@@ -172,24 +172,3 @@ def test_check_or_raise():
         check_or_raise(loads_scenario(BASE % {"final": LINE, "extra": ""}, filename="c.yaml")) == []
     )
 
-
-HELIX = """    helix:
-      center: [0.12, 0.10, 0.04]
-      axis: [0, 0, 1]
-      radius: %s
-      pitch: %s"""
-
-
-def test_a_projection_that_leaves_the_strain_bounds_is_a_warning():
-    """The paper-scale helix: its degree-6 projection's own strain reaches 3.75."""
-    paper = run(HELIX % ("0.01", "0.02*pi"))
-    (warning,) = messages(paper, "warning")
-    assert warning.startswith("c.yaml:7:7: warning: formations.final.helix: the degree-6 "
-                              "projection of the final formation")
-    assert "above nu_max = 2.25" in warning
-    assert "found strain 3.752" in warning
-    assert messages(paper) == []
-    # degree 12 holds the same helix; the 10x helix holds at degree 6
-    assert messages(run(HELIX % ("0.01", "0.02*pi"), "discretization: {degree: [12, 6]}"),
-                    "warning") == []
-    assert messages(run(HELIX % ("0.1", "0.2*pi")), "warning") == []

@@ -1,0 +1,29 @@
+"""Pre-solve facts of the transcription: fixed edges whose bounded control points clash."""
+
+from __future__ import annotations
+
+from compiler.presolve import edge_diagnostics
+
+
+def test_the_paper_scale_helix_cannot_be_held_at_degree_6(load_case):
+    (warning,) = edge_diagnostics(load_case("paper_case2_helix"))
+    text = warning.render()
+    assert warning.path == ("formations", "final", "helix")
+    assert (warning.line, warning.column) == (27, 7)
+    assert "paper_case2_helix.yaml:27:7: warning: formations.final.helix: with fit: project" in text
+    assert "its own strain spans [0.7096, 3.752], so no split helps" in text
+
+
+def test_the_degree_12_helix_needs_three_pieces_along_s(load_case):
+    unsplit = load_case("paper_case2_helix_deg12", split=(1, 1))
+    (warning,) = edge_diagnostics(unsplit)
+    assert "discretization.split[0] = 3 would suffice" in warning.render()
+    assert "found strain control points in [0, 116]" in warning.render()
+    assert edge_diagnostics(load_case("paper_case2_helix_deg12")) == []  # ships with [3, 1]
+    assert edge_diagnostics(load_case("paper_case2_helix_deg12", split=(2, 1))) != []
+
+
+def test_feasible_edges_and_other_formulations_say_nothing(load_case):
+    assert edge_diagnostics(load_case("paper_case1_ellipse")) == []
+    assert edge_diagnostics(load_case("paper_case2_helix_10x")) == []
+    assert edge_diagnostics(load_case("paper_case2_helix", formulation="paper")) == []
