@@ -17,6 +17,7 @@ import numpy as np
 from compiler import bernstein as bz
 from compiler.formations import EdgeTarget, edge_target
 from compiler.hull import refinement_matrix
+from compiler.terms.bounds import rate_gain
 from dsl import Diagnostic
 from dsl.models import Scenario
 
@@ -47,8 +48,77 @@ def _fits(bounds: tuple[float, float], nu: tuple[float, float]) -> bool:
     return bounds[0] >= nu[0] * (1 - 1e-9) and bounds[1] <= nu[1] * (1 + 1e-9)
 
 
+def _edges(scenario: Scenario):
+    """``(name, formation, edge)`` of each formation the compiler can represent."""
+    m = scenario.discretization.degree[0]
+    for name, column in (("initial", 0), ("final", -1)):
+        formation = getattr(scenario.formations, name)
+        try:
+            edge = edge_target(formation, f"formations.{name}", column, scenario.length, m)
+        except ValueError:  # not representable, or 'up' parallel: dsl.check reports it
+            continue
+        yield name, formation, edge
+
+
+def _attitude_hull(edge: EdgeTarget, length: float, elevate: int, pieces: int) -> float:
+    """The largest norm of the fixed attitude edge's refined theta_s control points."""
+    m = edge.attitude.shape[0] - 1
+    derivative = bz.derivative_curve(edge.attitude) / length
+    matrix, _ = refinement_matrix(m - 1, elevate, pieces)
+    return float(np.linalg.norm(matrix @ derivative, axis=1).max())
+
+
+def _warning(scenario: Scenario, path: tuple, message: str, found: str,
+             expected: str) -> Diagnostic:
+    where = scenario.position(path)
+    return Diagnostic("warning", message, path,
+                      file=where.file if where else scenario.source_file,
+                      line=where.line if where else None,
+                      column=where.column if where else None, found=found, expected=expected)
+
+
+def attitude_diagnostics(scenario: Scenario, edges=None) -> list[Diagnostic]:
+    """Warnings for fixed attitude edges whose theta_s control points break the bending rows.
+
+    The certified bending rows keep every refined control point of theta_s in
+    the ball of radius ``mu_max / sqrt(1 + sin(pitch_max))``; an attitude edge
+    (``tangent`` or ``euler``) fixes those on its edge.
+    """
+    if scenario.discretization.formulation != "certified":
+        return []
+    m = scenario.discretization.degree[0]
+    elevate, pieces = scenario.discretization.elevate[0], scenario.discretization.split[0]
+    gain = rate_gain(scenario.bounds.pitch)
+    radius = scenario.bounds.bending / gain
+    out = []
+    for name, _, edge in edges if edges is not None else _edges(scenario):
+        if edge.attitude is None or m < 1:
+            continue
+        largest = _attitude_hull(edge, scenario.length, elevate, pieces)
+        if largest <= radius * (1 + 1e-9):
+            continue
+        if largest <= scenario.bounds.bending:
+            advice = (f"the rows allow {radius:.4g} = bending / sqrt(1 + sin(bounds.pitch)) = "
+                      f"{scenario.bounds.bending:g} / {gain:.4g}; a smaller bounds.pitch or a "
+                      f"larger bounds.bending makes room")
+        else:
+            advice = "raise bounds.bending, split along s, or leave the attitude free"
+        out.append(_warning(
+            scenario, ("formations", name, "attitude"),
+            f"the {name} attitude fixes theta_s control points beyond what the certified bending "
+            f"rows allow, so the problem is infeasible; {advice}",
+            found=f"norm(theta_s) up to {largest:.4g} rad/m",
+            expected=f"<= {radius:.4g} rad/m",
+        ))
+    return out
+
+
 def edge_diagnostics(scenario: Scenario) -> list[Diagnostic]:
-    """Warnings for fixed edges whose bounded control points leave the strain bounds."""
+    """Warnings for fixed edges whose bounded control points leave the bounds.
+
+    The strain of position edges (here) and the bending of attitude edges
+    (:func:`attitude_diagnostics`).
+    """
     if scenario.discretization.formulation != "certified":
         return []
     m = scenario.discretization.degree[0]
@@ -56,13 +126,9 @@ def edge_diagnostics(scenario: Scenario) -> list[Diagnostic]:
     nu = tuple(scenario.bounds.strain)
     length = scenario.length
     out = []
-    for name, column in (("initial", 0), ("final", -1)):
-        formation = getattr(scenario.formations, name)
+    edges = list(_edges(scenario))
+    for name, formation, edge in edges:
         if formation.fit == "soft" or m < 1:
-            continue
-        try:
-            edge = edge_target(formation, f"formations.{name}", column, length, m)
-        except ValueError:  # not representable: dsl.check reports it
             continue
         hull = _edge_strain_hull(edge, length, elevate, pieces)
         if _fits(hull, nu):
@@ -76,18 +142,12 @@ def edge_diagnostics(scenario: Scenario) -> list[Diagnostic]:
                            if _fits(_edge_strain_hull(edge, length, elevate, p), nu)), None)
             advice = (f"discretization.split[0] = {enough} would suffice" if enough else
                       f"no split up to {MAX_SPLIT} suffices: raise the degree or elevate")
-        path = ("formations", name, formation.curve_key)
-        where = scenario.position(path)
-        out.append(Diagnostic(
-            "warning",
+        out.append(_warning(
+            scenario, ("formations", name, formation.curve_key),
             f"with fit: {formation.fit} at degree {m}, the edge's certified strain control "
             f"points (elevate {elevate}, split {pieces} along s) leave bounds.strain, so the "
             f"problem is infeasible; {advice}",
-            path,
-            file=where.file if where else scenario.source_file,
-            line=where.line if where else None,
-            column=where.column if where else None,
             found=f"strain control points in [{hull[0]:.4g}, {hull[1]:.4g}]",
             expected=f"[{nu[0]:g}, {nu[1]:g}]",
         ))
-    return out
+    return out + attitude_diagnostics(scenario, edges)

@@ -25,16 +25,20 @@ formations:
     up: [0, 0, 1]
     at_rest: true
 margin: 0.02
+# One obstacle of every shape.  The ball sits in the middle of the way, so the formation
+# must bend around it (sphere: distance polynomial over the whole surface); the others
+# flank the corridor (box and polytope: one separating plane per patch of the surface,
+# which needs the sheet a patch sweeps to stay on one side; the ellipsoid hangs above).
 obstacles:
   - name: ball
-    sphere: {center: [0.2, 1.0, 0.5], radius: 0.15}
+    sphere: {center: [0.5, 1.0, 0.5], radius: 0.1}
   - name: pillar
-    box: {center: [0.8, 1.0, 0.5], size: [0.2, 0.2, 1.0], euler: [0, 0, 30deg]}
+    box: {center: [1.6, 1.0, 0.5], size: [0.2, 0.2, 1.0], euler: [0, 0, 30deg]}
   - name: rock
     polytope:
-      vertices: [[0.4, 1.2, 0.0], [0.6, 1.2, 0.0], [0.5, 1.4, 0.0], [0.5, 1.3, 0.25]]
+      vertices: [[-0.7, 0.9, 0.0], [-0.5, 0.9, 0.0], [-0.6, 1.1, 0.0], [-0.6, 1.0, 0.25]]
   - name: cloud
-    ellipsoid: {center: [0.5, 0.8, 1.1], semi_axes: [0.3, 0.1, 0.1], euler: [0, 0, -20deg]}
+    ellipsoid: {center: [0.5, 1.0, 1.3], semi_axes: [0.3, 0.1, 0.1], euler: [0, 0, -20deg]}
   - name: ground
     halfspace: {normal: [0, 0, 1], point: [0, 0, 0]}
     margin: 0.1
@@ -44,7 +48,9 @@ bounds:
   speed: 0.5
   angular_rate: 2.5
   acceleration: 2
-  pitch: 60deg
+  # the certified bending rows allow bending / sqrt(1 + sin(pitch)): with the default 80deg
+  # that is 2.84 rad/m, below the arc's 3.14; level flight needs little pitch
+  pitch: 20deg
 time:
   horizon: free
   bounds: [0.5, 60]

@@ -27,3 +27,15 @@ def test_feasible_edges_and_other_formulations_say_nothing(load_case):
     assert edge_diagnostics(load_case("paper_case1_ellipse")) == []
     assert edge_diagnostics(load_case("paper_case2_helix_10x")) == []
     assert edge_diagnostics(load_case("paper_case2_helix", formulation="paper")) == []
+
+
+def test_a_tangent_attitude_beyond_the_certified_bending_rows_is_reported(load_case):
+    course = load_case("obstacle_course")
+    assert edge_diagnostics(course) == []
+    steep = course.model_copy(update={"bounds": course.bounds.model_copy(
+        update={"pitch": 60 * 3.141592653589793 / 180})})
+    (warning,) = edge_diagnostics(steep)
+    assert warning.path == ("formations", "final", "attitude")
+    assert "the rows allow 2.928 = bending / sqrt(1 + sin(bounds.pitch)) = 4 / 1.366" in (
+        warning.render())
+    assert "found norm(theta_s) up to 3.142 rad/m" in warning.render()
