@@ -111,3 +111,12 @@ def test_the_infeasible_detour_is_reported_with_the_constraints_that_clash(load_
     _, _, solution = solved(load_case("infeasible_detour"))
     assert solution.status in ("infeasible", "not_converged")
     assert solution.diagnosis[0]["key"] in ("bounds.speed", "obstacles[0]")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["bezier_fixed_horizon", "obstacle_course", "points_convoy",
+                                  "paper_case2_helix_deg12"])
+def test_the_other_shipped_scenarios_solve_and_hold_their_bounds(name, load_case):
+    scenario, _, solution = solved(load_case(name))
+    assert solution.status == "solved", solution.return_status
+    assert_certified_motion(scenario, solution)
