@@ -35,7 +35,12 @@ class SolveOptions:
 
 @dataclass(frozen=True)
 class RawResult:
-    """What a backend returns: the flat solution and the solver's own words."""
+    """What a backend returns: the flat solution and the solver's own words.
+
+    ``setup_seconds`` is the time to build the solver (CasADi derives the
+    Jacobian and the Hessian of the Lagrangian then), ``solve_seconds`` the
+    time of the solve itself.
+    """
 
     x: np.ndarray
     lam_g: np.ndarray
@@ -46,6 +51,7 @@ class RawResult:
     iterations: int
     solve_seconds: float
     backend: str
+    setup_seconds: float = 0.0
     stats: dict[str, Any] = field(default_factory=dict, repr=False)
 
 
@@ -63,7 +69,8 @@ def _nlp_dict(nlp: CompiledNLP) -> dict[str, ca.SX]:
     return {"x": nlp.x, "f": nlp.f, "g": nlp.g}
 
 
-def _run(solver: ca.Function, nlp: CompiledNLP, name: str, status_of) -> RawResult:
+def _run(solver: ca.Function, nlp: CompiledNLP, name: str, status_of,
+         setup_seconds: float) -> RawResult:
     start = time.perf_counter()
     result = solver(x0=nlp.x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
     seconds = time.perf_counter() - start
@@ -83,6 +90,7 @@ def _run(solver: ca.Function, nlp: CompiledNLP, name: str, status_of) -> RawResu
         iterations=int(stats.get("iter_count", len(stats.get("iterations", {}).get("obj", [])))),
         solve_seconds=seconds,
         backend=name,
+        setup_seconds=setup_seconds,
         stats={k: v for k, v in stats.items() if isinstance(v, (int, float, str, bool))},
     )
 
@@ -180,13 +188,15 @@ class Ipopt:
         if options.progress is not None:
             callback = _ProgressCallback(nlp, options.progress)
             settings["iteration_callback"] = callback
+        start = time.perf_counter()
         solver = ca.nlpsol("rodplan", "ipopt", _nlp_dict(nlp), settings)
+        setup = time.perf_counter() - start
 
         def status_of(stats):
             code = str(stats.get("return_status", "Internal_Error"))
             return IPOPT_STATUS.get(code, "failed"), code
 
-        return _run(solver, nlp, self.name, status_of)
+        return _run(solver, nlp, self.name, status_of, setup)
 
 
 class Sqpmethod:
@@ -214,7 +224,9 @@ class Sqpmethod:
             "error_on_fail": False,
         }
         settings.update(options.options)
+        start = time.perf_counter()
         solver = ca.nlpsol("rodplan", "sqpmethod", _nlp_dict(nlp), settings)
+        setup = time.perf_counter() - start
 
         def status_of(stats):
             code = str(stats.get("return_status", "unknown"))
@@ -224,7 +236,7 @@ class Sqpmethod:
                 return "not_converged", code
             return "failed", code
 
-        return _run(solver, nlp, self.name, status_of)
+        return _run(solver, nlp, self.name, status_of, setup)
 
 
 BACKENDS: dict[str, Backend] = {backend.name: backend for backend in (Ipopt(), Sqpmethod())}

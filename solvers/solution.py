@@ -32,6 +32,7 @@ class Solution:
     objective: float
     build_seconds: float
     solve_seconds: float
+    setup_seconds: float = 0.0
     diagnosis: tuple[dict[str, Any], ...] = field(default=())
 
     def sample(self, name: str, s: Any, t: Any) -> np.ndarray:
@@ -131,5 +132,6 @@ def invert(nlp: CompiledNLP, raw: RawResult, build_seconds: float = 0.0) -> Solu
         objective=raw.objective,
         build_seconds=build_seconds,
         solve_seconds=raw.solve_seconds,
+        setup_seconds=raw.setup_seconds,
         diagnosis=diagnosis,
     )

@@ -92,6 +92,7 @@ def solution_document(
             "objective": solution.objective,
             "build_seconds": solution.build_seconds,
             "solve_seconds": solution.solve_seconds,
+            "setup_seconds": solution.setup_seconds,
         },
         "",
         replaced,
@@ -118,6 +119,7 @@ def solution_document(
             "objective": scalars["objective"],
             "build_seconds": scalars["build_seconds"],
             "solve_seconds": scalars["solve_seconds"],
+            "setup_seconds": scalars["setup_seconds"],
         },
         "margins": dense,
     }
@@ -199,6 +201,7 @@ def _solution_from(document: dict[str, Any], path: str) -> Solution:
             objective=number(solver["objective"]),
             build_seconds=number(solver["build_seconds"]),
             solve_seconds=number(solver["solve_seconds"]),
+            setup_seconds=number(solver.get("setup_seconds", 0.0)),
             diagnosis=tuple(document.get("diagnosis", ())),
         )
     except KeyError as error:

@@ -166,7 +166,8 @@ def summary_lines(solution: Solution, margins: list[Margin]) -> list[str]:
         f"horizon: {solution.horizon:.6g} s",
         f"cost: {solution.objective:.6g}",
         f"iterations: {solution.iterations}",
-        f"build: {solution.build_seconds:.3f} s, solve: {solution.solve_seconds:.3f} s",
+        f"build: {solution.build_seconds:.3f} s, solver setup (derivatives): "
+        f"{solution.setup_seconds:.3f} s, solve: {solution.solve_seconds:.3f} s",
         "margins of the motion (dense check on a 201 x 201 grid of (s, t)):",
         *(_margin_line(margin) for margin in margins),
     ]

@@ -63,7 +63,7 @@ def test_document_has_every_key_of_the_spec():
     assert document["status"] == "solved"
     assert "diagnosis" not in document
     assert set(document["solver"]) == {"name", "return_status", "iterations", "objective",
-                                       "build_seconds", "solve_seconds"}
+                                       "build_seconds", "solve_seconds", "setup_seconds"}
     assert set(document["fields"]) == {"r", "theta", "l", "h", "v", "w"}
     for points in document["fields"].values():
         assert np.asarray(points).shape == (5, 5, 3)
