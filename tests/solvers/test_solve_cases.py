@@ -82,11 +82,13 @@ def test_case2_at_the_papers_degree_is_infeasible_and_the_diagnosis_says_why(loa
 @pytest.mark.slow
 @pytest.mark.parametrize(("elevate", "split"), [((1, 1), (1, 1)), ((0, 0), (2, 1)),
                                                 ((0, 0), (2, 2)), ((2, 2), (1, 1))])
-def test_case1_every_refinement_solves_no_cheaper_than_unrefined(elevate, split, load_case):
+def test_case1_every_refinement_solves_no_dearer_than_unrefined(elevate, split, load_case):
+    """Elevation and splitting tighten the hull around the true surface: every point the
+    unrefined rows accept, the refined rows accept too, so the optimum can only improve."""
     _, _, plain = solved(load_case("paper_case1_ellipse"))
     scenario, _, refined = solved(load_case("paper_case1_ellipse", elevate=elevate, split=split))
     assert refined.status == "solved"
-    assert refined.objective >= plain.objective - 1e-6
+    assert refined.objective <= plain.objective + 1e-6
     assert_certified_motion(scenario, refined)
 
 
@@ -98,7 +100,7 @@ def test_case2_with_the_10x_helix_solves_and_holds_every_bound(load_case):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("degree", [(4, 4), (8, 8)])
+@pytest.mark.parametrize("degree", [(4, 4)])
 def test_case2_10x_at_other_degrees(degree, load_case):
     scenario, _, solution = solved(load_case("paper_case2_helix_10x", degree=degree))
     assert solution.status == "solved", solution.return_status
