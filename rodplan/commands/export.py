@@ -19,7 +19,7 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
-from rodplan.commands.solve import agents_csv, agents_table, sample_times
+from rodplan.agents import agents_csv, agents_table, sample_times
 from solvers.files import atomic_write_bytes, atomic_write_folder, atomic_write_text
 from solvers.solution import Solution
 from solvers.solution_file import SolutionFileError, read_solution

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from rodplan.agents import AGENT_COLUMNS, sample_times
 from rodplan.cli import app
 from rodplan.commands import solve as solve_module
-from rodplan.commands.solve import AGENT_COLUMNS, sample_times
 from solvers.solution_file import read_solution
 
 ROOT = Path(__file__).resolve().parents[2]
