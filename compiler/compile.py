@@ -59,10 +59,11 @@ def _targets(scenario: Scenario, m: int) -> tuple[EdgeTarget, EdgeTarget]:
     return out[0], out[1]
 
 
-def layout_of(scenario: Scenario) -> Layout:
+def layout_of(scenario: Scenario, eliminate: bool = False) -> Layout:
     """The decision vector's blocks for a scenario (independent of the agents)."""
     m, n = scenario.discretization.degree
-    variables = FIELDS if scenario.discretization.formulation == "paper" else POSE_FIELDS
+    paper = scenario.discretization.formulation == "paper"
+    variables = POSE_FIELDS if eliminate and not paper else FIELDS
     shapes: dict[str, tuple[int, ...]] = dict.fromkeys(variables, (m + 1, n + 1, 3))
     if scenario.time.is_free:
         shapes["horizon"] = (1,)
@@ -117,12 +118,19 @@ def warm_start(path: Path, degree: tuple[int, int]) -> dict[str, np.ndarray]:
     return out
 
 
-def compile_scenario(scenario: Scenario, *, lift: bool = True) -> CompiledNLP:
+def compile_scenario(scenario: Scenario, *, lift: bool = True,
+                     eliminate: bool = False) -> CompiledNLP:
     """Transcribe a scenario into a :class:`CompiledNLP` (the scenario is not changed).
 
     ``lift`` (default) makes the elevated and split control points and the
     product surfaces auxiliary variables, which keeps the Jacobian sparse;
     ``lift=False`` bounds them as direct expressions (the same feasible set).
+
+    ``eliminate`` (certified formulation only) leaves l, h, v, w out of the
+    decision vector: they follow from the pose (``consistent_strains``) and
+    the kinematic rows vanish.  The optimum is the same, but IPOPT needs 2-3
+    times more iterations without the lifted fields (Case 1: 172 against 75
+    at (4, 4), 175 against 66 at (6, 6)), so the default keeps them.
 
     Raises
     ------
@@ -133,7 +141,7 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True) -> CompiledNLP:
     m, n = scenario.discretization.degree
     length = scenario.length
     initial, final = _targets(scenario, m)
-    layout = layout_of(scenario)
+    layout = layout_of(scenario, eliminate)
     x = ca.SX.sym("x", layout.size)
     free = scenario.time.is_free
     horizon = layout.entries(x, "horizon") if free else ca.SX(float(scenario.time.horizon))

@@ -63,7 +63,7 @@ def _key(path: tuple) -> str:
 
 def kinematics_rows(scenario, ctx: Context) -> list[Rows]:
     """Collocated kinematics (paper); by substitution, without rows (certified)."""
-    if ctx.formulation != "paper":
+    if "l" not in ctx.layout:
         return []
     return kinematics.kinematics(ctx.surfaces, ctx.position(("formation",)))
 

@@ -8,12 +8,13 @@ of each side must agree:
     J(theta_ij) D_s theta / L = h_ij      (R_s = R h^)
     J(theta_ij) D_t theta = T w_ij        (R_t = R w^)
 
-In the ``certified`` formulation no bound rests on l, h, v, w, so they are not
-decision variables: :func:`consistent_strains` gives them as these same
-equations solved for the auxiliary control points, and the kinematics hold by
-construction (a third of the variables, no trigonometric rows, the same
-optimum).  In the ``paper`` formulation they are variables and
-:func:`kinematics` collocates the four equations as rows.
+In the ``certified`` formulation no bound rests on l, h, v, w.  They stay
+decision variables with the kinematics collocated by :func:`kinematics`
+(default: these lifted variables make IPOPT converge in far fewer
+iterations), or, with ``compile_scenario(..., eliminate=True)``, they are left
+out and :func:`consistent_strains` gives them as the same equations solved for
+the auxiliary control points (a third of the variables, no trigonometric rows,
+the same optimum).
 """
 
 from __future__ import annotations

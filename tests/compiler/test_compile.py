@@ -41,13 +41,16 @@ def test_compiling_leaves_the_scenario_unchanged(load_case):
 
 
 def test_problem_size_is_that_of_the_fields(load_case):
-    certified = compile_scenario(load_case("paper_case1_ellipse"))
+    certified = compile_scenario(load_case("paper_case1_ellipse"), eliminate=True)
     m, n = certified.degree
-    # certified: r and theta (3 components each) and the free horizon; no auxiliaries
+    # eliminated: r and theta (3 components each) and the free horizon; no auxiliaries
     # without refinement, and l, h, v, w follow from the pose (no kinematics rows)
     assert certified.variables == 6 * (m + 1) * (n + 1) + 1
     assert certified.layout.names == ("r", "theta", "horizon")
     assert "formation" not in certified.rows_by_key()
+    lifted = compile_scenario(load_case("paper_case1_ellipse"))
+    assert lifted.layout.names == ("r", "theta", "l", "h", "v", "w", "horizon")
+    assert lifted.rows_by_key()["formation"] == 4 * 3 * (m + 1) * (n + 1)
     paper = compile_scenario(load_case("paper_case1_ellipse", formulation="paper"))
     assert paper.variables == 18 * (m + 1) * (n + 1) + 1
     assert paper.layout.names == ("r", "theta", "l", "h", "v", "w", "horizon")
@@ -57,7 +60,7 @@ def test_problem_size_is_that_of_the_fields(load_case):
 def test_certified_strains_satisfy_the_collocated_kinematics(load_case):
     """The substituted l, h, v, w are exactly the paper's collocation solved for them."""
     scenario = load_case("paper_case1_ellipse")
-    certified = compile_scenario(scenario)
+    certified = compile_scenario(scenario, eliminate=True)
     paper = compile_scenario(scenario.model_copy(update={"discretization":
                              scenario.discretization.model_copy(update={"formulation": "paper"})}))
     rng = np.random.default_rng(0)
@@ -74,7 +77,7 @@ def test_certified_strains_satisfy_the_collocated_kinematics(load_case):
 def test_every_row_names_its_scenario_key_and_source_line(load_case):
     nlp = compile_scenario(load_case("obstacle_course"))
     keys = set(nlp.rows_by_key())
-    assert {"formations.initial", "formations.final", "bounds.strain",
+    assert {"formation", "formations.initial", "formations.final", "bounds.strain",
             "bounds.bending", "bounds.speed", "bounds.angular_rate", "bounds.pitch"} <= keys
     assert {f"obstacles[{i}]" for i in range(5)} <= keys
     for block in nlp.blocks:

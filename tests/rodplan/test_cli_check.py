@@ -103,7 +103,7 @@ def test_json_output(monkeypatch):
     )
     assert first["path"] == ["formations", "initial"]
     assert bad["problem"] is None
-    assert good["problem"]["variables"] == 6 * 7 * 7 + 1
+    assert good["problem"]["variables"] == 18 * 7 * 7 + 1
     assert sum(good["problem"]["rows"].values()) == good["problem"]["constraints"]
 
 
@@ -112,7 +112,8 @@ def test_check_prints_the_problem_size_by_scenario_key(monkeypatch):
     result = invoke("check", "scenarios/paper_case1_ellipse.yaml")
     assert result.exit_code == 0
     (line,) = [text for text in result.output.splitlines() if "problem:" in text]
-    assert line.startswith("  problem: 295 variables, 634 constraint rows (formations.initial 84,")
+    assert line.startswith("  problem: 883 variables, 1222 constraint rows (formation 588, "
+                           "formations.initial 84,")
     assert "bounds.speed 42" in line
     assert "obstacles[0] 169" in line
 
