@@ -58,6 +58,7 @@ __all__ = [
     "product_matrices",
     "product_surface",
     "project_curve",
+    "self_product_operators",
     "split_matrices",
     "squared_norm_surface",
     "subdivide_curve",
@@ -298,19 +299,65 @@ def product_surface(a: Any, b: Any) -> Any:
     return combine_products(pairwise_products(a, b), _surface_degrees(a), _surface_degrees(b))
 
 
+@cache
+def self_product_operators(m: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                    np.ndarray]:
+    """The product of a surface with itself, each distinct pair of control points once.
+
+    With ``c`` the control points flattened row-major (``p = i (n+1) + j``),
+    returns ``(first, second, rows, weights)`` for the ``P = K (K+1) / 2``
+    pairs ``first[k] <= second[k]`` (``K = (m+1)(n+1)``): the product's control
+    point ``rows[k]`` (row-major in the (2m+1, 2n+1) result) receives
+    ``weights[k] c[first[k]] c[second[k]]``, the weight counting both orders.
+    Half the terms of :func:`product_surface` on ``(C, C)``.
+    """
+    count = (m + 1) * (n + 1)
+    first, second = np.triu_indices(count)
+    i, j = np.divmod(first, n + 1)
+    k, l = np.divmod(second, n + 1)  # noqa: E741
+    weights = np.array([comb(m, a) * comb(m, b) / comb(2 * m, a + b)
+                        * comb(n, c) * comb(n, d) / comb(2 * n, c + d)
+                        for a, b, c, d in zip(i, k, j, l, strict=True)])
+    weights = np.where(first < second, 2.0 * weights, weights)
+    rows = (i + k) * (2 * n + 1) + (j + l)
+    return tuple(_frozen(a) if a.dtype == float else _read_only(a)
+                 for a in (first, second, rows, weights))
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    array = np.ascontiguousarray(array)
+    array.flags.writeable = False
+    return array
+
+
+def _casadi_squared(component: Any) -> Any:
+    """``||c||^2`` surface of one CasADi scalar surface, by distinct pairs (sparse)."""
+    m, n = _surface_degrees(component)
+    first, second, rows, weights = self_product_operators(m, n)
+    combine = ca.DM.triplet(rows.tolist(), list(range(len(first))), weights.tolist(),
+                            (2 * m + 1) * (2 * n + 1), len(first))
+    flat = ca.vec(component.T)  # row-major
+    products = flat[first.tolist()] * flat[second.tolist()]
+    return ca.reshape(ca.mtimes(combine, products), 2 * n + 1, 2 * m + 1).T
+
+
 def squared_norm_surface(surface: Any) -> Any:
     """Control points of ``||C(s, t)||^2`` for a vector surface (degrees doubled).
 
     ``surface`` is a numpy array ``(m+1, n+1, k)`` or a sequence of ``k``
-    scalar surfaces (numpy or CasADi).
+    scalar surfaces (numpy or CasADi).  CasADi components go through
+    :func:`self_product_operators` (each pair of control points once: half the
+    expression, half the time CasADi needs for its derivatives).
     """
     if isinstance(surface, Sequence) and not isinstance(surface, np.ndarray):
         components = list(surface)
         if not components:
             raise ValueError("a vector surface needs at least one component")
-        total = product_surface(components[0], components[0])
+        square = _casadi_squared if _is_casadi(components[0]) else (
+            lambda c: product_surface(c, c))
+        total = square(components[0])
         for component in components[1:]:
-            total = total + product_surface(component, component)
+            total = total + square(component)
         return total
     surface = np.asarray(surface)
     if surface.ndim != 3:

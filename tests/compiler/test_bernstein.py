@@ -530,3 +530,16 @@ def test_surface_range_refuses_what_it_cannot_prove():
     rng = np.random.default_rng(3)
     with pytest.raises(RuntimeError, match="did not reach"):
         bz.surface_range(wavy_surface(rng, 10, 10), 1e-14, max_patches=8)
+
+
+@pytest.mark.parametrize("degrees", [(0, 0), (1, 3), (6, 6), (9, 4)])
+def test_self_product_operators_give_the_square_with_each_pair_once(degrees, rng):
+    m, n = degrees
+    c = rng.normal(size=(m + 1, n + 1))
+    first, second, rows, weights = bz.self_product_operators(m, n)
+    assert np.all(first <= second)
+    assert len(first) == (m + 1) * (n + 1) * ((m + 1) * (n + 1) + 1) // 2
+    flat = c.reshape(-1)
+    square = np.zeros((2 * m + 1) * (2 * n + 1))
+    np.add.at(square, rows, weights * flat[first] * flat[second])
+    assert close(square.reshape(2 * m + 1, 2 * n + 1), bz.product_surface(c, c), rtol=1e-13)
