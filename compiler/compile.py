@@ -81,8 +81,7 @@ def _guess_fields(scenario: Scenario, initial: EdgeTarget, final: EdgeTarget,
     attitude = initial.attitude if initial.attitude is not None else np.zeros((m + 1, 3))
     choice = scenario.solver.initial_guess
     if choice == "interpolate":
-        return guess.interpolate(initial.position, final.position, attitude, n, length, horizon,
-                                 initial.at_rest, final.at_rest)
+        return guess.interpolate(initial.position, final.position, attitude, n, length, horizon)
     if choice == "static":
         return guess.static(initial.position, attitude, n, length, horizon)
     return warm_start(resolve(choice, base), (m, n))

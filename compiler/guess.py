@@ -42,28 +42,21 @@ def consistent_fields(r: np.ndarray, theta: np.ndarray, length: float,
     }
 
 
-def blend(start: np.ndarray, end: np.ndarray, n: int, rest_start: bool = False,
-          rest_end: bool = False) -> np.ndarray:
-    """Control points ``(m+1, n+1, 3)`` of a blend of two edges in t.
+def blend(start: np.ndarray, end: np.ndarray, n: int) -> np.ndarray:
+    """Control points ``(m+1, n+1, 3)`` of the linear blend of two edges in t.
 
-    The blend weights are the control points ``j/n`` of the linear blend; a
-    formation at rest repeats its edge in the next column, so that the
-    t-derivative vanishes on that edge (it needs n >= 2, or n >= 3 for both).
+    (A blend that starts and ends at rest, repeating each edge in the next
+    column, was tried: it cost Case 1 at degree (8, 8) 400+ IPOPT iterations
+    instead of 108.)
     """
-    weights = np.linspace(0.0, 1.0, n + 1)
-    if rest_start and n >= 2:
-        weights[1] = 0.0
-    if rest_end and n >= 2 + int(rest_start):
-        weights[n - 1] = 1.0
-    tau = weights[None, :, None]
+    tau = np.linspace(0.0, 1.0, n + 1)[None, :, None]
     return (1.0 - tau) * start[:, None, :] + tau * end[:, None, :]
 
 
 def interpolate(start: np.ndarray, end: np.ndarray, attitude: np.ndarray, n: int,
-                length: float, horizon: float, rest_start: bool = False,
-                rest_end: bool = False) -> dict[str, np.ndarray]:
+                length: float, horizon: float) -> dict[str, np.ndarray]:
     """The ``interpolate`` guess: the edges blended in t, the attitude held."""
-    r = blend(start, end, n, rest_start, rest_end)
+    r = blend(start, end, n)
     theta = np.repeat(attitude[:, None, :], n + 1, axis=1)
     return {"r": r, "theta": theta, **consistent_fields(r, theta, length, horizon)}
 

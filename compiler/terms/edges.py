@@ -1,8 +1,11 @@
 """Initial and final formations on the edges t = 0 and t = T (end-point values).
 
-``at_rest`` is imposed on the pose: the first (or last) row of the square
-t-derivative is exactly the derivative's edge, so ``r_t(s, edge) = 0`` and
-``theta_t(s, edge) = 0`` for every s, hence v = 0 and omega = 0 there.
+``at_rest`` sets the edge control points of v and omega to zero.  The first
+(or last) column of the square t-derivative is exactly the derivative's edge,
+so with the collocated kinematics (R and J invertible) this makes
+``r_t(s, edge) = 0`` and ``theta_t(s, edge) = 0`` for every s, not just at
+control points.  (Imposing those derivative edges directly, a linear row, is
+equivalent but cost Case 1 at (8, 8) 140 IPOPT iterations instead of 108.)
 """
 
 from __future__ import annotations
@@ -41,10 +44,7 @@ def edge_conditions(surfaces: Surfaces, target: EdgeTarget, position: str | None
         out.append(rows(_edge(surfaces.theta, column) - ca.DM(target.attitude.T.reshape(-1)),
                         0.0, 0.0, Origin(target.key, f"{target.key} attitude", position), points))
     if target.at_rest:
-        # r_t = 0 and theta_t = 0 on the edge: linear, and (with R and J invertible)
-        # the same as v = 0 and omega = 0 there
-        rest = ca.vertcat(_edge(Surfaces.d_t(surfaces.r, elevated=True), column),
-                          _edge(Surfaces.d_t(surfaces.theta, elevated=True), column))
+        rest = ca.vertcat(_edge(surfaces.v, column), _edge(surfaces.w, column))
         out.append(rows(rest, 0.0, 0.0, Origin(target.key, f"{target.key} at rest", position),
                         np.tile(points, (2, 1))))
     return out

@@ -97,7 +97,10 @@ def test_the_interpolated_guess_satisfies_the_kinematics(load_case):
     nlp = compile_scenario(load_case("paper_case1_ellipse"))
     g = np.array(ca.Function("g", [nlp.x], [nlp.g])(nlp.x0)).reshape(-1)
     for block in nlp.blocks:
-        if block.origin.label.startswith("kinematics") or "formations.initial" in block.origin.key:
+        consistent = block.origin.label.startswith("kinematics") or block.origin.label in (
+            "formations.initial position (project)", "formations.initial attitude",
+            "formations.final position (project)")
+        if consistent:
             assert np.abs(g[block.start:block.stop]).max() < 1e-9, block.origin.label
 
 

@@ -122,3 +122,30 @@ def test_the_other_shipped_scenarios_solve_and_hold_their_bounds(name, load_case
     scenario, _, solution = solved(load_case(name))
     assert solution.status == "solved", solution.return_status
     assert_certified_motion(scenario, solution)
+
+
+def test_the_papers_static_initial_guess_also_converges(load_case):
+    scenario = load_case("paper_case1_ellipse", degree=(4, 4))
+    static = scenario.model_copy(update={"solver": scenario.solver.model_copy(
+        update={"initial_guess": "static"})})
+    _, nlp, solution = solved(static)
+    assert solution.status == "solved"
+    # the static start is the initial line held still: far from the target
+    start = nlp.layout.unpack(nlp.x0)["r"]
+    assert np.allclose(start[:, -1], start[:, 0])
+    _, _, interpolated = solved(scenario)
+    assert np.isclose(solution.objective, interpolated.objective, rtol=1e-4)
+
+
+def test_a_soft_final_formation_is_approached_not_imposed(load_case):
+    scenario = load_case("paper_case1_ellipse", degree=(4, 4))
+    final = scenario.formations.final.model_copy(update={"fit": "soft", "weight": 1000.0})
+    soft = scenario.model_copy(update={"formations": scenario.formations.model_copy(
+        update={"final": final})})
+    _, nlp, solution = solved(soft)
+    assert solution.status == "solved"
+    assert "formations.final" not in nlp.rows_by_key()
+    target = edge_target(final, "formations.final", -1, solution.length, 4).position
+    gap = np.abs(solution.fields["r"][:, -1] - target).max()
+    assert 0.0 < gap < 0.05
+    assert_certified_motion(soft, solution)
