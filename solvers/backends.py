@@ -199,48 +199,15 @@ class Ipopt:
         return _run(solver, nlp, self.name, status_of, setup)
 
 
-class Sqpmethod:
-    """CasADi's SQP method with exact Hessians; QPs by its ``qrqp`` solver.
+BACKENDS: dict[str, Backend] = {backend.name: backend for backend in (Ipopt(),)}
+"""Every backend rodplan knows, by name (an explicit table, not a registry).
 
-    Works on small problems; IPOPT is faster on the larger ones.
-    """
-
-    name = "sqpmethod"
-
-    def available(self) -> bool:
-        return bool(ca.has_nlpsol("sqpmethod") and ca.has_conic("qrqp"))
-
-    def solve(self, nlp: CompiledNLP, options: SolveOptions) -> RawResult:
-        settings: dict[str, Any] = {
-            "qpsol": "qrqp",
-            "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
-            "max_iter": options.max_iter,
-            "tol_pr": options.tol,
-            "tol_du": options.tol,
-            "print_header": False,
-            "print_iteration": False,
-            "print_status": False,
-            "print_time": False,
-            "error_on_fail": False,
-        }
-        settings.update(options.options)
-        start = time.perf_counter()
-        solver = ca.nlpsol("rodplan", "sqpmethod", _nlp_dict(nlp), settings)
-        setup = time.perf_counter() - start
-
-        def status_of(stats):
-            code = str(stats.get("return_status", "unknown"))
-            if stats.get("success"):
-                return "solved", code
-            if "iter" in code.lower():
-                return "not_converged", code
-            return "failed", code
-
-        return _run(solver, nlp, self.name, status_of, setup)
-
-
-BACKENDS: dict[str, Backend] = {backend.name: backend for backend in (Ipopt(), Sqpmethod())}
-"""Every backend rodplan knows, by name (an explicit table, not a registry)."""
+Of the other NLP plugins of the CasADi wheel (sqpmethod, blocksqp,
+feasiblesqpmethod, qrsqp, bonmin, scpgen, alpaqa, fatrop), CasADi's ``sqpmethod``
+with ``qrqp`` was tried on Case 1 at (4, 4): it stopped after 151 s with
+Search_Direction_Becomes_Too_Small, where IPOPT solves in 0.4 s, so none is
+wired; a backend is one class here when one proves itself.
+"""
 
 
 class UnknownBackend(ValueError):
