@@ -109,10 +109,14 @@ def test_case2_10x_at_other_degrees(degree, load_case):
 
 @pytest.mark.slow
 def test_the_infeasible_detour_is_reported_with_the_constraints_that_clash(load_case):
-    """6 s at 0.35 m/s is not enough to go round the sphere (check passes: 2 m / 0.35 < 6)."""
+    """6 s at 0.35 m/s is not enough to go round the sphere (check passes: 2 m / 0.35 < 6).
+
+    The clash is between reaching the final formation in time, the speed bound and the
+    sphere: the diagnosis names one of the three, never an unrelated bound.
+    """
     _, _, solution = solved(load_case("infeasible_detour"))
     assert solution.status in ("infeasible", "not_converged")
-    assert solution.diagnosis[0]["key"] in ("bounds.speed", "obstacles[0]")
+    assert solution.diagnosis[0]["key"] in ("formations.final", "bounds.speed", "obstacles[0]")
 
 
 @pytest.mark.slow
