@@ -310,20 +310,12 @@ def _list_or_model_schema(
     return {"anyOf": [schema, {k: v for k, v in points.items() if k != "title"}]}
 
 
-class Bezier(Model):
-    """Bezier curve of its control points (degree = count - 1); a bare list is shorthand."""
+class PointList(Model):
+    """A curve given by a list of points, for which a bare list is shorthand."""
 
-    kind: ClassVar[str] = "bezier"
     points: TwoOrMorePoints
 
     _shorthand = model_validator(mode="before")(classmethod(lambda cls, d: _bare_points(d)))
-
-    @field_validator("points")
-    @classmethod
-    def _not_a_point(cls, points: tuple[Any, ...]) -> tuple[Any, ...]:
-        if all(point == points[0] for point in points):
-            raise rule("the control points must not all coincide")
-        return points
 
     @classmethod
     def __get_pydantic_json_schema__(
@@ -332,13 +324,23 @@ class Bezier(Model):
         return _list_or_model_schema(core_schema, handler)
 
 
-class Points(Model):
+class Bezier(PointList):
+    """Bezier curve of its control points (degree = count - 1); a bare list is shorthand."""
+
+    kind: ClassVar[str] = "bezier"
+
+    @field_validator("points")
+    @classmethod
+    def _not_a_point(cls, points: tuple[Any, ...]) -> tuple[Any, ...]:
+        if all(point == points[0] for point in points):
+            raise rule("the control points must not all coincide")
+        return points
+
+
+class Points(PointList):
     """Agent positions along the formation; the curve is the polyline through them."""
 
     kind: ClassVar[str] = "points"
-    points: TwoOrMorePoints
-
-    _shorthand = model_validator(mode="before")(classmethod(lambda cls, d: _bare_points(d)))
 
     @field_validator("points")
     @classmethod
@@ -351,12 +353,6 @@ class Points(Model):
                     found=describe(list(points[index])),
                 )
         return points
-
-    @classmethod
-    def __get_pydantic_json_schema__(
-        cls, core_schema: CoreSchema, handler: GetJsonSchemaHandler
-    ) -> JsonSchemaValue:
-        return _list_or_model_schema(core_schema, handler)
 
 
 Curve = Line | Arc | Ellipse | Helix | Bezier | Points
