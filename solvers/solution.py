@@ -91,13 +91,17 @@ def _violations(nlp: CompiledNLP, g: np.ndarray) -> np.ndarray:
 
 
 def diagnose(nlp: CompiledNLP, x: np.ndarray, g: np.ndarray, horizon: float,
-             worst: int = 5) -> tuple[dict[str, Any], ...]:
-    """The most violated constraint blocks: scenario key, amount, and (s, t) where."""
+             worst: int = 5, tolerance: float = 1e-6) -> tuple[dict[str, Any], ...]:
+    """The most violated constraint blocks: scenario key, amount, and (s, t) where.
+
+    Rows are scaled to order one, so violations below ``tolerance`` (the
+    solver's default) are left out as noise.
+    """
     violation = _violations(nlp, g)
     found = []
     for block in nlp.blocks:
         part = violation[block.start:block.stop]
-        if part.size == 0 or part.max() <= 0.0:
+        if part.size == 0 or part.max() <= tolerance:
             continue
         k = int(part.argmax())
         s_unit, t_unit = block.points[k]

@@ -77,6 +77,7 @@ def test_case2_at_the_papers_degree_is_infeasible_and_the_diagnosis_says_why(loa
     assert solution.status == "infeasible"
     assert solution.diagnosis[0]["key"] == "formations.final"
     assert solution.diagnosis[0]["s"] is not None
+    assert all(item["violation"] > 1e-6 for item in solution.diagnosis)  # no solver noise
 
 
 @pytest.mark.slow
