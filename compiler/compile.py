@@ -145,7 +145,7 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
     free = scenario.time.is_free
     horizon = layout.entries(x, "horizon") if free else ca.SX(float(scenario.time.horizon))
     fields = {name: layout.components(x, name) for name in FIELDS if name in layout}
-    if "l" not in fields:  # certified: the auxiliary fields follow from the pose
+    if "l" not in fields:  # eliminated (certified only): l, h, v, w follow from the pose
         fields.update(consistent_strains(fields["r"], fields["theta"], length, horizon))
     surfaces = Surfaces(**fields, horizon=horizon, length=length, degree=(m, n))
 
