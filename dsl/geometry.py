@@ -446,12 +446,10 @@ def polytope_facets(vertices: ArrayLike) -> tuple[FloatArray, FloatArray, list[F
                     continue
                 normal = normal / size
                 side = (points - points[i]) @ normal
-                if np.all(side <= tolerance):
-                    pass
-                elif np.all(side >= -tolerance):
-                    normal, side = -normal, -side
-                else:
-                    continue
+                if np.all(side >= -tolerance) and not np.all(side <= tolerance):
+                    normal, side = -normal, -side  # make the normal point outwards
+                elif not np.all(side <= tolerance):
+                    continue  # points on both sides: not a facet
                 offset = float(normal @ points[i])
                 if any(np.allclose(normal, n, atol=1e-9) for n in normals):
                     continue
