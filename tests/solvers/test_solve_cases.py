@@ -16,6 +16,7 @@ from dsl import geometry
 from solvers.backends import SolveOptions, solve
 from solvers.margins import motion_margins
 from solvers.solution import invert
+from solvers.solution_file import solution_document, write_solution
 
 
 def solved(scenario):
@@ -106,6 +107,22 @@ def test_case2_10x_at_other_degrees(degree, load_case):
     scenario, _, solution = solved(load_case("paper_case2_helix_10x", degree=degree))
     assert solution.status == "solved", solution.return_status
     assert_certified_motion(scenario, solution)
+
+
+@pytest.mark.slow
+def test_case2_10x_at_degree_8_from_a_warm_start_at_degree_6(load_case, tmp_path):
+    """A cold start at (8, 8) runs out of iterations; the (6, 6) solution, resampled, solves."""
+    scenario, _, coarse = solved(load_case("paper_case2_helix_10x", degree=(6, 6)))
+    assert coarse.status == "solved"
+    path = write_solution(tmp_path / "solution.json", solution_document(coarse, scenario, None))
+    fine = load_case("paper_case2_helix_10x", degree=(8, 8))
+    fine = fine.model_copy(update={"solver": fine.solver.model_copy(
+        update={"initial_guess": str(path)})})
+    _, _, solution = solved(fine)
+    assert solution.status == "solved", solution.return_status
+    assert solution.iterations < 200
+    assert_certified_motion(fine, solution)
+    assert_formations_met(fine, solution)
 
 
 @pytest.mark.slow
