@@ -7,6 +7,8 @@ import typer
 from rodplan._version import __version__
 from rodplan.commands.check import check_command
 from rodplan.commands.export import export_command
+from rodplan.commands.record import record_command
+from rodplan.commands.replay import replay_command
 from rodplan.commands.schema import schema_command
 from rodplan.commands.solve import solve_command
 
@@ -46,6 +48,8 @@ app.command("check")(check_command)
 app.command("schema")(schema_command)
 app.command("solve")(solve_command)
 app.command("export")(export_command)
+app.command("record")(record_command)
+app.command("replay")(replay_command)
 
 
 def main() -> None:

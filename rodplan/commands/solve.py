@@ -1,9 +1,11 @@
 """``rodplan solve SCENARIO``: check, compile, solve, invert, check the motion, write.
 
-Writes ``solution.json`` (``rodplan.solution/1``) and, when solved,
-``agents.csv``.  Exit status: 0 solved, 2 scenario error, 3 not solved (the
-solution file is still written, with its status and diagnosis), 130 when
-interrupted (Ctrl-C; no file of this run is left behind).
+Writes ``solution.json`` (``rodplan.solution/1``), ``recording.rrd`` (a rerun
+recording of the plan, :mod:`rodplan.recording`; unless ``--no-record``) and,
+when solved, ``agents.csv``.  Exit status: 0 solved, 2 scenario error, 3 not
+solved (the solution file and the recording are still written, the former with
+its status and diagnosis), 130 when interrupted (Ctrl-C; no file of this run is
+left behind).
 """
 
 from __future__ import annotations
@@ -22,7 +24,8 @@ import typer
 from compiler.compile import compile_scenario
 from compiler.presolve import edge_diagnostics
 from dsl import Scenario, ScenarioError, check, load_scenario
-from rodplan.agents import RATE, agents_csv, agents_table, sample_times
+from rodplan.agents import agents_csv, agents_table, sample_times
+from rodplan.commands.record import RECORDING_NAME, check_rate
 from solvers.backends import SolveOptions, UnknownBackend, backend, solve
 from solvers.files import atomic_write_text
 from solvers.margins import Margin, motion_margins
@@ -123,6 +126,28 @@ def _margin_line(margin: Margin) -> str:
             f"{flag}")
 
 
+def _remove_stale(path: Path) -> None:
+    if path.exists():
+        path.unlink()
+        typer.echo(f"removed {path}: it belonged to an earlier run", err=True)
+
+
+def _record(solution: Solution, scenario: Scenario, document: dict[str, Any], folder: Path,
+            agents: int, rate: float) -> list[Path]:
+    """Write ``recording.rrd``, solved or not (a failed plan is worth a look): ``[path]``,
+    or ``[]`` when the solver's result is not finite and there is nothing to draw."""
+    from rodplan.recording import RecordingError, record
+
+    if "non_finite" in document:
+        typer.echo("no recording: the solver returned non-finite values", err=True)
+        return []
+    try:
+        return [record(solution, scenario, folder / RECORDING_NAME, agents=agents, rate=rate)]
+    except RecordingError as error:
+        typer.echo(f"no recording: {error}", err=True)
+        return []
+
+
 def summary_lines(solution: Solution, margins: list[Margin]) -> list[str]:
     """The final summary: status, horizon, cost, iterations, times, margins."""
     lines = [
@@ -152,7 +177,13 @@ def solve_command(
     out: Annotated[str | None, typer.Option("--out", help="Output folder (default runs/<name>).",
                                             metavar="DIR")] = None,
     agents: Annotated[int | None, typer.Option(
-        "--agents", min=2, help="Agents in agents.csv (default formation.agents).")] = None,
+        "--agents", min=2,
+        help="Agents in agents.csv and the recording (default formation.agents).")] = None,
+    rate: Annotated[float | None, typer.Option(
+        "--rate", help="Samples per second of agents.csv and the recording (default 20).",
+        metavar="HZ")] = None,
+    no_record: Annotated[bool, typer.Option(
+        "--no-record", help="Do not write recording.rrd.")] = False,
     degree: Annotated[str | None, typer.Option(
         "--degree", help="Bernstein degrees along s and t.", metavar="M,N")] = None,
     elevate: Annotated[str | None, typer.Option(
@@ -167,7 +198,7 @@ def solve_command(
         metavar="S")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress display.")] = False,
 ) -> None:
-    """Solve a scenario: write solution.json and (when solved) agents.csv.
+    """Solve a scenario: write solution.json, recording.rrd and (when solved) agents.csv.
 
     Exits with 0 when solved, 2 for a scenario error, 3 when the solve did not
     succeed (solution.json is still written, with its diagnosis), 130 when
@@ -176,6 +207,7 @@ def solve_command(
     if max_time is not None and not max_time > 0:
         raise typer.BadParameter(f"expected seconds > 0, found {max_time:g}",
                                  param_hint="--max-time")
+    samples_per_second = check_rate(rate)
     overrides = {
         "degree": _pair(degree, "--degree", 1),
         "elevate": _pair(elevate, "--elevate", 0),
@@ -230,13 +262,16 @@ def solve_command(
             document = solution_document(solution, scenario, scenario_file, margins)
             folder.mkdir(parents=True, exist_ok=True)
             if document["status"] == "solved":
-                table = agents_table(solution, count, sample_times(solution.horizon, RATE))
+                times = sample_times(solution.horizon, samples_per_second)
+                table = agents_table(solution, count, times)
                 written.append(atomic_write_text(folder / "agents.csv", agents_csv(table)))
             else:
-                stale = folder / "agents.csv"
-                if stale.exists():
-                    stale.unlink()
-                    typer.echo(f"removed {stale}: it belonged to an earlier run", err=True)
+                _remove_stale(folder / "agents.csv")
+            recorded = [] if no_record else _record(solution, scenario, document, folder,
+                                                    count, samples_per_second)
+            if not recorded:
+                _remove_stale(folder / RECORDING_NAME)
+            written.extend(recorded)
             written.append(write_solution(folder / "solution.json", document))
         except KeyboardInterrupt:
             for path in written:

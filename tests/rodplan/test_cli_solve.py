@@ -59,7 +59,8 @@ def solved(tmp_path_factory):
 def test_solve_writes_solution_and_agents(solved):
     result, out = solved
     assert result.exit_code == 0, result.output
-    assert sorted(p.name for p in out.iterdir()) == ["agents.csv", "solution.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["agents.csv", "recording.rrd",
+                                                      "solution.json"]
     for line in ("status: solved", "horizon: ", "cost: ", "iterations: ", "build: ",
                  "bounds.speed", "bounds.angular_rate", "obstacles[0]"):
         assert line in result.output
@@ -127,7 +128,8 @@ def test_an_infeasible_scenario_exits_3_with_a_diagnosis(tmp_path):
     (out / "agents.csv").write_text("stale\n")
     result = invoke("solve", str(scenario), "--out", str(out), "--quiet", "--max-time", "30")
     assert result.exit_code == 3, result.output
-    assert [p.name for p in out.iterdir()] == ["solution.json"]
+    # the failed plan is still recorded, to be looked at; agents.csv is not written
+    assert sorted(p.name for p in out.iterdir()) == ["recording.rrd", "solution.json"]
     document = json.loads((out / "solution.json").read_text())
     assert document["status"] != "solved"
     assert document["diagnosis"]
