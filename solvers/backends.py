@@ -8,9 +8,12 @@ unchanged.
 
 from __future__ import annotations
 
+import os
+import sys
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal, Protocol
 
 import casadi as ca
@@ -199,14 +202,87 @@ class Ipopt:
         return _run(solver, nlp, self.name, status_of, setup)
 
 
-BACKENDS: dict[str, Backend] = {backend.name: backend for backend in (Ipopt(),)}
+class Blocksqp:
+    """blockSQP (SQP with blockwise quasi-Newton Hessians) through CasADi, MUMPS.
+
+    A cross-check for small problems, not a production backend: on Case 1 it
+    converges at (4, 4) in 21 iterations to IPOPT's optimum (about 10x
+    IPOPT's time) and does not converge at (6, 6) within 300 s.  It has no
+    wall-time limit and reports no per-iteration progress; ``max_time`` and
+    ``progress`` are ignored (bound it from outside).
+    """
+
+    name = "blocksqp"
+
+    def available(self) -> bool:
+        return bool(ca.has_nlpsol("blocksqp")) and bool(ca.has_linsol("mumps"))
+
+    def solve(self, nlp: CompiledNLP, options: SolveOptions) -> RawResult:
+        settings: dict[str, Any] = {
+            "linsol": "mumps",   # the default, ma27, needs HSL, which the wheel lacks
+            "schur": False,      # the Schur complement step needs ma27 too
+            "hess_update": 2,    # damped BFGS blocks
+            "max_iter": options.max_iter,
+            "opttol": options.tol,
+            "nlinfeastol": options.tol,
+            "print_header": False,
+            "print_iteration": False,
+            "print_time": False,
+        }
+        settings.update(options.options)
+        start = time.perf_counter()
+        solver = ca.nlpsol("rodplan", "blocksqp", _nlp_dict(nlp), settings)
+        setup = time.perf_counter() - start
+
+        def status_of(stats):
+            code = str(stats.get("unified_return_status", "SOLVER_RET_UNKNOWN"))
+            if stats.get("success"):
+                return "solved", code
+            if code == "SOLVER_RET_LIMITED":
+                return "not_converged", code
+            if code == "SOLVER_RET_INFEASIBLE":
+                return "infeasible", code
+            return "failed", code
+
+        with _silenced_stdout():  # qpOASES prints its licence banner from C
+            raw = _run(solver, nlp, self.name, status_of, setup)
+        # one gradient and Jacobian evaluation per iteration, plus the first
+        iterations = max(int(raw.stats.get("n_call_nlp_gf_jg", 1)) - 1, 0)
+        return replace(raw, iterations=iterations)
+
+
+@contextmanager
+def _silenced_stdout() -> Iterator[None]:
+    """Send the process's C-level standard output to /dev/null for the block."""
+    sys.stdout.flush()
+    try:
+        saved = os.dup(1)
+    except OSError:  # no file descriptor 1 (embedded interpreters)
+        yield
+        return
+    with open(os.devnull, "wb") as null:
+        os.dup2(null.fileno(), 1)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+BACKENDS: dict[str, Backend] = {backend.name: backend for backend in (Ipopt(), Blocksqp())}
 """Every backend rodplan knows, by name (an explicit table, not a registry).
 
-Of the other NLP plugins of the CasADi wheel (sqpmethod, blocksqp,
-feasiblesqpmethod, qrsqp, bonmin, scpgen, alpaqa, fatrop), CasADi's ``sqpmethod``
-with ``qrqp`` was tried on Case 1 at (4, 4): it stopped after 151 s with
-Search_Direction_Becomes_Too_Small, where IPOPT solves in 0.4 s, so none is
-wired; a backend is one class here when one proves itself.
+Every NLP plugin of the CasADi 3.8.2 wheel was tried on Case 1 (each from the
+same start, with a 150 s limit; madnlp, knitro, snopt and worhp are not in the
+wheel).  IPOPT solves (4, 4) in 0.4 s and (6, 6) in about 2 s.  Only blockSQP
+(:class:`Blocksqp`, wired as a cross-check) and ``sqpmethod`` with a
+limited-memory Hessian and the daqp, osqp or proxqp QP solvers (210-273
+iterations, 20-50 s) converge at (4, 4); none but IPOPT converges at (6, 6).
+``sqpmethod`` with the exact Hessian diverges or stalls with every QP solver
+and convexification; feasiblesqpmethod needs a feasible start; scpgen needs MX
+and then diverges; fatrop's structure detection rejects the problem; alpaqa
+stops at its own limits; bonmin is IPOPT underneath (and found a worse local
+optimum).
 """
 
 
