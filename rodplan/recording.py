@@ -58,6 +58,7 @@ from compiler import rotations
 from compiler.surfaces import FIELDS
 from dsl import Scenario, geometry
 from rodplan.agents import RATE, sample_times
+from solvers.certificate import Certificate
 from solvers.files import atomic_path
 from solvers.solution import Solution
 
@@ -79,6 +80,7 @@ OBSTACLE = (200, 70, 60, 110)
 HALFSPACE = (120, 90, 60, 60)
 BOUND_PLANE = (220, 30, 30, 70)
 OVER = (220, 30, 30, 255)
+PASSED = (30, 160, 60, 255)
 DIRECTORS = np.array([[230, 40, 40, 255], [40, 180, 40, 255], [40, 80, 230, 255]], np.uint8)
 _VIRIDIS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]],
                     dtype=float)
@@ -476,10 +478,27 @@ def blueprint(scenario: Scenario) -> rrb.Blueprint:
                          collapse_panels=False)
 
 
+def _log_certificate(rec: rr.RecordingStream, solution: Solution,
+                     certificate: Certificate) -> None:
+    """``world/certificate``: where each judged constraint is tightest, green if it holds."""
+    entries = [entry for entry in certificate.entries
+               if entry.passed is not None and entry.s is not None and entry.t is not None]
+    if not entries:
+        return
+    points = np.array([solution.sample("r", [entry.s], [entry.t])[0, 0] for entry in entries])
+    labels = [f"{entry.key} {entry.quantity}: margin {entry.margin:+.3g}" for entry in entries]
+    colours = [PASSED if entry.passed else OVER for entry in entries]
+    rec.log("world/certificate", rr.Points3D(points, labels=labels, colors=colours,
+                                             radii=rr.Radius.ui_points(6.0)), static=True)
+
+
 def log_solution(rec: rr.RecordingStream, solution: Solution, scenario: Scenario, agents: int,
-                 times: np.ndarray, colour: str = "speed") -> None:
+                 times: np.ndarray, colour: str = "speed",
+                 certificate: Certificate | None = None) -> None:
     """Log everything of :mod:`rodplan.recording`'s contract into ``rec``."""
     rec.send_recording_name(scenario.name)
+    if certificate is not None:
+        _log_certificate(rec, solution, certificate)
     _log_world(rec, solution, scenario, colour)
     _log_bound_surfaces(rec, solution, scenario)
     _log_bounds(rec, solution, scenario, times)
@@ -498,6 +517,7 @@ def record(
     rate: float = RATE,
     times: Any = None,
     colour: str = "speed",
+    certificate: Certificate | None = None,
 ) -> Path:
     """Write the recording of ``solution`` to ``path`` (an ``.rrd``) atomically; returns the path.
 
@@ -513,6 +533,9 @@ def record(
         seconds over [0, T], the last one exactly T (as ``agents.csv``).
     colour
         ``"speed"`` or ``"time"``: what colours ``world/surface``.
+    certificate
+        When given, ``world/certificate`` marks where each judged constraint
+        is tightest (green if it holds, red if not).
 
     Raises
     ------
@@ -535,7 +558,7 @@ def record(
                                  "to write a recording")
         rec.save(temporary, default_blueprint=blueprint(scenario))
         try:
-            log_solution(rec, solution, scenario, count, samples, colour)
+            log_solution(rec, solution, scenario, count, samples, colour, certificate)
         finally:
             rec.disconnect()
     return Path(path)

@@ -25,6 +25,7 @@ import numpy as np
 
 from compiler.surfaces import FIELDS
 from solvers.backends import STATUSES
+from solvers.certificate import Certificate
 from solvers.files import atomic_write_text
 from solvers.margins import Margin
 from solvers.solution import Solution
@@ -72,11 +73,13 @@ def solution_document(
     scenario_path: str | os.PathLike[str] | None,
     margins: list[Margin] | tuple[Margin, ...] = (),
     rodplan_version: str | None = None,
+    certificate: Certificate | None = None,
 ) -> dict[str, Any]:
     """The ``rodplan.solution/1`` document of ``solution`` (plain JSON data, all finite).
 
     ``scenario`` is the :class:`~dsl.Scenario` that was solved (or its
-    normalized dict); ``scenario_path`` the file it came from, as given.
+    normalized dict); ``scenario_path`` the file it came from, as given;
+    ``certificate`` goes under ``certificate`` (:meth:`Certificate.to_dict`).
     """
     replaced: list[str] = []
     normalized = scenario if isinstance(scenario, dict) else scenario.model_dump(mode="json")
@@ -100,6 +103,8 @@ def solution_document(
     )
     dense = _finite([asdict(margin) for margin in margins], "margins", replaced, None)
     diagnosis = _finite(list(solution.diagnosis), "diagnosis", replaced, None)
+    stored_certificate = (None if certificate is None
+                          else _finite(certificate.to_dict(), "certificate", replaced, None))
     status = solution.status if not replaced else "failed"
     document: dict[str, Any] = {
         "format": FORMAT,
@@ -123,6 +128,8 @@ def solution_document(
         },
         "margins": dense,
     }
+    if certificate is not None:
+        document["certificate"] = stored_certificate
     if status != "solved":
         if replaced:
             diagnosis = [
@@ -210,6 +217,17 @@ def _solution_from(document: dict[str, Any], path: str) -> Solution:
         if isinstance(error, SolutionFileError):
             raise
         raise SolutionFileError(f"{path}: malformed value: {error}") from None
+
+
+def read_certificate(document: dict[str, Any], path: str = "") -> Certificate | None:
+    """The certificate stored in a document (``None`` when it has none)."""
+    stored = document.get("certificate")
+    if stored is None:
+        return None
+    try:
+        return Certificate.from_dict(stored)
+    except (KeyError, TypeError, ValueError) as error:
+        raise SolutionFileError(f"{path}: certificate: malformed ({error})") from None
 
 
 def read_solution(path: str | os.PathLike[str]) -> tuple[Solution, dict[str, Any]]:

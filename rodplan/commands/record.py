@@ -14,8 +14,9 @@ import typer
 from pydantic import ValidationError
 
 from rodplan.agents import RATE
+from solvers.certificate import Certificate
 from solvers.solution import Solution
-from solvers.solution_file import SolutionFileError, read_solution
+from solvers.solution_file import SolutionFileError, load_document, read_certificate, read_solution
 
 RECORDING_NAME = "recording.rrd"
 """The recording's file name next to ``solution.json``."""
@@ -53,14 +54,25 @@ def load(solution_file: str) -> tuple[Solution, Any]:
         raise typer.Exit(code=2) from None
 
 
+def stored_certificate(solution_file: str) -> Certificate | None:
+    """The certificate stored in a (readable) solution file, if it has one."""
+    try:
+        return read_certificate(load_document(solution_file), solution_file)
+    except SolutionFileError as error:
+        typer.echo(str(error), err=True)
+        raise typer.Exit(code=2) from None
+
+
 def write_recording(solution: Solution, scenario: Any, target: Path, agents: int | None,
-                    rate: float, colour: str = "speed") -> Path:
+                    rate: float, colour: str = "speed",
+                    certificate: Certificate | None = None) -> Path:
     """:func:`rodplan.recording.record`; exits 3 for a solution that cannot be drawn, 2 when
     the file cannot be written."""
     from rodplan.recording import RecordingError, record
 
     try:
-        return record(solution, scenario, target, agents=agents, rate=rate, colour=colour)
+        return record(solution, scenario, target, agents=agents, rate=rate, colour=colour,
+                      certificate=certificate)
     except RecordingError as error:
         typer.echo(f"{target}: {error}", err=True)
         raise typer.Exit(code=3) from None
@@ -90,6 +102,7 @@ def record_command(
     samples = check_rate(rate)
     solution, scenario = load(solution_file)
     target = Path(out) if out else Path(solution_file).parent / RECORDING_NAME
-    written = write_recording(solution, scenario, target, agents, samples, colour.value)
+    written = write_recording(solution, scenario, target, agents, samples, colour.value,
+                              stored_certificate(solution_file))
     count = agents if agents is not None else scenario.formation.agents
     typer.echo(f"wrote {written} ({count} agents, {samples:g} Hz)")

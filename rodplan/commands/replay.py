@@ -18,7 +18,7 @@ from urllib.parse import quote
 import typer
 
 from rodplan.agents import RATE
-from rodplan.commands.record import RECORDING_NAME, load, write_recording
+from rodplan.commands.record import RECORDING_NAME, load, stored_certificate, write_recording
 
 LOCAL = "127.0.0.1"
 
@@ -102,7 +102,7 @@ def replay_command(
         solution, scenario = load(file)
         with tempfile.TemporaryDirectory(prefix="rodplan-replay-") as folder:
             recorded = write_recording(solution, scenario, Path(folder) / RECORDING_NAME,
-                                       None, RATE)
+                                       None, RATE, certificate=stored_certificate(file))
             code = _view(recorded, web, web_port, grpc_port, bind)
     if code:
         raise typer.Exit(code=code)

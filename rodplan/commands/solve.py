@@ -26,7 +26,9 @@ from compiler.presolve import edge_diagnostics
 from dsl import Scenario, ScenarioError, check, load_scenario
 from rodplan.agents import agents_csv, agents_table, sample_times
 from rodplan.commands.record import RECORDING_NAME, check_rate
+from rodplan.commands.verify import certificate_lines
 from solvers.backends import SolveOptions, UnknownBackend, backend, solve
+from solvers.certificate import Certificate, certify, judge
 from solvers.files import atomic_write_text
 from solvers.margins import Margin, motion_margins
 from solvers.solution import Solution, invert
@@ -133,7 +135,7 @@ def _remove_stale(path: Path) -> None:
 
 
 def _record(solution: Solution, scenario: Scenario, document: dict[str, Any], folder: Path,
-            agents: int, rate: float) -> list[Path]:
+            agents: int, rate: float, certificate: Certificate | None) -> list[Path]:
     """Write ``recording.rrd``, solved or not (a failed plan is worth a look): ``[path]``,
     or ``[]`` when the solver's result is not finite and there is nothing to draw."""
     from rodplan.recording import RecordingError, record
@@ -142,7 +144,8 @@ def _record(solution: Solution, scenario: Scenario, document: dict[str, Any], fo
         typer.echo("no recording: the solver returned non-finite values", err=True)
         return []
     try:
-        return [record(solution, scenario, folder / RECORDING_NAME, agents=agents, rate=rate)]
+        return [record(solution, scenario, folder / RECORDING_NAME, agents=agents, rate=rate,
+                       certificate=certificate)]
     except RecordingError as error:
         typer.echo(f"no recording: {error}", err=True)
         return []
@@ -258,8 +261,13 @@ def solve_command(
             if flag["interrupted"]:
                 raise KeyboardInterrupt
             solution = invert(nlp, raw, build_seconds)
+            certificate = None
+            if solution.status == "solved":
+                certificate = certify(solution, scenario, agents=count)
+                solution = judge(solution, certificate, scenario)
             margins = motion_margins(solution, scenario)
-            document = solution_document(solution, scenario, scenario_file, margins)
+            document = solution_document(solution, scenario, scenario_file, margins,
+                                         certificate=certificate)
             folder.mkdir(parents=True, exist_ok=True)
             if document["status"] == "solved":
                 times = sample_times(solution.horizon, samples_per_second)
@@ -268,7 +276,7 @@ def solve_command(
             else:
                 _remove_stale(folder / "agents.csv")
             recorded = [] if no_record else _record(solution, scenario, document, folder,
-                                                    count, samples_per_second)
+                                                    count, samples_per_second, certificate)
             if not recorded:
                 _remove_stale(folder / RECORDING_NAME)
             written.extend(recorded)
@@ -280,6 +288,12 @@ def solve_command(
 
     for line in summary_lines(solution, margins):
         typer.echo(line)
+    if certificate is not None:
+        for line in certificate_lines(certificate):
+            typer.echo(line)
+        if not certificate.passed:
+            typer.echo("status set to failed: the solver converged, but the certificate fails "
+                       "(see the FAILS lines)")
     if document["status"] != solution.status:
         typer.echo(f"status set to {document['status']}: the solver returned non-finite values")
     typer.echo(f"wrote {', '.join(str(path) for path in written)}")

@@ -292,3 +292,23 @@ def test_rerun_turned_off_in_the_environment_is_an_error_not_an_empty_file(
     with pytest.raises(recording.RecordingError, match="RERUN"):
         recording.record(solution, scenario, tmp_path / "recording.rrd")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_certificate_marks_where_each_judged_constraint_is_tightest(case1, tmp_path):
+    from solvers.certificate import certify
+
+    solution, scenario = case1
+    certificate = certify(solution, scenario)
+    path = recording.record(solution, scenario, tmp_path / "a.rrd", certificate=certificate)
+    marks = chunks_by_entity(path)["/world/certificate"]
+    assert all(chunk.is_static for chunk in marks)
+    judged = [e for e in certificate.entries if e.passed is not None]
+    (labels,) = column(marks, "Points3D:labels")
+    assert len(labels) == len(judged)
+    assert labels[0].startswith("bounds.speed norm(r_t)")
+    (positions,) = column(marks, "Points3D:positions")
+    speed = judged[0]
+    np.testing.assert_allclose(positions[0], solution.sample("r", [speed.s], [speed.t])[0, 0],
+                               atol=1e-6)
+    assert "/world/certificate" not in chunks_by_entity(
+        recording.record(solution, scenario, tmp_path / "b.rrd"))

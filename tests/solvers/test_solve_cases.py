@@ -14,6 +14,7 @@ from compiler.compile import compile_scenario
 from compiler.formations import edge_target
 from dsl import geometry
 from solvers.backends import SolveOptions, solve
+from solvers.certificate import certify, judge
 from solvers.margins import motion_margins
 from solvers.solution import invert
 from solvers.solution_file import solution_document, write_solution
@@ -31,6 +32,8 @@ def assert_certified_motion(scenario, solution):
             assert margin.margin >= -1e-9, margin
         else:
             assert margin.margin >= -1e-6, margin
+    certificate = certify(solution, scenario)
+    assert certificate.passed, certificate.failures
 
 
 def assert_formations_met(scenario, solution):
@@ -70,6 +73,14 @@ def test_case1_paper_formulation_solves_and_its_motion_is_measured(load_case):
     speed = next(m for m in motion_margins(solution, scenario) if m.key == "bounds.speed")
     # the paper bounds v, not r_t: the motion's speed is whatever the collocation gives
     assert speed.value > 0.0
+    # and the certificate says so: the auxiliary v holds its bound, the motion may not
+    certificate = certify(solution, scenario)
+    v = next(e for e in certificate.entries if e.quantity.startswith("norm(v)"))
+    assert v.upper <= scenario.bounds.speed * (1 + 1e-6)
+    motion = next(e for e in certificate.entries if e.quantity.startswith("norm(r_t)"))
+    assert motion.lower >= speed.value - 1e-12
+    assert judge(solution, certificate, scenario).status == (
+        "solved" if certificate.passed else "failed")
 
 
 def test_case2_at_the_papers_degree_is_infeasible_and_the_diagnosis_says_why(load_case):

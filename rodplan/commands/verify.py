@@ -1,0 +1,71 @@
+"""``rodplan verify SOLUTION``: recompute a solution's certificate from the file alone.
+
+Prints the certificate as a table (:func:`certificate_lines`) and exits 0 when
+every constraint holds, 3 when one does not, 2 for a file that is not a
+readable solution (wrong shapes, NaN, a scenario that does not validate).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from rodplan.commands.record import load
+from solvers.certificate import TOL, Certificate, Entry, certify
+
+
+def _verdict(entry: Entry) -> str:
+    return {True: "ok", False: "FAILS", None: "-"}[entry.passed]
+
+
+def _number(value: float | None) -> str:
+    return "-" if value is None else f"{value:.6g}"
+
+
+def certificate_lines(certificate: Certificate) -> list[str]:
+    """The certificate as a table: one line per entry, the verdict last."""
+    verdict = "passed" if certificate.passed else \
+        f"FAILED ({len(certificate.failures)} of the judged constraints)"
+    lines = [f"certificate ({certificate.agents} agents, tol {certificate.tol:g}, "
+             f"{certificate.seconds:.2f} s): {verdict}",
+             f"  {'key':<20} {'quantity':<42} {'bound':>13} {'certified extreme':>25} "
+             f"{'margin':>10}  where"]
+    for entry in certificate.entries:
+        relation = "<=" if entry.kind == "max" else ">="
+        bound = "" if entry.bound is None else f"{relation} {entry.bound:.6g}"
+        interval = f"[{entry.lower:.6g}, {entry.upper:.6g}]"
+        margin = "-" if entry.margin is None else f"{entry.margin:+.3g}"
+        where = ", ".join(f"{axis}={value:.4g}" for axis, value in (("s", entry.s), ("t", entry.t))
+                          if value is not None)
+        lines.append(f"  {entry.key:<20} {entry.quantity:<42} {bound:>13} {interval:>25} "
+                     f"{margin:>10}  {where:<22} {_verdict(entry)}")
+    return lines
+
+
+def verify_command(
+    solution_file: Annotated[str, typer.Argument(help="A solution.json.", metavar="SOLUTION")],
+    agents: Annotated[int | None, typer.Option(
+        "--agents", min=2, help="Agents whose distances are certified (default "
+                                "formation.agents).")] = None,
+    tol: Annotated[float, typer.Option(
+        "--tol", help="Tolerance: relative for bounds, metres for distances.",
+        metavar="X")] = TOL,
+) -> None:
+    """Certify a saved solution on the continuum, from the file alone.
+
+    Exits with 0 when every constraint holds, 3 when one does not, 2 for a bad
+    file or option.
+    """
+    if not tol > 0:
+        raise typer.BadParameter(f"expected a tolerance > 0, found {tol:g}", param_hint="--tol")
+    solution, scenario = load(solution_file)
+    try:
+        certificate = certify(solution, scenario, agents=agents, tol=tol)
+    except ValueError as error:
+        typer.echo(f"{solution_file}: cannot certify: {error}", err=True)
+        raise typer.Exit(code=2) from None
+    for line in certificate_lines(certificate):
+        typer.echo(line)
+    if not certificate.passed:
+        raise typer.Exit(code=3)

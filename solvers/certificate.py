@@ -1,0 +1,487 @@
+"""Certificates: every constraint of a scenario, proven on the continuum from control points.
+
+:func:`certify` takes a :class:`~solvers.solution.Solution` (from the solver or
+from a file) and its scenario and returns a :class:`Certificate`: one
+:class:`Entry` per bounded quantity with a certified interval ``[lower,
+upper]`` that contains its true extreme over the whole (s, t) square, the
+bound, the margin, and where it is tightest.  Methods:
+
+``bernstein``
+    exact polynomial surfaces (squared norms by the product property) and
+    :func:`compiler.bernstein.surface_range`: speed norm(r_t), strain norm(r_s)
+    (both bounds), acceleration, pitch; the auxiliary fields norm(v), norm(l),
+    norm(h), norm(w) (reported, not judged: the motion is what flies);
+``taylor``
+    the body rates of the motion, norm(J(theta) theta_s) and
+    norm(J(theta) theta_t), by :func:`solvers.rates.rate_range`;
+``gjk``
+    the signed distance from the whole surface r(s, t) to each obstacle, by
+    :func:`solvers.clearance.surface_clearance` (convex hulls of de Casteljau
+    patches, GJK, end-point values);
+``sampled``
+    what is not a polynomial and has no bound to prove, measured densely: the
+    achieved edges against the true target curves and attitudes (2001 samples;
+    judged against the projection's own error), the residuals of the collocated
+    kinematics (201 x 201; reported); and, exactly per agent pair as Bernstein
+    curves in t, the smallest distance between neighbours and between any two
+    of the N agents (reported: the language has no separation bound).
+
+An entry passes when its certified worst value is within the bound up to
+``tol`` (relative for the bounds, metres for clearances and formations); the
+certified intervals are themselves at most ``tol`` (relative) wide.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+from dataclasses import dataclass, replace
+from typing import Any, Literal
+
+import numpy as np
+
+from compiler import bernstein as bz
+from compiler import rotations
+from compiler.formations import edge_target
+from dsl import Scenario, geometry
+from solvers.clearance import surface_clearance
+from solvers.rates import rate_range
+from solvers.solution import Solution
+
+TOL = 1e-6
+"""Default tolerance of a certificate (relative for bounds; metres for distances)."""
+EDGE_SAMPLES = 2001
+"""Samples along s of the achieved edges and the target curves."""
+KINEMATIC_SAMPLES = 201
+"""Samples along s and t of the kinematic residuals."""
+ALL_PAIRS_LIMIT = 5_000
+"""Above this many agents only neighbours are checked (all pairs would be N^2 / 2 curves)."""
+PAIR_CHUNK = 50_000
+"""Agent pairs per vectorized block (bounds the memory of the all-pairs check)."""
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One certified quantity.
+
+    The true extreme (the maximum for ``kind == "max"``, the minimum for
+    ``"min"``) over the whole (s, t) square lies in ``[lower, upper]``.
+    ``s`` and ``t`` (metres, seconds) are where the attained end of that
+    interval is.  ``passed`` is ``None`` for a quantity only reported (the
+    auxiliary fields keep their bound for comparison; ``bound`` is ``None``
+    where the language has none).
+    """
+
+    key: str
+    quantity: str
+    kind: Literal["max", "min"]
+    bound: float | None
+    lower: float
+    upper: float
+    s: float | None
+    t: float | None
+    method: str
+    passed: bool | None
+
+    @property
+    def worst(self) -> float:
+        """The certified worst case: ``upper`` for a maximum, ``lower`` for a minimum."""
+        return self.upper if self.kind == "max" else self.lower
+
+    @property
+    def margin(self) -> float | None:
+        """``bound - upper`` (maximum) or ``lower - bound`` (minimum); negative: violated."""
+        if self.bound is None:
+            return None
+        return self.bound - self.upper if self.kind == "max" else self.lower - self.bound
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"key": self.key, "quantity": self.quantity, "kind": self.kind,
+                "bound": self.bound, "lower": self.lower, "upper": self.upper,
+                "margin": self.margin, "s": self.s, "t": self.t, "method": self.method,
+                "passed": self.passed}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Entry:
+        return cls(**{name: data.get(name) for name in (
+            "key", "quantity", "kind", "bound", "lower", "upper", "s", "t", "method",
+            "passed")})
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Every entry of a solution's certificate, the tolerance and the agents it covers."""
+
+    entries: tuple[Entry, ...]
+    tol: float
+    agents: int
+    seconds: float
+
+    @property
+    def passed(self) -> bool:
+        return all(entry.passed is not False for entry in self.entries)
+
+    @property
+    def failures(self) -> tuple[Entry, ...]:
+        return tuple(entry for entry in self.entries if entry.passed is False)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"passed": self.passed, "tol": self.tol, "agents": self.agents,
+                "seconds": self.seconds, "entries": [entry.to_dict() for entry in self.entries]}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Certificate:
+        return cls(tuple(Entry.from_dict(item) for item in data["entries"]), float(data["tol"]),
+                   int(data["agents"]), float(data.get("seconds", 0.0)))
+
+
+# --------------------------------------------------------------------------- bounds
+
+
+def _unit_point(solution: Solution, point: tuple[float, float]) -> tuple[float, float]:
+    return float(point[0] * solution.length), float(point[1] * solution.horizon)
+
+
+def _sqrt_range(squared: np.ndarray, scale: float, tol: float, side: str):
+    """``surface_range`` of a squared norm, tight enough that the norm's interval at the
+    ``side`` ("max" or "min") is at most ``tol * scale`` wide.
+
+    ``sqrt(b) - sqrt(a) <= (b - a) / (2 sqrt(a))``, so a first pass gives ``a``
+    and a second, if needed, the width on the squares that suffices.
+    """
+    width = tol * scale
+    found = bz.surface_range(squared, tol=width * scale)
+    for _ in range(2):
+        low, high = ((found.max_lower, found.max_upper) if side == "max"
+                     else (found.min_lower, found.min_upper))
+        if math.sqrt(max(high, 0.0)) - math.sqrt(max(low, 0.0)) <= width:
+            break
+        floor = math.sqrt(max(low, 0.0))
+        found = bz.surface_range(squared, tol=2.0 * width * floor if floor > 0 else width**2)
+    return found
+
+
+def _norm_range(solution: Solution, surface: np.ndarray, key: str, quantity: str,
+                bound: float, lower_bound: float | None, tol: float,
+                judged: bool) -> list[Entry]:
+    """Entries for ``max norm`` (and ``min norm`` when ``lower_bound`` is given)."""
+    squared = bz.squared_norm_surface(surface)
+    found = _sqrt_range(squared, bound, tol, "max")
+    upper = math.sqrt(max(found.max_upper, 0.0))
+    entries = [Entry(
+        key, quantity, "max", bound, math.sqrt(max(found.max_lower, 0.0)), upper,
+        *_unit_point(solution, found.argmax), "bernstein",
+        (upper <= bound * (1 + tol)) if judged else None)]
+    if lower_bound is not None and lower_bound > 0:
+        found = _sqrt_range(squared, lower_bound, tol, "min")
+        low = math.sqrt(max(found.min_lower, 0.0))
+        entries.append(Entry(
+            key, quantity, "min", lower_bound, low, math.sqrt(max(found.min_upper, 0.0)),
+            *_unit_point(solution, found.argmin), "bernstein",
+            (low >= lower_bound * (1 - tol)) if judged else None))
+    return entries
+
+
+def _rate_entry(solution: Solution, axis: int, key: str, quantity: str, bound: float,
+                tol: float) -> Entry:
+    scale = solution.length if axis == 0 else solution.horizon
+    found = rate_range(solution.fields["theta"], axis, scale, tol=tol * bound**2)
+    return Entry(key, quantity, "max", bound, found.lower, found.upper,
+                 *_unit_point(solution, (found.s_unit, found.t_unit)), "taylor",
+                 found.upper <= bound * (1 + tol))
+
+
+def _pitch_entry(solution: Solution, bound: float, tol: float) -> Entry:
+    found = bz.surface_range(solution.fields["theta"][..., 1], tol=tol * bound)
+    if found.max_upper >= -found.min_lower:
+        lower, upper, point = abs(found.max_lower), found.max_upper, found.argmax
+    else:
+        lower, upper, point = abs(found.min_upper), -found.min_lower, found.argmin
+    lower = min(lower, upper)
+    return Entry("bounds.pitch", "abs(pitch) (rad)", "max", bound, lower, upper,
+                 *_unit_point(solution, point), "bernstein", upper <= bound * (1 + tol))
+
+
+def bound_entries(solution: Solution, scenario: Scenario, tol: float) -> list[Entry]:
+    """Speed, strain, bending, angular rate, pitch and acceleration, of the motion and of
+    the auxiliary fields."""
+    bounds = scenario.bounds
+    fields = solution.fields
+    length, horizon = solution.length, solution.horizon
+    r_t = bz.derivative_surface(fields["r"], 1) / horizon
+    r_s = bz.derivative_surface(fields["r"], 0) / length
+    nu_min, nu_max = bounds.strain
+    entries = [
+        *_norm_range(solution, r_t, "bounds.speed", "norm(r_t) (m/s)", bounds.speed, None,
+                     tol, True),
+        *_norm_range(solution, fields["v"], "bounds.speed", "norm(v), auxiliary",
+                     bounds.speed, None, tol, False),
+        *_norm_range(solution, r_s, "bounds.strain", "norm(r_s)", nu_max, nu_min, tol, True),
+        *_norm_range(solution, fields["l"], "bounds.strain", "norm(l), auxiliary", nu_max,
+                     nu_min, tol, False),
+        _rate_entry(solution, 0, "bounds.bending", "norm(J(theta) theta_s) (rad/m)",
+                    bounds.bending, tol),
+        *_norm_range(solution, fields["h"], "bounds.bending", "norm(h), auxiliary",
+                     bounds.bending, None, tol, False),
+        _rate_entry(solution, 1, "bounds.angular_rate", "norm(J(theta) theta_t) (rad/s)",
+                    bounds.angular_rate, tol),
+        *_norm_range(solution, fields["w"], "bounds.angular_rate", "norm(w), auxiliary",
+                     bounds.angular_rate, None, tol, False),
+        _pitch_entry(solution, bounds.pitch, tol),
+    ]
+    if bounds.acceleration is not None:
+        r_tt = bz.derivative_surface(bz.derivative_surface(fields["r"], 1), 1) / horizon**2
+        entries += _norm_range(solution, r_tt, "bounds.acceleration", "norm(r_tt) (m/s^2)",
+                               bounds.acceleration, None, tol, True)
+    return entries
+
+
+# --------------------------------------------------------------------------- obstacles
+
+
+def obstacle_entries(solution: Solution, scenario: Scenario, tol: float) -> list[Entry]:
+    """The signed distance of the whole surface to each obstacle, against its margin."""
+    entries = []
+    for index, obstacle in enumerate(scenario.obstacles):
+        margin = scenario.obstacle_margin(obstacle)
+        found = surface_clearance(solution.fields["r"], obstacle, tol=tol)
+        entries.append(Entry(
+            f"obstacles[{index}]", "clearance (m)", "min", margin, found.lower, found.upper,
+            *_unit_point(solution, (found.s_unit, found.t_unit)), "gjk",
+            found.lower >= margin - tol))
+    return entries
+
+
+# --------------------------------------------------------------------------- formations
+
+
+def _angles(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """Rotation angle between attitude matrices ``(N, 3, 3)``, radians."""
+    cosine = (np.einsum("nij,nij->n", first, second) - 1.0) / 2.0
+    return np.arccos(np.clip(cosine, -1.0, 1.0))
+
+
+def formation_entries(solution: Solution, scenario: Scenario, tol: float) -> list[Entry]:
+    """Achieved edges r(s, 0), r(s, T) against the true target curves (and attitudes).
+
+    The bound is what the formation's fit allows: the distance between the
+    imposed control points and the true curve (0 for an exact fit, the
+    projection error for ``project``), plus ``tol``; a ``soft`` fit is reported.
+    """
+    length, m = solution.length, solution.degree[0]
+    s = np.linspace(0.0, length, EDGE_SAMPLES)
+    entries = []
+    for name, column, t in (("initial", 0, 0.0), ("final", -1, solution.horizon)):
+        formation = getattr(scenario.formations, name)
+        key = f"formations.{name}"
+        target = edge_target(formation, key, column, length, m)
+        curve = geometry.formation_points(formation, s, length)
+        imposed = bz.evaluate_curve(target.position, s / length)
+        achieved = solution.sample("r", s, [t])[:, 0]
+        judged = formation.fit != "soft"
+        allowed = float(np.linalg.norm(imposed - curve, axis=1).max()) + tol
+        distance = np.linalg.norm(achieved - curve, axis=1)
+        k = int(distance.argmax())
+        worst = float(distance[k])
+        entries.append(Entry(key, "distance to the target curve (m)", "max",
+                             allowed if judged else None, worst, worst, float(s[k]), t,
+                             "sampled", worst <= allowed if judged else None))
+        frames = geometry.formation_frames(formation, s, length)
+        if frames is None:
+            continue
+        theta = solution.sample("theta", s, [t])[:, 0]
+        angles = _angles(rotations.rotation_matrix(theta), frames)
+        imposed_theta = bz.evaluate_curve(target.attitude, s / length)
+        allowed = float(_angles(rotations.rotation_matrix(imposed_theta), frames).max()) + tol
+        k = int(angles.argmax())
+        worst = float(angles[k])
+        entries.append(Entry(key, "attitude error (rad)", "max", allowed if judged else None,
+                             worst, worst, float(s[k]), t, "sampled",
+                             worst <= allowed if judged else None))
+    return entries
+
+
+# --------------------------------------------------------------------------- kinematics
+
+
+def kinematic_entries(solution: Solution) -> list[Entry]:
+    """Largest residual of each kinematic equation between control points (sampled).
+
+    The equations are collocated at control points only, so these measure the
+    approximation, not a bound: r_s = R l, r_t = R v, h = J(theta) theta_s and
+    w = J(theta) theta_t (the rotational equations R_s = R h^, R_t = R w^ in
+    Euler-angle form).
+    """
+    unit = np.linspace(0.0, 1.0, KINEMATIC_SAMPLES)
+    fields = solution.fields
+
+    def grid(coefficients: np.ndarray) -> np.ndarray:
+        return bz.evaluate_surface(coefficients, unit, unit)
+
+    theta = grid(fields["theta"])
+    rotation = rotations.rotation_matrix(theta)
+    rate = rotations.rate_entries(theta[..., 0], theta[..., 1])
+    entries = []
+    for name, field, axis, scale in (("r_s - R l", "l", 0, solution.length),
+                                     ("r_t - R v", "v", 1, solution.horizon)):
+        derivative = grid(bz.derivative_surface(fields["r"], axis)) / scale
+        residual = derivative - np.einsum("...ij,...j->...i", rotation, grid(fields[field]))
+        entries.append(_sampled_residual(solution, unit, f"norm({name})", residual))
+    for name, field, axis, scale in (("h - J theta_s", "h", 0, solution.length),
+                                     ("w - J theta_t", "w", 1, solution.horizon)):
+        derivative = grid(bz.derivative_surface(fields["theta"], axis)) / scale
+        motion = np.stack(rotations.apply(rate, [derivative[..., k] for k in range(3)]), -1)
+        entries.append(_sampled_residual(solution, unit, f"norm({name})",
+                                         grid(fields[field]) - motion))
+    return entries
+
+
+def _sampled_residual(solution: Solution, unit: np.ndarray, quantity: str,
+                      residual: np.ndarray) -> Entry:
+    norm = np.linalg.norm(residual, axis=-1)
+    i, j = np.unravel_index(int(norm.argmax()), norm.shape)
+    worst = float(norm[i, j])
+    return Entry("kinematics", quantity, "max", None, worst, worst,
+                 float(unit[i] * solution.length), float(unit[j] * solution.horizon),
+                 "sampled", None)
+
+
+# --------------------------------------------------------------------------- agents
+
+
+def _pair_minimum(curves: np.ndarray, first: np.ndarray, second: np.ndarray,
+                  tol: float) -> tuple[float, float, int, float]:
+    """Certified ``min over pairs k and t of norm(c_first[k](t) - c_second[k](t))``.
+
+    Each difference is a Bernstein curve in t, its squared norm an exact curve
+    of degree 2n (product property).  Per pair, the smallest control point is a
+    lower bound and the values at the ends and at 2n+1 points an upper bound;
+    the pairs that could still hold a smaller value are halved (de Casteljau),
+    all at once, until the bounds meet within ``tol``.  Returns
+    ``(lower, upper, pair index, t / T)``.
+    """
+    n = curves.shape[1] - 1
+    grid = np.linspace(0.0, 1.0, 2 * n + 1)
+    values_at = bz.basis(2 * n, grid)
+    left, right = bz.split_matrices(2 * n, 0.5)
+    best, best_pair, best_t = math.inf, 0, 0.0
+    candidates = []
+    for start in range(0, first.size, PAIR_CHUNK):
+        stop = min(start + PAIR_CHUNK, first.size)
+        difference = curves[first[start:stop]] - curves[second[start:stop]]  # (P, n+1, 3)
+        squared = bz.product_curve(np.moveaxis(difference, 0, 1),
+                                   np.moveaxis(difference, 0, 1)).sum(axis=-1).T  # (P, 2n+1)
+        values = squared @ values_at.T
+        k = np.unravel_index(int(values.argmin()), values.shape)
+        if values[k] < best:
+            best, best_pair, best_t = float(values[k]), start + int(k[0]), float(grid[k[1]])
+        candidates.append((squared, np.arange(start, stop)))
+    # branch and bound over (pair, t-interval) patches, vectorized
+    patches = np.concatenate([c[0] for c in candidates])
+    owner = np.concatenate([c[1] for c in candidates])
+    low_t = np.zeros(owner.size)
+    width = np.ones(owner.size)
+    pruned = math.inf
+    squared_tol = tol * max(math.sqrt(max(best, 0.0)), tol)
+    while owner.size:
+        lower = patches.min(axis=1)
+        keep = lower < best - squared_tol
+        if np.any(~keep):
+            pruned = min(pruned, float(lower[~keep].min()))
+        patches, owner, low_t, width = patches[keep], owner[keep], low_t[keep], width[keep]
+        if not owner.size:
+            break
+        width = width / 2.0
+        patches = np.concatenate([patches @ left.T, patches @ right.T])
+        owner = np.concatenate([owner, owner])
+        low_t = np.concatenate([low_t, low_t + width])
+        width = np.concatenate([width, width])
+        for column, offset in ((0, 0.0), (-1, 1.0)):
+            k = int(patches[:, column].argmin())
+            if patches[k, column] < best:
+                best, best_pair = float(patches[k, column]), int(owner[k])
+                best_t = float(low_t[k] + offset * width[k])
+    lower = math.sqrt(max(min(pruned, best), 0.0))
+    return lower, math.sqrt(max(best, 0.0)), best_pair, best_t
+
+
+def agent_entries(solution: Solution, agents: int, tol: float) -> list[Entry]:
+    """Smallest distance between neighbouring agents, and between any two, over [0, T].
+
+    Any two only up to :data:`ALL_PAIRS_LIMIT` agents.
+    """
+    curves = solution.agent_curves(agents)
+    s = solution.agent_positions(agents)
+    entries = []
+    neighbours = np.arange(agents - 1)
+    checks = [("distance between neighbouring agents (m)", (neighbours, neighbours + 1))]
+    if agents <= ALL_PAIRS_LIMIT:
+        checks.append(("distance between any two agents (m)", np.triu_indices(agents, 1)))
+    for quantity, (first, second) in checks:
+        lower, upper, pair, t_unit = _pair_minimum(curves, np.asarray(first),
+                                                   np.asarray(second), tol)
+        entries.append(Entry("formation.agents", quantity, "min", None, lower, upper,
+                             float(s[np.asarray(first)[pair]]), t_unit * solution.horizon,
+                             "bernstein", None))
+    return entries
+
+
+# --------------------------------------------------------------------------- all
+
+
+def certify(solution: Solution, scenario: Scenario, agents: int | None = None,
+            tol: float = TOL) -> Certificate:
+    """The certificate of ``solution`` for ``scenario`` (N = ``formation.agents`` by default)."""
+    if not tol > 0:
+        raise ValueError(f"tol must be > 0, got {tol}")
+    for name, value in (("length", solution.length), ("horizon", solution.horizon)):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} is {value}, not a positive number")
+    for name, field in solution.fields.items():
+        if not np.all(np.isfinite(field)):
+            raise ValueError(f"fields.{name} holds non-finite control points")
+    count = scenario.formation.agents if agents is None else int(agents)
+    if count < 2:
+        raise ValueError(f"at least 2 agents, got {count}")
+    start = time.perf_counter()
+    entries = [
+        *bound_entries(solution, scenario, tol),
+        *obstacle_entries(solution, scenario, tol),
+        *formation_entries(solution, scenario, tol),
+        *kinematic_entries(solution),
+        *agent_entries(solution, count, tol),
+    ]
+    return Certificate(tuple(entries), tol, count, time.perf_counter() - start)
+
+
+_PART = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
+
+
+def key_path(key: str) -> tuple[str | int, ...]:
+    """``"obstacles[1].shape"`` as ``("obstacles", 1, "shape")``."""
+    return tuple(int(index) if index else name for name, index in _PART.findall(key))
+
+
+def judge(solution: Solution, certificate: Certificate, scenario: Scenario) -> Solution:
+    """``solution`` with ``status: solved`` only if the certificate passes.
+
+    A converged solve whose certificate fails becomes ``failed`` (its
+    ``return_status`` still says the solver converged) with a diagnosis of
+    the failing entries: key, quantity, by how much, and where.
+    """
+    if solution.status != "solved" or certificate.passed:
+        return solution
+    diagnosis = []
+    for entry in sorted(certificate.failures, key=lambda item: item.margin or 0.0):
+        position = scenario.position(key_path(entry.key))
+        diagnosis.append({
+            "key": entry.key,
+            "constraint": f"certificate: {entry.quantity} {'<=' if entry.kind == 'max' else '>='}"
+                          f" {entry.bound:.6g}",
+            "position": None if position is None else str(position),
+            "violation": float(-(entry.margin or 0.0)),
+            "s": entry.s,
+            "t": entry.t,
+        })
+    return replace(solution, status="failed", diagnosis=tuple(diagnosis))
