@@ -170,13 +170,26 @@ def loads_scenario(text: str, filename: str = "<string>") -> Scenario:
         )
     if "name" not in data:
         data["name"] = default_name(filename)
-    diagnostics = list(loaded.errors)
+    return validate_data(data, source, loaded.errors, loaded.invalid_paths)
+
+
+def validate_data(data: dict[str, Any], source: SourceMap,
+                  errors: list[Diagnostic] | tuple[Diagnostic, ...] = (),
+                  invalid_paths: set[KeyPath] | None = None) -> Scenario:
+    """Validate plain scenario data whose positions ``source`` knows.
+
+    ``errors`` are diagnostics already found while reading (they are raised
+    with the validation's own); errors under ``invalid_paths`` (values the
+    reader refused) are not reported twice.
+    """
+    diagnostics = list(errors)
+    invalid = invalid_paths or set()
     try:
         scenario = Scenario.model_validate(data, context={"source": source})
     except ValidationError as error:
         for item in error.errors(include_url=False):
             diagnostic = translate(item, source, data)
-            if not _under(diagnostic.path, loaded.invalid_paths):
+            if not _under(diagnostic.path, invalid):
                 diagnostics.append(diagnostic)
         if not diagnostics:
             raise

@@ -13,7 +13,6 @@ from __future__ import annotations
 import signal
 import sys
 import threading
-import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -21,18 +20,18 @@ from typing import Annotated, Any
 
 import typer
 
-from compiler.compile import compile_scenario
 from compiler.presolve import edge_diagnostics
 from dsl import Scenario, ScenarioError, check, load_scenario
 from rodplan.agents import agents_csv, agents_table, sample_times
 from rodplan.commands.record import RECORDING_NAME, check_rate
 from rodplan.commands.verify import certificate_lines
-from solvers.backends import SolveOptions, UnknownBackend, backend, solve
-from solvers.certificate import Certificate, certify, judge
+from rodplan.pipeline import plan
+from solvers.backends import UnknownBackend, backend
+from solvers.certificate import Certificate
 from solvers.files import atomic_write_text
-from solvers.margins import Margin, motion_margins
-from solvers.solution import Solution, invert
-from solvers.solution_file import solution_document, write_solution
+from solvers.margins import Margin
+from solvers.solution import Solution
+from solvers.solution_file import write_solution
 
 
 def _pair(text: str | None, option: str, low: int) -> tuple[int, int] | None:
@@ -240,34 +239,17 @@ def solve_command(
     written: list[Path] = []
     with _interrupt_flag() as flag:
         try:
-            start = time.perf_counter()
+            report, close = _progress_printer() if show else (None, lambda: None)
             try:
-                nlp = compile_scenario(scenario)
+                planned = plan(scenario, scenario_file, agents=count, progress=report)
             except ScenarioError as error:
                 raise _fail([str(error)], 2) from None
-            build_seconds = time.perf_counter() - start
-            report, close = _progress_printer() if show else (None, lambda: None)
-            options = SolveOptions(
-                max_iter=scenario.solver.max_iter,
-                max_time=scenario.solver.max_time,
-                tol=scenario.solver.tol,
-                options=dict(scenario.solver.options),
-                progress=report,
-            )
-            try:
-                raw = solve(nlp, scenario.solver.name, options)
             finally:
                 close()
             if flag["interrupted"]:
                 raise KeyboardInterrupt
-            solution = invert(nlp, raw, build_seconds)
-            certificate = None
-            if solution.status == "solved":
-                certificate = certify(solution, scenario, agents=count)
-                solution = judge(solution, certificate, scenario)
-            margins = motion_margins(solution, scenario)
-            document = solution_document(solution, scenario, scenario_file, margins,
-                                         certificate=certificate)
+            solution, certificate = planned.solution, planned.certificate
+            margins, document = planned.margins, planned.document
             folder.mkdir(parents=True, exist_ok=True)
             if document["status"] == "solved":
                 times = sample_times(solution.horizon, samples_per_second)

@@ -1,0 +1,62 @@
+"""The pure steps of one plan, composed once for ``rodplan solve`` and ``rodplan sweep``.
+
+compile -> solve -> invert -> certify -> judge -> dense margins -> document.
+Nothing here writes a file or prints; the commands do.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from compiler.compile import compile_scenario
+from dsl import Scenario
+from solvers.backends import SolveOptions, solve
+from solvers.certificate import Certificate, certify, judge
+from solvers.margins import Margin, motion_margins
+from solvers.solution import Solution, invert
+from solvers.solution_file import solution_document
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A solved (or failed) scenario: the judged solution, its certificate (``None``
+    unless the solver converged), the dense margins and the solution document."""
+
+    solution: Solution
+    certificate: Certificate | None
+    margins: list[Margin]
+    document: dict[str, Any]
+
+
+def plan(scenario: Scenario, scenario_path: str | None = None, agents: int | None = None,
+         progress: Callable[[dict[str, float]], None] | None = None) -> Plan:
+    """Compile, solve, invert and certify ``scenario``.
+
+    ``agents`` (default ``formation.agents``) is the N of the certificate's
+    distance checks.  Raises :class:`~dsl.ScenarioError` only for a scenario
+    the compiler refuses (e.g. ``fit: exact`` on a curve that is not a
+    polynomial of the degree).
+    """
+    start = time.perf_counter()
+    nlp = compile_scenario(scenario)
+    build_seconds = time.perf_counter() - start
+    options = SolveOptions(
+        max_iter=scenario.solver.max_iter,
+        max_time=scenario.solver.max_time,
+        tol=scenario.solver.tol,
+        options=dict(scenario.solver.options),
+        progress=progress,
+    )
+    raw = solve(nlp, scenario.solver.name, options)
+    solution = invert(nlp, raw, build_seconds)
+    certificate = None
+    if solution.status == "solved":
+        certificate = certify(solution, scenario, agents=agents)
+        solution = judge(solution, certificate, scenario)
+    margins = motion_margins(solution, scenario)
+    document = solution_document(solution, scenario, scenario_path, margins,
+                                 certificate=certificate)
+    return Plan(solution, certificate, margins, document)
