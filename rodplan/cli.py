@@ -11,6 +11,7 @@ from rodplan.commands.record import record_command
 from rodplan.commands.replay import replay_command
 from rodplan.commands.schema import schema_command
 from rodplan.commands.solve import solve_command
+from rodplan.commands.sweep import sweep_command
 from rodplan.commands.verify import verify_command
 
 app = typer.Typer(
@@ -52,6 +53,7 @@ app.command("export")(export_command)
 app.command("record")(record_command)
 app.command("replay")(replay_command)
 app.command("verify")(verify_command)
+app.command("sweep")(sweep_command)
 
 
 def main() -> None:

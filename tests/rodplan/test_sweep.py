@@ -1,0 +1,196 @@
+"""`rodplan sweep`: variants on Dask and process workers, tables, resume, failures, crashes."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import sys
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from dsl.sweep import load_sweep, variants
+from rodplan import sweep as sweep_module
+from rodplan.cli import app
+from rodplan.recording import as_scenario
+from solvers.certificate import certify
+from solvers.solution_file import read_solution
+
+CASE1 = Path(__file__).resolve().parents[2] / "scenarios" / "paper_case1_ellipse.yaml"
+TWELVE = """\
+scenario: BASE
+product:
+  discretization.degree: [[3, 4], [4, 4]]
+  obstacles[0].sphere.radius: {start: 0.02, stop: 0.035, num: 6}
+"""
+MIXED = """\
+scenario: BASE
+product:
+  discretization.degree: [[4, 4]]
+zip:
+  obstacles[0].sphere.radius: [0.03, 0.03, -0.01]
+  time.horizon: [free, 1.1, free]
+"""
+runner = CliRunner()
+
+
+def write(folder: Path, text: str) -> Path:
+    path = folder / "sweep.yaml"
+    path.write_text(text.replace("BASE", str(CASE1)))
+    return path
+
+
+def table(out: Path) -> list[dict[str, str]]:
+    with (out / "results.csv").open() as handle:
+        return list(csv.DictReader(handle))
+
+
+@pytest.fixture(scope="module")
+def twelve(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("sweep")
+    path = write(folder, TWELVE)
+    out = folder / "out"
+    result = runner.invoke(app, ["sweep", str(path), "--out", str(out), "--scheduler",
+                                 "local:2", "--quiet"], catch_exceptions=False)
+    return path, out, result
+
+
+def test_a_12_variant_sweep_on_two_dask_workers_matches_its_solutions(twelve):
+    _, out, result = twelve
+    assert result.exit_code == 0, result.output
+    assert "running on 2 dask worker(s)" in result.output
+    rows = table(out)
+    assert [row["index"] for row in rows] == [str(i) for i in range(12)]
+    assert {row["status"] for row in rows} == {"solved"}
+    document = json.loads((out / "results.json").read_text())
+    assert document["format"] == "rodplan.sweep/1"
+    assert len(document["rows"]) == 12
+    for row in rows:
+        solution, stored = read_solution(out / row["variant"] / "solution.json")
+        assert solution.status == row["status"]
+        assert float(row["cost"]) == solution.objective
+        assert float(row["horizon"]) == solution.horizon
+        assert json.loads(row["discretization.degree"]) == list(solution.degree)
+        scenario = as_scenario(stored)
+        assert scenario.obstacles[0].shape.radius == pytest.approx(
+            float(row["obstacles[0].sphere.radius"]))
+        assert certify(solution, scenario).passed
+        assert row["certified"] == "True"
+        assert float(row["margin obstacles[0] clearance (m) (min)"]) >= 0
+
+
+def test_the_same_sweep_resumed_runs_nothing(twelve):
+    path, out, _ = twelve
+    stamps = {p: p.stat().st_mtime_ns for p in out.glob("*/solution.json")}
+    result = runner.invoke(app, ["sweep", str(path), "--out", str(out), "--resume"],
+                           catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    assert "12 variants: 0 to run, 12 already written" in result.output
+    assert "running on" not in result.output
+    assert {p: p.stat().st_mtime_ns for p in out.glob("*/solution.json")} == stamps
+    assert len(table(out)) == 12
+
+
+def test_an_infeasible_and_an_invalid_variant_are_reported_and_the_rest_runs(tmp_path):
+    path = write(tmp_path, MIXED)
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sweep", str(path), "--out", str(out), "--scheduler",
+                                 "local:2", "--quiet"], catch_exceptions=False)
+    assert result.exit_code == 3
+    assert "obstacles[0].sphere.radius: in variant 2" in result.output
+    rows = table(out)
+    assert [row["status"] for row in rows] == ["solved", "infeasible", "invalid"]
+    assert "too small (found -0.01" in rows[2]["error"]
+    assert not (out / rows[2]["variant"]).exists()
+    assert (out / rows[1]["variant"] / "solution.json").is_file()
+
+
+def test_an_invalid_sweep_file_exits_2_without_traceback(tmp_path):
+    path = write(tmp_path, "scenario: BASE\nprodct: {}\n")
+    result = runner.invoke(app, ["sweep", str(path)])
+    assert result.exit_code == 2
+    assert "did you mean 'product'?" in result.output
+    assert "Traceback" not in result.output
+
+
+def test_a_remote_scheduler_without_dask_says_what_to_install(tmp_path, monkeypatch):
+    monkeypatch.setattr(sweep_module, "has_distributed", lambda: False)
+    path = write(tmp_path, "scenario: BASE\nproduct: {bounds.speed: [0.3]}\n")
+    result = runner.invoke(app, ["sweep", str(path), "--out", str(tmp_path / "o"),
+                                 "--scheduler", "tcp://127.0.0.1:8786"])
+    assert result.exit_code == 2
+    assert 'pip install "rodplan[distributed]"' in result.output
+    result = runner.invoke(app, ["sweep", str(path), "--scheduler", "mars"])
+    assert result.exit_code == 2
+    assert "unknown scheduler 'mars'" in result.output
+
+
+def _grandchildren() -> list[int]:
+    """Pids of the processes whose parent is a child of this process (Dask's workers under
+    their nannies; a process pool's workers are children, listed too)."""
+    parents: dict[int, int] = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            parents[int(entry.name)] = int(fields[1])
+    def worker(pid: int) -> bool:  # not multiprocessing's resource tracker
+        try:
+            return b"resource_tracker" not in (Path("/proc") / str(pid) / "cmdline").read_bytes()
+        except OSError:
+            return False
+
+    children = {pid for pid, parent in parents.items() if parent == os.getpid() and worker(pid)}
+    return sorted(pid for pid, parent in parents.items() if parent in children and worker(pid)) \
+        or sorted(children)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("dask", [True, False])
+def test_killing_a_worker_loses_no_finished_result(tmp_path, dask):
+    loaded = load_sweep(write(tmp_path, TWELVE.replace("num: 6", "num: 3")))
+    out = tmp_path / "out"
+    out.mkdir()
+    tasks = [sweep_module.task_of(v, out) for v in variants(loaded)]
+    recorded: list[list[dict]] = []
+    killed: list[int] = []
+
+    def record(rows):
+        sweep_module.write_table(out, rows, "sweep.yaml")
+        recorded.append([dict(row) for row in rows])
+        if len(rows) == 1 and not killed:
+            victims = _grandchildren()
+            if victims:
+                os.kill(victims[0], signal.SIGKILL)
+                killed.append(victims[0])
+
+    with sweep_module.executor("local:2", use_dask=dask) as (pool, workers, _):
+        rows = sweep_module.run_sweep(tasks, [], record, pool, workers)
+    assert killed
+    assert len(rows) == len(tasks)
+    first = recorded[0][0]
+    final = {row["variant"]: row for row in table(out)}
+    assert final[first["variant"]]["status"] == first["status"]  # kept
+    assert set(final) == {task.name for task in tasks}
+    assert sum(row["status"] == "solved" for row in rows) >= len(tasks) - 1
+
+
+def test_warm_starts_come_from_the_nearest_finished_neighbour(tmp_path):
+    loaded = load_sweep(write(tmp_path, TWELVE.replace("num: 6", "num: 2")
+                              .replace("[[3, 4], [4, 4]]", "[[4, 4], [5, 5]]")))
+    out = tmp_path / "out"
+    out.mkdir()
+    tasks = [sweep_module.task_of(v, out) for v in variants(loaded)]
+    with sweep_module.executor("local:1", use_dask=False) as (pool, workers, _):
+        rows = sweep_module.run_sweep(tasks, [], lambda rows: None, pool, workers,
+                                      warm_start=True)
+    by_index = {row["index"]: row for row in rows}
+    assert by_index[0]["warm_start"] is None
+    assert by_index[1]["warm_start"].endswith(f"{tasks[0].name}/solution.json")
+    assert by_index[2]["warm_start"].endswith(f"{tasks[0].name}/solution.json")  # same radius
+    assert all(row["status"] == "solved" for row in rows)
