@@ -33,6 +33,7 @@ def sweep_text(count: int) -> str:
 
 
 def tasks_in(folder: Path, count: int):
+    folder.mkdir(parents=True, exist_ok=True)
     path = folder / "sweep.yaml"
     path.write_text(sweep_text(count))
     out = folder / "out"
