@@ -147,3 +147,13 @@ def test_a_variant_the_checks_refuse_is_invalid(tmp_path):
     assert not variant.valid
     assert "the horizon is too short" in variant.diagnostics[0].message
     assert variant.diagnostics[0].line == 3
+
+
+def test_the_shipped_sweeps_are_valid_in_every_variant():
+    folder = CASE1.parent / "sweeps"
+    shipped = sorted(folder.glob("*.yaml"))
+    assert shipped
+    for path in shipped:
+        built = variants(load_sweep(path))
+        assert built
+        assert all(v.valid for v in built), [d.render() for v in built for d in v.diagnostics]
