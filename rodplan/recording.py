@@ -18,6 +18,9 @@ Static:
 * ``world/surface``: the swept surface r(s, t) as a Mesh3D coloured by the
   speed ratio norm(r_t) / v_max (red above 1) or by t / T;
 * ``world/trajectories``: every agent's path, one colour per agent;
+* ``world/certificate`` (when a certificate is given): where each judged
+  constraint is tightest, labelled with its margin, green if it holds, red if
+  not;
 * ``bounds/surfaces/<speed|angular_rate|strain|bending>``: the norm over the
   unit square (s / L, t / T) as a Mesh3D whose height is norm / bound, and
   under ``.../bound`` the bound as the flat plane z = 1 (for the strain also
