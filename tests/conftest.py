@@ -23,3 +23,33 @@ def load_case():
         return scenario
 
     return load
+
+
+@pytest.fixture(scope="session")
+def case1_solved():
+    """The paper's Case 1 solved at degree (4, 4) once per run: ``(solution, scenario)``.
+
+    Frozen data; tests that need a variant make one with ``dataclasses.replace``.
+    """
+    from compiler.compile import compile_scenario
+    from solvers.backends import SolveOptions, solve
+    from solvers.solution import invert
+
+    scenario = load_scenario(SCENARIOS / "paper_case1_ellipse.yaml")
+    scenario = scenario.model_copy(update={
+        "discretization": scenario.discretization.model_copy(update={"degree": (4, 4)})})
+    nlp = compile_scenario(scenario)
+    solution = invert(nlp, solve(nlp, "ipopt", SolveOptions()))
+    assert solution.status == "solved"
+    return solution, scenario
+
+
+@pytest.fixture
+def strict_rerun():
+    """Make rerun raise on data it cannot log instead of warning and dropping it."""
+    import rerun as rr
+
+    previous = rr.strict_mode()
+    rr.set_strict_mode(True)
+    yield
+    rr.set_strict_mode(previous)

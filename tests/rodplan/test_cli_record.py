@@ -27,12 +27,7 @@ def invoke(*args: str):
     return runner.invoke(app, list(args), catch_exceptions=False)
 
 
-@pytest.fixture(autouse=True)
-def strict_rerun():
-    previous = rr.strict_mode()
-    rr.set_strict_mode(True)
-    yield
-    rr.set_strict_mode(previous)
+pytestmark = pytest.mark.usefixtures("strict_rerun")
 
 
 @pytest.fixture(scope="module")

@@ -9,18 +9,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import rerun as rr
 from rerun.chunk import RrdReader
 
 from compiler import rotations
-from compiler.compile import compile_scenario
-from dsl import geometry, load_scenario
+from dsl import geometry
 from dsl.models import Obstacle
 from rodplan import recording
 from rodplan.agents import sample_times
-from solvers.backends import SolveOptions, solve
 from solvers.margins import motion_margins
-from solvers.solution import invert
 
 ROOT = Path(__file__).resolve().parents[2]
 CASE1 = ROOT / "scenarios" / "paper_case1_ellipse.yaml"
@@ -37,24 +33,12 @@ TEMPORAL = [
 ]
 
 
-@pytest.fixture(autouse=True)
-def strict_rerun():
-    """Make rerun raise on data it cannot log instead of warning and dropping it."""
-    previous = rr.strict_mode()
-    rr.set_strict_mode(True)
-    yield
-    rr.set_strict_mode(previous)
+pytestmark = pytest.mark.usefixtures("strict_rerun")
 
 
 @pytest.fixture(scope="module")
-def case1():
-    scenario = load_scenario(CASE1)
-    scenario = scenario.model_copy(update={
-        "discretization": scenario.discretization.model_copy(update={"degree": (4, 4)})})
-    nlp = compile_scenario(scenario)
-    solution = invert(nlp, solve(nlp, "ipopt", SolveOptions()))
-    assert solution.status == "solved"
-    return solution, scenario
+def case1(case1_solved):
+    return case1_solved
 
 
 def chunks_by_entity(path: Path) -> dict[str, list]:

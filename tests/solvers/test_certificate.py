@@ -11,15 +11,11 @@ import pytest
 from typer.testing import CliRunner
 
 from compiler import bernstein as bz
-from compiler.compile import compile_scenario
-from dsl import load_scenario
 from rodplan.cli import app
-from solvers.backends import SolveOptions, solve
 from solvers.certificate import Certificate, _pair_minimum, certify, judge, key_path
 from solvers.clearance import surface_clearance
 from solvers.margins import _rates, motion_margins
 from solvers.rates import rate_range
-from solvers.solution import invert
 from solvers.solution_file import (
     load_document,
     read_certificate,
@@ -33,14 +29,8 @@ CASE1 = Path(__file__).resolve().parents[2] / "scenarios" / "paper_case1_ellipse
 
 
 @pytest.fixture(scope="module")
-def case1():
-    scenario = load_scenario(CASE1)
-    scenario = scenario.model_copy(update={
-        "discretization": scenario.discretization.model_copy(update={"degree": (4, 4)})})
-    nlp = compile_scenario(scenario)
-    solution = invert(nlp, solve(nlp, "ipopt", SolveOptions()))
-    assert solution.status == "solved"
-    return solution, scenario
+def case1(case1_solved):
+    return case1_solved
 
 
 def entry(certificate: Certificate, key: str, quantity_start: str, kind: str = "max"):
