@@ -194,3 +194,19 @@ def test_warm_starts_come_from_the_nearest_finished_neighbour(tmp_path):
     assert by_index[1]["warm_start"].endswith(f"{tasks[0].name}/solution.json")
     assert by_index[2]["warm_start"].endswith(f"{tasks[0].name}/solution.json")  # same radius
     assert all(row["status"] == "solved" for row in rows)
+
+
+def test_a_running_dask_scheduler_is_used_by_its_address(tmp_path):
+    from distributed import LocalCluster
+
+    path = write(tmp_path, "scenario: BASE\nproduct: {discretization.degree: [[4, 4]]}\n")
+    out = tmp_path / "out"
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith("tcp://")
+        result = runner.invoke(app, ["sweep", str(path), "--out", str(out), "--scheduler",
+                                     address, "--quiet"], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    assert "running on 1 dask worker(s)" in result.output
+    assert [row["status"] for row in table(out)] == ["solved"]
