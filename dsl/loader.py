@@ -133,9 +133,9 @@ def loads_scenario(text: str, filename: str = "<string>") -> Scenario:
     try:
         loaded = load_yaml(text, filename)
     except yaml.MarkedYAMLError as error:
-        raise ScenarioError([_yaml_error(filename, error)]) from None
+        raise ScenarioError([yaml_error(filename, error)]) from None
     except yaml.YAMLError as error:
-        raise ScenarioError([_reader_error(filename, text, error)]) from None
+        raise ScenarioError([reader_error(filename, text, error)]) from None
     data, source = loaded.data, loaded.source
     if data is None and not loaded.errors:
         raise ScenarioError(
@@ -214,7 +214,8 @@ def _file_error(name: str, message: str) -> ScenarioError:
     return ScenarioError([Diagnostic("error", message, (), name)])
 
 
-def _yaml_error(filename: str, error: yaml.MarkedYAMLError) -> Diagnostic:
+def yaml_error(filename: str, error: yaml.MarkedYAMLError) -> Diagnostic:
+    """A YAML syntax error as a diagnostic at its mark."""
     mark = error.problem_mark or error.context_mark
     problem = error.problem or "invalid YAML"
     context = f" {error.context}" if error.context else ""
@@ -224,7 +225,8 @@ def _yaml_error(filename: str, error: yaml.MarkedYAMLError) -> Diagnostic:
     return Diagnostic("error", message, (), filename, line, column)
 
 
-def _reader_error(filename: str, text: str, error: yaml.YAMLError) -> Diagnostic:
+def reader_error(filename: str, text: str, error: yaml.YAMLError) -> Diagnostic:
+    """A character YAML does not allow, as a diagnostic at its line and column."""
     offset = getattr(error, "position", None)
     line = column = None
     if isinstance(offset, int):

@@ -39,7 +39,7 @@ from pydantic import Discriminator, Field, Tag, ValidationError, field_validator
 
 from dsl.check import check
 from dsl.errors import Diagnostic, KeyPath, ScenarioError, format_path, sort_diagnostics
-from dsl.loader import translate, validate_data
+from dsl.loader import reader_error, translate, validate_data, yaml_error
 from dsl.models import Model, Scenario
 from dsl.types import Integer, Number, Text, describe, rule
 from dsl.yaml_source import SourceEntry, SourceMap, load_yaml
@@ -234,13 +234,13 @@ def _read(path: Path, name: str) -> str:
 
 
 def _yaml(text: str, name: str):
+    """The loader's reading of YAML text, with its syntax and reader errors."""
     try:
         return load_yaml(text, name)
     except yaml.MarkedYAMLError as error:
-        mark = error.problem_mark or error.context_mark
-        raise ScenarioError([Diagnostic(
-            "error", f"YAML syntax error: {error.problem or 'invalid YAML'}", (), name,
-            mark.line + 1 if mark else None, mark.column + 1 if mark else None)]) from None
+        raise ScenarioError([yaml_error(name, error)]) from None
+    except yaml.YAMLError as error:
+        raise ScenarioError([reader_error(name, text, error)]) from None
 
 
 def load_sweep(path: str | Path) -> LoadedSweep:
@@ -280,6 +280,8 @@ def load_sweep(path: str | Path) -> LoadedSweep:
         raise ScenarioError([Diagnostic(
             "error", f"the base scenario {base_name}: {error.diagnostics[0].message}",
             ("scenario",), where.file, where.line, where.column)]) from None
+    if base_loaded.errors:  # duplicate keys, unsafe tags: what `rodplan check` reports
+        raise ScenarioError(sort_diagnostics(base_loaded.errors))
     if not isinstance(base_loaded.data, dict):
         raise ScenarioError([Diagnostic("error", "the top level is not a mapping", (),
                                         base_name, 1, 1)])

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from compiler.compile import compile_scenario
@@ -54,8 +54,14 @@ def plan(scenario: Scenario, scenario_path: str | None = None, agents: int | Non
     solution = invert(nlp, raw, build_seconds)
     certificate = None
     if solution.status == "solved":
-        certificate = certify(solution, scenario, agents=agents)
-        solution = judge(solution, certificate, scenario)
+        try:
+            certificate = certify(solution, scenario, agents=agents)
+        except RuntimeError as error:  # a bound not decided within its patch budget
+            solution = replace(solution, status="failed", diagnosis=({
+                "key": "certificate", "constraint": f"not decided: {error}",
+                "position": None, "violation": None, "s": None, "t": None},))
+        else:
+            solution = judge(solution, certificate, scenario)
     margins = motion_margins(solution, scenario)
     document = solution_document(solution, scenario, scenario_path, margins,
                                  certificate=certificate)

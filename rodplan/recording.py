@@ -63,6 +63,7 @@ from dsl import Scenario, geometry
 from rodplan.agents import RATE, sample_times
 from solvers.certificate import Certificate
 from solvers.files import atomic_path
+from solvers.margins import body_rate_norm
 from solvers.solution import Solution
 
 APPLICATION_ID = "rodplan"
@@ -142,13 +143,6 @@ def evaluate(coefficients: np.ndarray, s_unit: np.ndarray, t_unit: np.ndarray) -
     return bz.evaluate_surface(np.swapaxes(coefficients, 0, 1), t_unit, s_unit)
 
 
-def _rate_norm(theta: np.ndarray, derivative: np.ndarray) -> np.ndarray:
-    """norm(J(theta) theta') of Euler angles and their derivative (either of s or of t)."""
-    rate = rotations.rate_entries(theta[..., 0], theta[..., 1])
-    body = rotations.apply(rate, [derivative[..., k] for k in range(3)])
-    return np.sqrt(sum(component**2 for component in body))
-
-
 def motion_norms(solution: Solution, s_unit: np.ndarray,
                  t_unit: np.ndarray) -> dict[str, np.ndarray]:
     """The four bounded norms of the motion on the grid, each ``(len(t), len(s))``.
@@ -166,8 +160,8 @@ def motion_norms(solution: Solution, s_unit: np.ndarray,
     return {
         "speed": np.linalg.norm(derivative("r", 1), axis=-1),
         "strain": np.linalg.norm(derivative("r", 0), axis=-1),
-        "bending": _rate_norm(theta, derivative("theta", 0)),
-        "angular_rate": _rate_norm(theta, derivative("theta", 1)),
+        "bending": body_rate_norm(theta, derivative("theta", 0)),
+        "angular_rate": body_rate_norm(theta, derivative("theta", 1)),
     }
 
 

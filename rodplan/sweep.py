@@ -63,11 +63,22 @@ class Task:
     warm_start: str | None = None
 
 
-def task_of(variant: Variant, out: Path) -> Task:
-    """The task of a valid variant, its solution to be written to ``out/<name>/``."""
+def task_of(variant: Variant, out: Path, base_folder: Path | None = None) -> Task:
+    """The task of a valid variant, its solution to be written to ``out/<name>/``.
+
+    Paths are made absolute (the output folder, and a warm-start file the base
+    scenario names relative to ``base_folder``), so that a worker in another
+    working folder, or on another machine with the same file system, finds them.
+    """
     assert variant.scenario is not None
-    return Task(variant.index, variant.name, variant.values,
-                variant.scenario.model_dump(mode="json"), str(out / variant.name))
+    scenario = variant.scenario.model_dump(mode="json")
+    guess = scenario.get("solver", {}).get("initial_guess")
+    if guess not in (None, "interpolate", "static") and not Path(guess).is_absolute():
+        folder = base_folder if base_folder is not None else Path(".")
+        scenario["solver"] = {**scenario["solver"],
+                              "initial_guess": str((folder / guess).resolve())}
+    return Task(variant.index, variant.name, variant.values, scenario,
+                str((out / variant.name).resolve()))
 
 
 # --------------------------------------------------------------------------- rows
@@ -94,7 +105,7 @@ def row_of(task: Task, document: dict[str, Any]) -> dict[str, Any]:
         "iterations": solver.get("iterations"), "build_seconds": solver.get("build_seconds"),
         "setup_seconds": solver.get("setup_seconds"), "solve_seconds": solver.get("solve_seconds"),
         "certified": None if certificate is None else bool(certificate.get("passed")),
-        "warm_start": task.warm_start, "error": None,
+        "warm_start": document.get("warm_start"), "error": None,
         **_margin_columns(document),
     }
 
@@ -122,10 +133,13 @@ def run_task(task: Task) -> dict[str, Any]:
         detail = "".join(traceback.format_exception_only(type(error), error)).strip()
         return failed_row(task.index, task.name, task.values, "failed", detail,
                           task.warm_start)
+    # the variant's own scenario: a warm start is how it was solved, not what it is
+    document = {**planned.document, "scenario": task.scenario,
+                "warm_start": task.warm_start}
     folder = Path(task.folder)
     folder.mkdir(parents=True, exist_ok=True)
-    write_solution(folder / SOLUTION, planned.document)
-    return row_of(task, planned.document)
+    write_solution(folder / SOLUTION, document)
+    return row_of(task, document)
 
 
 def finished_row(task: Task) -> dict[str, Any] | None:
@@ -164,7 +178,7 @@ def columns(rows: list[dict[str, Any]]) -> list[str]:
 def _cell(value: Any) -> Any:
     if isinstance(value, list | tuple | dict):
         return json.dumps(value)
-    if value is None:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return ""
     return value
 
@@ -321,29 +335,43 @@ def run_sweep(
     ``record(rows)`` is called at once (so an interruption loses only the running ones).
 
     With ``warm_start``, each task is submitted when a worker is free and
-    starts from the solution of its nearest finished, solved neighbour.  A
-    task whose worker dies is retried ``retries`` times (a process pool is
-    rebuilt by the caller's executor; Dask reschedules on its own), then
-    recorded as ``failed``.
+    starts from the solution of its nearest finished, solved neighbour.  When
+    a process pool breaks (a worker died), it is rebuilt, and every task that
+    was in flight on it becomes a suspect, run again alone: only a task that
+    breaks the pool when alone is charged, and after ``retries`` such crashes
+    it is recorded ``failed``.  (Dask reschedules a dead worker's tasks by
+    itself and reports a task that kills workers repeatedly as an error.)
     """
     progress = Progress(total=len(tasks) + len(rows), done=len(rows),
                         solved=sum(row["status"] == "solved" for row in rows),
                         failed=sum(row["status"] != "solved" for row in rows),
                         started=time.perf_counter())
     pending = list(tasks)
+    suspects: list[Task] = []  # in flight when a pool broke: run alone, one at a time
     solved_tasks: list[Task] = []
     spans = spans_of(tasks)
-    running: dict[futures.Future, tuple[Task, futures.Executor]] = {}
+    running: dict[futures.Future, tuple[Task, futures.Executor, bool]] = {}
     crashes: dict[int, int] = {}
     capacity = max(1, workers) * (1 if warm_start else 2)
-    pool = submit_to
+    state = {"pool": submit_to}
 
-    def submit(task: Task) -> None:
+    def rebuild(broken: futures.Executor) -> None:
+        if broken is state["pool"]:
+            state["pool"] = _rebuilt(broken, shut=broken is not submit_to)
+
+    def submit(task: Task, alone: bool) -> None:
         if warm_start and task.warm_start is None:
             neighbour = nearest(task, solved_tasks, spans)
             if neighbour is not None:
                 task = replace(task, warm_start=str(Path(neighbour.folder) / SOLUTION))
-        running[pool.submit(run_task, task)] = (task, pool)
+        for _ in range(2):
+            pool = state["pool"]
+            try:
+                running[pool.submit(run_task, task)] = (task, pool, alone)
+                return
+            except BrokenProcessPool:  # a worker died since the last wait
+                rebuild(pool)
+        raise RuntimeError("the process pool keeps breaking")
 
     def finish(task: Task, row: dict[str, Any]) -> None:
         rows.append(row)
@@ -355,27 +383,37 @@ def run_sweep(
             progress.failed += 1
         record(rows)
 
+    def crashed(task: Task, alone: bool) -> dict[str, Any] | None:
+        """A task whose pool broke: a suspect if it was not alone, else charged a crash."""
+        if not alone:
+            suspects.append(task)
+            return None
+        crashes[task.index] = crashes.get(task.index, 0) + 1
+        if crashes[task.index] <= retries:
+            suspects.append(task)
+            return None
+        return failed_row(task.index, task.name, task.values, "failed",
+                          "the worker process died", task.warm_start)
+
     try:
-        while pending or running:
-            while pending and len(running) < capacity:
-                submit(pending.pop(0))
+        while pending or running or suspects:
+            if suspects and not running:
+                submit(suspects.pop(0), alone=True)
+            while not suspects and pending and len(running) < capacity:
+                submit(pending.pop(0), alone=False)
             progress.running = len(running)
             if report is not None:
                 report(progress, None)
             done, _ = futures.wait(list(running), return_when=futures.FIRST_COMPLETED)
             for future in done:
-                task, used = running.pop(future)
+                task, used, alone = running.pop(future)
                 try:
                     row = future.result()
                 except BrokenProcessPool:
-                    crashes[task.index] = crashes.get(task.index, 0) + 1
-                    if crashes[task.index] <= retries:
-                        if used is pool:
-                            pool = _rebuilt(pool, shut=pool is not submit_to)
-                        pending.insert(0, task)
+                    rebuild(used)
+                    row = crashed(task, alone)
+                    if row is None:
                         continue
-                    row = failed_row(task.index, task.name, task.values, "failed",
-                                     "the worker process died", task.warm_start)
                 except Exception as error:  # KilledWorker and the like: the task is lost
                     row = failed_row(task.index, task.name, task.values, "failed",
                                      f"{type(error).__name__}: {error}", task.warm_start)
@@ -385,8 +423,8 @@ def run_sweep(
     finally:
         for future in running:
             future.cancel()
-        if pool is not submit_to:
-            pool.shutdown(wait=False, cancel_futures=True)
+        if state["pool"] is not submit_to:
+            state["pool"].shutdown(wait=False, cancel_futures=True)
     return rows
 
 

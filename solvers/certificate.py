@@ -34,7 +34,6 @@ certified intervals are themselves at most ``tol`` (relative) wide.
 from __future__ import annotations
 
 import math
-import re
 import time
 from dataclasses import dataclass, replace
 from typing import Any, Literal
@@ -45,6 +44,7 @@ from compiler import bernstein as bz
 from compiler import rotations
 from compiler.formations import edge_target
 from dsl import Scenario, geometry
+from dsl.sweep import parse_key_path
 from solvers.clearance import surface_clearance
 from solvers.rates import rate_range
 from solvers.solution import Solution
@@ -65,8 +65,12 @@ PAIR_CHUNK = 50_000
 class Entry:
     """One certified quantity.
 
-    The true extreme (the maximum for ``kind == "max"``, the minimum for
-    ``"min"``) over the whole (s, t) square lies in ``[lower, upper]``.
+    For the methods ``bernstein``, ``taylor`` and ``gjk``, the true extreme
+    (the maximum for ``kind == "max"``, the minimum for ``"min"``) over the
+    whole (s, t) square lies in ``[lower, upper]``.  For ``sampled`` entries
+    (formations against non-polynomial target curves, kinematic residuals),
+    ``lower == upper`` is the extreme of the samples: a measurement, not a
+    bound.
     ``s`` and ``t`` (metres, seconds) are where the attained end of that
     interval is.  ``passed`` is ``None`` for a quantity only reported (the
     auxiliary fields keep their bound for comparison; ``bound`` is ``None``
@@ -152,7 +156,7 @@ def _sqrt_range(squared: np.ndarray, scale: float, tol: float, side: str):
     """
     width = tol * scale
     found = bz.surface_range(squared, tol=width * scale)
-    for _ in range(2):
+    for _ in range(4):
         low, high = ((found.max_lower, found.max_upper) if side == "max"
                      else (found.min_lower, found.min_upper))
         if math.sqrt(max(high, 0.0)) - math.sqrt(max(low, 0.0)) <= width:
@@ -186,7 +190,11 @@ def _norm_range(solution: Solution, surface: np.ndarray, key: str, quantity: str
 def _rate_entry(solution: Solution, axis: int, key: str, quantity: str, bound: float,
                 tol: float) -> Entry:
     scale = solution.length if axis == 0 else solution.horizon
-    found = rate_range(solution.fields["theta"], axis, scale, tol=tol * bound**2)
+    width = tol * bound
+    found = rate_range(solution.fields["theta"], axis, scale, tol=width * bound)
+    if found.upper - found.lower > width:  # as in _sqrt_range: b - a <= width 2 sqrt(a)
+        squared = 2.0 * width * found.lower if found.lower > 0 else width**2
+        found = rate_range(solution.fields["theta"], axis, scale, tol=squared)
     return Entry(key, quantity, "max", bound, found.lower, found.upper,
                  *_unit_point(solution, (found.s_unit, found.t_unit)), "taylor",
                  found.upper <= bound * (1 + tol))
@@ -365,33 +373,39 @@ def _pair_minimum(curves: np.ndarray, first: np.ndarray, second: np.ndarray,
     grid = np.linspace(0.0, 1.0, 2 * n + 1)
     values_at = bz.basis(2 * n, grid)
     left, right = bz.split_matrices(2 * n, 0.5)
-    best, best_pair, best_t = math.inf, 0, 0.0
-    candidates = []
-    for start in range(0, first.size, PAIR_CHUNK):
-        stop = min(start + PAIR_CHUNK, first.size)
+
+    def squared_curves(start: int, stop: int) -> np.ndarray:
         difference = curves[first[start:stop]] - curves[second[start:stop]]  # (P, n+1, 3)
-        squared = bz.product_curve(np.moveaxis(difference, 0, 1),
-                                   np.moveaxis(difference, 0, 1)).sum(axis=-1).T  # (P, 2n+1)
-        values = squared @ values_at.T
+        along = np.moveaxis(difference, 0, 1)
+        return bz.product_curve(along, along).sum(axis=-1).T  # (P, 2n+1)
+
+    # first pass: the best sampled value (an attained upper bound), chunk by chunk
+    best, best_pair, best_t = math.inf, 0, 0.0
+    for start in range(0, first.size, PAIR_CHUNK):
+        values = squared_curves(start, min(start + PAIR_CHUNK, first.size)) @ values_at.T
         k = np.unravel_index(int(values.argmin()), values.shape)
         if values[k] < best:
             best, best_pair, best_t = float(values[k]), start + int(k[0]), float(grid[k[1]])
-        candidates.append((squared, np.arange(start, stop)))
-    # branch and bound over (pair, t-interval) patches, vectorized
-    patches = np.concatenate([c[0] for c in candidates])
-    owner = np.concatenate([c[1] for c in candidates])
-    low_t = np.zeros(owner.size)
-    width = np.ones(owner.size)
+
+    def squared_tol() -> float:  # the width on squares that is tol wide on distances
+        return tol * max(math.sqrt(max(best, 0.0)), tol)
+
+    # second pass: keep only the pairs whose hull could hold a smaller value
     pruned = math.inf
-    squared_tol = tol * max(math.sqrt(max(best, 0.0)), tol)
-    while owner.size:
-        lower = patches.min(axis=1)
-        keep = lower < best - squared_tol
+    kept, owners = [], []
+    for start in range(0, first.size, PAIR_CHUNK):
+        squared = squared_curves(start, min(start + PAIR_CHUNK, first.size))
+        lower = squared.min(axis=1)
+        keep = lower < best - squared_tol()
         if np.any(~keep):
             pruned = min(pruned, float(lower[~keep].min()))
-        patches, owner, low_t, width = patches[keep], owner[keep], low_t[keep], width[keep]
-        if not owner.size:
-            break
+        kept.append(squared[keep])
+        owners.append(np.arange(start, min(start + PAIR_CHUNK, first.size))[keep])
+    patches, owner = np.concatenate(kept), np.concatenate(owners)
+    low_t = np.zeros(owner.size)
+    width = np.ones(owner.size)
+    # branch and bound over the (pair, t-interval) patches left, all at once
+    while owner.size:
         width = width / 2.0
         patches = np.concatenate([patches @ left.T, patches @ right.T])
         owner = np.concatenate([owner, owner])
@@ -402,6 +416,11 @@ def _pair_minimum(curves: np.ndarray, first: np.ndarray, second: np.ndarray,
             if patches[k, column] < best:
                 best, best_pair = float(patches[k, column]), int(owner[k])
                 best_t = float(low_t[k] + offset * width[k])
+        lower = patches.min(axis=1)
+        keep = lower < best - squared_tol()
+        if np.any(~keep):
+            pruned = min(pruned, float(lower[~keep].min()))
+        patches, owner, low_t, width = patches[keep], owner[keep], low_t[keep], width[keep]
     lower = math.sqrt(max(min(pruned, best), 0.0))
     return lower, math.sqrt(max(best, 0.0)), best_pair, best_t
 
@@ -455,14 +474,6 @@ def certify(solution: Solution, scenario: Scenario, agents: int | None = None,
     return Certificate(tuple(entries), tol, count, time.perf_counter() - start)
 
 
-_PART = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
-
-
-def key_path(key: str) -> tuple[str | int, ...]:
-    """``"obstacles[1].shape"`` as ``("obstacles", 1, "shape")``."""
-    return tuple(int(index) if index else name for name, index in _PART.findall(key))
-
-
 def judge(solution: Solution, certificate: Certificate, scenario: Scenario) -> Solution:
     """``solution`` with ``status: solved`` only if the certificate passes.
 
@@ -474,7 +485,7 @@ def judge(solution: Solution, certificate: Certificate, scenario: Scenario) -> S
         return solution
     diagnosis = []
     for entry in sorted(certificate.failures, key=lambda item: item.margin or 0.0):
-        position = scenario.position(key_path(entry.key))
+        position = scenario.position(parse_key_path(entry.key))
         diagnosis.append({
             "key": entry.key,
             "constraint": f"certificate: {entry.quantity} {'<=' if entry.kind == 'max' else '>='}"

@@ -35,7 +35,8 @@ class Margin:
     t: float
 
 
-def _rates(theta: np.ndarray, derivative: np.ndarray) -> np.ndarray:
+def body_rate_norm(theta: np.ndarray, derivative: np.ndarray) -> np.ndarray:
+    """``norm(J(theta) d)`` at sample points: the body rate (or bending) of a derivative d."""
     rate = rotations.rate_entries(theta[..., 0], theta[..., 1])
     return np.linalg.norm(np.stack(rotations.apply(rate, [derivative[..., k] for k in range(3)]),
                                    axis=-1), axis=-1)
@@ -74,8 +75,8 @@ def motion_margins(solution: Solution, scenario, samples: int = 201) -> list[Mar
         upper("bounds.speed", np.linalg.norm(r_t, axis=-1), bounds.speed),
         upper("bounds.strain", strain, bounds.strain[1]),
         lower("bounds.strain", strain, bounds.strain[0]),
-        upper("bounds.bending", _rates(theta, theta_s), bounds.bending),
-        upper("bounds.angular_rate", _rates(theta, theta_t), bounds.angular_rate),
+        upper("bounds.bending", body_rate_norm(theta, theta_s), bounds.bending),
+        upper("bounds.angular_rate", body_rate_norm(theta, theta_t), bounds.angular_rate),
         upper("bounds.pitch", np.abs(theta[..., 1]), bounds.pitch),
     ]
     if bounds.acceleration is not None:

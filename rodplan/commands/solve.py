@@ -148,6 +148,10 @@ def _record(solution: Solution, scenario: Scenario, document: dict[str, Any], fo
     except RecordingError as error:
         typer.echo(f"no recording: {error}", err=True)
         return []
+    except OSError as error:  # the solution is still worth writing
+        typer.echo(f"no recording: cannot write {folder / RECORDING_NAME}: "
+                   f"{error.strerror or error}", err=True)
+        return []
 
 
 def summary_lines(solution: Solution, margins: list[Margin]) -> list[str]:
@@ -167,9 +171,10 @@ def summary_lines(solution: Solution, margins: list[Margin]) -> list[str]:
         for item in solution.diagnosis:
             where = ", ".join(f"{axis}={item[axis]:.4g}" for axis in ("s", "t")
                               if item.get(axis) is not None)
+            amount = "" if item.get("violation") is None else \
+                f" violated by {item['violation']:.3g}"
             lines.append(f"  {item.get('position') or '-'}: {item['key']}: "
-                         f"{item['constraint']} violated by {item['violation']:.3g}"
-                         f"{' at ' + where if where else ''}")
+                         f"{item['constraint']}{amount}{' at ' + where if where else ''}")
     return lines
 
 

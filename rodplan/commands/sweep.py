@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import sys
 import time
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -89,7 +90,7 @@ def sweep_command(
             rows.append(failed_row(variant.index, variant.name, variant.values, "invalid",
                                    "; ".join(d.render() for d in variant.diagnostics)))
             continue
-        task = task_of(variant, folder)
+        task = task_of(variant, folder, loaded.base_path.parent)
         done = finished_row(task) if resume else None
         if done is not None:
             rows.append(done)
@@ -102,16 +103,18 @@ def sweep_command(
     show = not quiet and sys.stderr.isatty()
     try:
         if tasks:
-            with executor(scheduler) as (pool, workers, kind):
+            with ExitStack() as stack:
+                try:
+                    pool, workers, kind = stack.enter_context(executor(scheduler))
+                except SchedulerError as error:
+                    typer.echo(f"--scheduler: {error}", err=True)
+                    raise typer.Exit(code=2) from None
+                except OSError as error:
+                    typer.echo(f"--scheduler {scheduler}: cannot connect ({error})", err=True)
+                    raise typer.Exit(code=2) from None
                 typer.echo(f"running on {workers} {kind} worker(s)", err=True)
                 run_sweep(tasks, rows, lambda r: write_table(folder, r, sweep_file), pool,
                           workers, warm_start=warm_start, report=_printer(show))
-    except SchedulerError as error:
-        typer.echo(f"--scheduler: {error}", err=True)
-        raise typer.Exit(code=2) from None
-    except OSError as error:
-        typer.echo(f"--scheduler {scheduler}: cannot connect ({error})", err=True)
-        raise typer.Exit(code=2) from None
     except KeyboardInterrupt:
         if show:
             sys.stderr.write("\n")

@@ -14,6 +14,9 @@ import typer
 from rodplan.commands.record import load
 from solvers.certificate import TOL, Certificate, Entry, certify
 
+MIN_TOL = 1e-12
+"""The finest tolerance accepted: below it, rounding decides, not the control points."""
+
 
 def _verdict(entry: Entry) -> str:
     return {True: "ok", False: "FAILS", None: "-"}[entry.passed]
@@ -54,17 +57,21 @@ def verify_command(
 ) -> None:
     """Certify a saved solution on the continuum, from the file alone.
 
-    Exits with 0 when every constraint holds, 3 when one does not, 2 for a bad
-    file or option.
+    Exits with 0 when every constraint holds, 3 when one does not (or cannot
+    be decided to the tolerance), 2 for a bad file or option.
     """
-    if not tol > 0:
-        raise typer.BadParameter(f"expected a tolerance > 0, found {tol:g}", param_hint="--tol")
+    if not MIN_TOL <= tol <= 1.0:
+        raise typer.BadParameter(f"expected a tolerance in [{MIN_TOL:g}, 1], found {tol:g}",
+                                 param_hint="--tol")
     solution, scenario = load(solution_file)
     try:
         certificate = certify(solution, scenario, agents=agents, tol=tol)
     except ValueError as error:
         typer.echo(f"{solution_file}: cannot certify: {error}", err=True)
         raise typer.Exit(code=2) from None
+    except RuntimeError as error:  # the branch and bound ran out of patches
+        typer.echo(f"{solution_file}: not decided to tol {tol:g}: {error}", err=True)
+        raise typer.Exit(code=3) from None
     for line in certificate_lines(certificate):
         typer.echo(line)
     if not certificate.passed:

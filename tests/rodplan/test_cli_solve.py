@@ -262,3 +262,22 @@ def test_export_refuses_an_unsolved_solution(tmp_path):
     result = export(tmp_path / "out" / "solution.json", "--agents", "2")
     assert result.exit_code == 3
     assert "not solved" in result.output
+
+
+def test_a_certificate_not_decided_fails_the_plan_but_keeps_the_file(tmp_path, monkeypatch):
+    from solvers import certificate as certificate_module
+
+    def undecided(*args, **kwargs):
+        raise RuntimeError("rate_range did not reach tol=1e-06 within 10 patches")
+
+    monkeypatch.setattr(certificate_module, "rate_range", undecided)
+    out = tmp_path / "out"
+    result = invoke("solve", CASE1, "--degree", "4,4", "--out", str(out), "--quiet",
+                    "--no-record")
+    assert result.exit_code == 3
+    document = json.loads((out / "solution.json").read_text())
+    assert document["status"] == "failed"
+    assert document["solver"]["return_status"] == "Solve_Succeeded"
+    assert document["diagnosis"][0]["key"] == "certificate"
+    assert "not decided" in document["diagnosis"][0]["constraint"]
+    assert not (out / "agents.csv").exists()

@@ -210,3 +210,112 @@ def test_a_running_dask_scheduler_is_used_by_its_address(tmp_path):
     assert result.exit_code == 0, result.output
     assert "running on 1 dask worker(s)" in result.output
     assert [row["status"] for row in table(out)] == ["solved"]
+
+
+def fake_run_task(task):
+    """Stands in for a solve: 'crash' kills its worker, the others sleep and succeed."""
+    import time
+
+    if task.values["kind"] == "crash":
+        time.sleep(0.3)
+        os._exit(1)
+    time.sleep(0.1 if task.values["kind"] == "quick" else 1.0)
+    return {"variant": task.name, "index": task.index, "status": "solved", **task.values}
+
+
+def fake_tasks(kinds):
+    return [sweep_module.Task(i, f"v{i}", {"kind": kind}, {}, f"/nowhere/v{i}")
+            for i, kind in enumerate(kinds)]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forked workers")
+def test_a_variant_that_kills_its_worker_fails_alone(monkeypatch):
+    import concurrent.futures as cf
+
+    monkeypatch.setattr(sweep_module, "run_task", fake_run_task)
+    tasks = fake_tasks(["crash", "slow", "slow", "slow"])
+    with cf.ProcessPoolExecutor(2, mp_context=__import__("multiprocessing")
+                                .get_context("fork")) as pool:
+        rows = sweep_module.run_sweep(tasks, [], lambda rows: None, pool, 2)
+    status = {row["variant"]: (row["status"], row.get("error")) for row in rows}
+    assert status == {"v0": ("failed", "the worker process died"), "v1": ("solved", None),
+                      "v2": ("solved", None), "v3": ("solved", None)}
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forked workers")
+def test_a_pool_broken_while_the_table_is_written_does_not_end_the_sweep(monkeypatch):
+    import concurrent.futures as cf
+    import time
+
+    monkeypatch.setattr(sweep_module, "run_task", fake_run_task)
+    tasks = fake_tasks(["quick", "crash", *(["slow"] * 4)])
+    calls = []
+
+    def slow_record(rows):  # the crash happens while the first row is being recorded
+        calls.append(len(rows))
+        if len(calls) == 1:
+            time.sleep(0.6)
+
+    with cf.ProcessPoolExecutor(2, mp_context=__import__("multiprocessing")
+                                .get_context("fork")) as pool:
+        rows = sweep_module.run_sweep(tasks, [], slow_record, pool, 1)
+    assert len(rows) == len(tasks)
+    assert [row["variant"] for row in rows if row["status"] != "solved"] == ["v1"]
+
+
+def test_resume_keeps_warm_started_variants(tmp_path):
+    path = write(tmp_path, TWELVE.replace("num: 6", "num: 2")
+                 .replace("[[3, 4], [4, 4]]", "[[4, 4]]"))
+    out = tmp_path / "out"
+    first = runner.invoke(app, ["sweep", str(path), "--out", str(out), "--scheduler",
+                                "local:1", "--warm-start", "--quiet"], catch_exceptions=False)
+    assert first.exit_code == 0, first.output
+    warm = [row for row in table(out) if row["warm_start"]]
+    assert warm
+    stamps = {p: p.stat().st_mtime_ns for p in out.glob("*/solution.json")}
+    again = runner.invoke(app, ["sweep", str(path), "--out", str(out), "--resume"],
+                          catch_exceptions=False)
+    assert "0 to run, 2 already written" in again.output
+    assert {p: p.stat().st_mtime_ns for p in out.glob("*/solution.json")} == stamps
+    assert [row["warm_start"] for row in table(out)] == [row["warm_start"]
+                                                         for row in table(out)]
+    assert table(out)[1]["warm_start"] == warm[0]["warm_start"]
+
+
+def test_a_relative_warm_start_of_the_base_is_found_from_any_folder(tmp_path, monkeypatch,
+                                                                     case1_solved):
+    from solvers.solution_file import solution_document, write_solution
+
+    solution, scenario = case1_solved
+    base_folder = tmp_path / "base"
+    (base_folder / "earlier").mkdir(parents=True)
+    write_solution(base_folder / "earlier" / "solution.json",
+                   solution_document(solution, scenario, None))
+    base = base_folder / "case.yaml"
+    base.write_text(CASE1.read_text().replace(
+        "discretization:", "solver:\n  initial_guess: earlier/solution.json\ndiscretization:"))
+    path = tmp_path / "sweep.yaml"
+    path.write_text(f"scenario: {base}\nproduct: {{discretization.degree: [[4, 4]]}}\n")
+    (variant,) = variants(load_sweep(path))
+    assert variant.valid
+    task = sweep_module.task_of(variant, tmp_path / "out", base.parent)
+    monkeypatch.chdir(tmp_path)  # a worker elsewhere
+    row = sweep_module.run_task(task)
+    assert row["status"] == "solved", row
+    assert row["iterations"] < 50  # from the optimum (a cold start takes 73)
+    assert Path(task.folder).is_absolute()
+
+
+def test_errors_of_the_base_scenario_are_not_lost(tmp_path):
+    base = tmp_path / "base.yaml"
+    base.write_text(CASE1.read_text().replace("  speed: 0.35", "  speed: 0.35\n  speed: 0.3"))
+    path = tmp_path / "sweep.yaml"
+    path.write_text(f"scenario: {base}\nproduct: {{bounds.angular_rate: [2.0]}}\n")
+    result = runner.invoke(app, ["sweep", str(path)])
+    assert result.exit_code == 2
+    assert "duplicate key" in result.output
+    path.write_text(f"scenario: {base}\nproduct: {{bounds.speed: [\x07]}}\n")
+    result = runner.invoke(app, ["sweep", str(path)])
+    assert result.exit_code == 2
+    assert "Traceback" not in result.output
+    assert "character YAML does not allow" in result.output

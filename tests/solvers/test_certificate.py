@@ -12,9 +12,9 @@ from typer.testing import CliRunner
 
 from compiler import bernstein as bz
 from rodplan.cli import app
-from solvers.certificate import Certificate, _pair_minimum, certify, judge, key_path
+from solvers.certificate import Certificate, _pair_minimum, certify, judge
 from solvers.clearance import surface_clearance
-from solvers.margins import _rates, motion_margins
+from solvers.margins import body_rate_norm, motion_margins
 from solvers.rates import rate_range
 from solvers.solution_file import (
     load_document,
@@ -53,7 +53,7 @@ def test_rate_range_contains_the_true_maximum_of_the_body_rate(seed, axis):
 
     def norm(u, w):
         derivative = bz.evaluate_surface(bz.derivative_surface(theta, axis), u, w) / scale
-        return _rates(bz.evaluate_surface(theta, u, w), derivative)
+        return body_rate_norm(bz.evaluate_surface(theta, u, w), derivative)
 
     grid = np.linspace(0.0, 1.0, 401)
     assert norm(grid, grid).max() <= found.upper + 1e-12  # sound: above every value
@@ -78,12 +78,6 @@ def test_pair_minimum_is_the_smallest_distance_between_curves_over_time(seed):
     attained = np.linalg.norm(bz.evaluate_curve(curves[first[pair]] - curves[second[pair]],
                                                 np.array([t_unit]))[0])
     assert attained == pytest.approx(upper, abs=1e-12)
-
-
-def test_key_paths_are_the_scenario_paths():
-    assert key_path("bounds.speed") == ("bounds", "speed")
-    assert key_path("obstacles[2]") == ("obstacles", 2)
-    assert key_path("formations.final") == ("formations", "final")
 
 
 # --------------------------------------------------------------------------- a real solution
@@ -214,4 +208,23 @@ def test_verify_on_a_broken_file_says_what_is_wrong_and_exits_2(case1, tmp_path,
     result = runner.invoke(app, ["verify", str(path)])
     assert result.exit_code == 2, result.output
     assert message in result.output
+    assert "Traceback" not in result.output
+
+
+def test_verify_refuses_a_tolerance_below_rounding_and_reports_an_undecided_one(
+        case1, tmp_path, monkeypatch):
+    solution, scenario = case1
+    good = write_solution(tmp_path / "good.json", solution_document(solution, scenario, None))
+    result = runner.invoke(app, ["verify", str(good), "--tol", "1e-300"])
+    assert result.exit_code == 2
+    assert "expected a tolerance in [1e-12, 1]" in result.output
+    from solvers import certificate as module
+
+    def undecided(*args, **kwargs):
+        raise RuntimeError("surface_range did not reach tol=1e-12 within 10 patches")
+
+    monkeypatch.setattr(module, "rate_range", undecided)
+    result = runner.invoke(app, ["verify", str(good)])
+    assert result.exit_code == 3
+    assert "not decided to tol 1e-06" in result.output
     assert "Traceback" not in result.output
