@@ -76,6 +76,21 @@ def euler_from_matrix(matrix: Any) -> np.ndarray:
     return np.stack([roll, pitch, yaw], axis=-1)
 
 
+def quaternion_from_euler(euler: Any) -> np.ndarray:
+    """Unit quaternions ``(..., 4)`` as ``[x, y, z, w]`` (w >= 0) of Z-Y-X Euler angles.
+
+    ``q = q_z(yaw) q_y(pitch) q_x(roll)`` in closed form from the half angles:
+    no rotation matrix is formed (what makes 10^7 attitudes cheap).
+    """
+    half = np.asarray(euler, dtype=float) / 2.0
+    cr, sr = np.cos(half[..., 0]), np.sin(half[..., 0])
+    cp, sp = np.cos(half[..., 1]), np.sin(half[..., 1])
+    cy, sy = np.cos(half[..., 2]), np.sin(half[..., 2])
+    q = np.stack([sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+                  cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy], axis=-1)
+    return np.where(q[..., 3:] < 0, -q, q)
+
+
 def quaternion_from_matrix(matrix: Any) -> np.ndarray:
     """Unit quaternions ``(..., 4)`` as ``[x, y, z, w]`` (w >= 0) of rotations."""
     m = np.asarray(matrix, dtype=float)

@@ -71,7 +71,8 @@ class Solution:
 
         def at(coefficients: np.ndarray) -> np.ndarray:
             n = coefficients.shape[1] - 1
-            return np.einsum("ai,ijk,bj->abk", weights_s, coefficients, bz.basis(n, tau))
+            return np.einsum("ai,ijk,bj->abk", weights_s, coefficients, bz.basis(n, tau),
+                             optimize=True)
 
         theta = at(self.fields["theta"])
         theta_t = at(bz.derivative_surface(self.fields["theta"], 1)) / self.horizon
@@ -80,7 +81,7 @@ class Solution:
         return {
             "s": s,
             "position": at(self.fields["r"]),
-            "quaternion": rotations.quaternion_from_matrix(rotations.rotation_matrix(theta)),
+            "quaternion": rotations.quaternion_from_euler(theta),
             "velocity": at(bz.derivative_surface(self.fields["r"], 1)) / self.horizon,
             "body_rate": body_rate,
         }
