@@ -237,7 +237,7 @@ def executor(scheduler: str, use_dask: bool | None = None
              ) -> Iterator[tuple[futures.Executor, int, str]]:
     """A ``concurrent.futures`` executor for the scheduler: ``(executor, workers, kind)``.
 
-    ``kind`` is ``"dask"`` or ``"processes"``; ``use_dask`` forces the choice
+    ``kind`` is ``"dask"`` or ``"process"``; ``use_dask`` forces the choice
     for ``local`` (default: Dask when it is installed).
     """
     kind, target = parse_scheduler(scheduler)
@@ -246,7 +246,7 @@ def executor(scheduler: str, use_dask: bool | None = None
         raise SchedulerError(f"{scheduler}: {DISTRIBUTED_HINT}")
     if kind == "local" and not dask:
         with futures.ProcessPoolExecutor(max_workers=int(target)) as pool:
-            yield pool, int(target), "processes"
+            yield pool, int(target), "process"
         return
     from distributed import Client, LocalCluster
 

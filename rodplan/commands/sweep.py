@@ -97,8 +97,9 @@ def sweep_command(
         else:
             tasks.append(task)
     skipped = sum(1 for row in rows if row["status"] != "invalid")
-    typer.echo(f"{len(built)} variants: {len(tasks)} to run, {skipped} already written "
-               f"(--resume), {len(built) - len(tasks) - skipped} invalid", err=True)
+    written = f"{skipped} already written, " if resume else ""
+    typer.echo(f"{len(built)} variants: {len(tasks)} to run, {written}"
+               f"{len(built) - len(tasks) - skipped} invalid", err=True)
     write_table(folder, rows, sweep_file)
     show = not quiet and sys.stderr.isatty()
     try:
