@@ -1,10 +1,20 @@
 """Seconds to sample N agents' trajectories: ``python bench/extract.py [--repeat N]``.
 
 Case 1 at (6, 6) solved once (its solve timed in the same run, for the
-fraction), then ``Solution.agents(N, 100 times)`` (positions, quaternions,
-velocities, body rates) for N = 10^3 .. 10^6, in batches of at most 5 * 10^6
-agent-samples, against the previous implementation side by side (quaternions
-through rotation matrices, einsum in its default order; up to 10^5 agents).
+fraction), then N agents at 100 times (positions, quaternions, velocities,
+body rates) for N = 10^3 .. 10^6, four ways side by side:
+
+- ``streamed``: the current ``Solution.agents`` on batches of agents written
+  into one set of buffers (``harness.stream_agents``, 10^6 agent-samples a
+  batch), as a tool writing a large formation to disk would;
+- ``one_shot``: one call for all N (up to 10^5: it allocates the whole result,
+  1.3 GB at 10^5);
+- ``session_2``: the implementation this one replaced (whole-grid einsum in the
+  optimal order, quaternions in closed form, numpy's ``cos`` and ``sin``),
+  on batches of times of at most 5 x 10^6 agent-samples, as it was measured;
+- ``session_1``: the first implementation (einsum in the default order,
+  quaternions through rotation matrices), up to 10^4.
+
 Writes ``bench/results/extract.json``.
 """
 
@@ -12,12 +22,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from harness import machine, timed, write_results
+from harness import machine, stream_agents, timed, write_results
 
 from compiler import bernstein as bz
 from compiler import rotations
@@ -29,32 +41,57 @@ from solvers.solution import invert
 CASE1 = Path(__file__).resolve().parents[1] / "scenarios" / "paper_case1_ellipse.yaml"
 BATCH = 5_000_000
 TIMES = 100
+AGENTS = (1_000, 10_000, 100_000, 1_000_000)
+LIMITS = {"streamed": 1_000_000, "one_shot": 100_000, "session_2": 1_000_000,
+          "session_1": 10_000}
 
 
-def previous(solution, agents: int, times: np.ndarray) -> None:
-    """The implementation this benchmark replaced (for the side-by-side ratio)."""
+@contextmanager
+def libm_trigonometry() -> Iterator[None]:
+    """``compiler.rotations`` with numpy's ``cos`` and ``sin``, as before ``cos_sin``."""
+    fast = rotations.cos_sin
+    rotations.cos_sin = lambda angle: (np.cos(angle), np.sin(angle))
+    try:
+        yield
+    finally:
+        rotations.cos_sin = fast
+
+
+def grid(solution, agents: int, times: np.ndarray, optimize: bool):
     s = solution.agent_positions(agents)
-    tau = times / solution.horizon
     weights_s = bz.basis(solution.degree[0], s / solution.length)
+    tau = times / solution.horizon
 
     def at(coefficients):
         n = coefficients.shape[1] - 1
-        return np.einsum("ai,ijk,bj->abk", weights_s, coefficients, bz.basis(n, tau))
+        return np.einsum("ai,ijk,bj->abk", weights_s, coefficients, bz.basis(n, tau),
+                         optimize=optimize)
 
     theta = at(solution.fields["theta"])
     theta_t = at(bz.derivative_surface(solution.fields["theta"], 1)) / solution.horizon
     rate = rotations.rate_entries(theta[..., 0], theta[..., 1])
-    np.stack(rotations.apply(rate, [theta_t[..., k] for k in range(3)]), axis=-1)
-    at(solution.fields["r"])
-    rotations.quaternion_from_matrix(rotations.rotation_matrix(theta))
-    at(bz.derivative_surface(solution.fields["r"], 1))
+    body_rate = np.stack(rotations.apply(rate, [theta_t[..., k] for k in range(3)]), axis=-1)
+    position = at(solution.fields["r"])
+    velocity = at(bz.derivative_surface(solution.fields["r"], 1)) / solution.horizon
+    return theta, position, velocity, body_rate
 
 
-def current(solution, agents: int, times: np.ndarray) -> None:
-    solution.agents(agents, times)
+def session_2(solution, agents: int, times: np.ndarray) -> dict[str, np.ndarray]:
+    with libm_trigonometry():
+        theta, position, velocity, body_rate = grid(solution, agents, times, optimize=True)
+        return {"position": position, "quaternion": rotations.quaternion_from_euler(theta),
+                "velocity": velocity, "body_rate": body_rate}
 
 
-def batched(function, solution, agents: int, times: np.ndarray) -> None:
+def session_1(solution, agents: int, times: np.ndarray) -> dict[str, np.ndarray]:
+    with libm_trigonometry():
+        theta, position, velocity, body_rate = grid(solution, agents, times, optimize=False)
+        quaternion = rotations.quaternion_from_matrix(rotations.rotation_matrix(theta))
+        return {"position": position, "quaternion": quaternion, "velocity": velocity,
+                "body_rate": body_rate}
+
+
+def batched_times(function, solution, agents: int, times: np.ndarray) -> None:
     step = max(1, BATCH // agents)
     for start in range(0, times.size, step):
         function(solution, agents, times[start:start + step])
@@ -71,20 +108,26 @@ def main() -> None:
     solution = invert(nlp, solve(nlp, "ipopt", SolveOptions()))
     times = np.linspace(0.0, solution.horizon, TIMES)
     print(f"solve: {solve_seconds['median']:.3f} s", flush=True)
+    ways = {
+        "streamed": lambda n: stream_agents(solution, n, times),
+        "one_shot": lambda n: solution.agents(n, times),
+        "session_2": lambda n: batched_times(session_2, solution, n, times),
+        "session_1": lambda n: batched_times(session_1, solution, n, times),
+    }
     cases = {}
-    for agents in (1_000, 10_000, 100_000, 1_000_000):
+    for agents in AGENTS:
         repeat = args.repeat if agents < 1_000_000 else 1
-        now = timed(lambda n=agents: batched(current, solution, n, times), repeat=repeat)
-        entry = {"agents": agents, "samples": agents * TIMES, "seconds": now,
-                 "fraction_of_solve": now["median"] / solve_seconds["median"]}
-        if agents <= 100_000:
-            before = timed(lambda n=agents: batched(previous, solution, n, times),
-                           repeat=repeat)
-            entry["previous_seconds"] = before
-            entry["speedup"] = before["median"] / now["median"]
+        entry = {"agents": agents, "samples": agents * TIMES}
+        for name, way in ways.items():
+            if agents <= LIMITS[name]:
+                entry[name] = timed(lambda w=way, n=agents: w(n), repeat=repeat)
+        now = entry["streamed"]["median"]
+        entry["fraction_of_solve"] = now / solve_seconds["median"]
+        entry["speedup"] = {name: entry[name]["median"] / now
+                            for name in ("session_2", "session_1") if name in entry}
         cases[str(agents)] = entry
-        print(agents, {k: (v["median"] if isinstance(v, dict) else v) for k, v in entry.items()},
-              flush=True)
+        print(agents, {k: (v["median"] if isinstance(v, dict) and "median" in v else v)
+                       for k, v in entry.items()}, flush=True)
     path = write_results("extract", {"repeat": args.repeat, "times": TIMES,
                                      "solve_seconds": solve_seconds, "cases": cases})
     print(f"written to {path}")

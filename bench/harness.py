@@ -16,6 +16,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
@@ -72,3 +74,27 @@ def write_results(name: str, payload: dict[str, Any]) -> Path:
     temporary.write_text(json.dumps({"machine": machine(), **payload}, indent=2) + "\n")
     os.replace(temporary, path)
     return path
+
+
+WIDTHS = {"position": 3, "quaternion": 4, "velocity": 3, "body_rate": 3}
+"""The arrays of ``Solution.agents`` and their last axes."""
+STREAM_SAMPLES = 1_000_000
+"""Agent-samples per batch when streaming a formation (about 100 MB of buffers)."""
+
+
+def stream_agents(solution: Any, agents: int, times: Any,
+                  batch_samples: int = STREAM_SAMPLES) -> int:
+    """All ``agents`` at ``times``, in batches of agents written into one set of buffers.
+
+    What a tool writing a large formation to disk would do: each batch is
+    ``Solution.agents(..., which=, out=)`` into the same arrays, so memory
+    stays bounded and is allocated once. Returns the agent-samples made.
+    """
+    count = len(times)
+    batch = max(1, min(agents, batch_samples // max(count, 1)))
+    buffers = {name: np.empty((batch, count, width)) for name, width in WIDTHS.items()}
+    for start in range(0, agents, batch):
+        size = min(batch, agents - start)
+        solution.agents(agents, times, which=slice(start, start + size),
+                        out={name: buffer[:size] for name, buffer in buffers.items()})
+    return agents * count

@@ -12,8 +12,9 @@ Case 1 (``scenarios/paper_case1_ellipse.yaml``, degree (6, 6)):
 1. rodplan for N = 10, 10^2, ..., 10^6 agents: compile, solve (CasADi's
    derivative setup and IPOPT), certify with N agents, the N exact Bernstein
    trajectories (``Solution.agent_curves``), N agents at 100 times
-   (``Solution.agents``, called on batches of times so that one call holds at
-   most 5 x 10^6 agent-samples, about 2.6 GB) and a recording (N <= 10^4).
+   (``Solution.agents`` streamed over batches of agents through one set of
+   buffers, ``harness.stream_agents``: 10^6 agent-samples, about 100 MB, a
+   batch) and a recording (N <= 10^4).
    ``certify`` checks every pair of agents up to 5000 agents
    (``solvers.certificate.ALL_PAIRS_LIMIT``) and neighbours only beyond.
 2. The per-agent baseline (``bench/baselines/per_agent.py``) for
@@ -54,7 +55,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from baselines.per_agent import per_agent_nlp, plan_of, sampled_check
 from baselines.slsqp import raw_result, solve_slsqp
-from harness import RESULTS, machine, timed, write_results
+from harness import RESULTS, STREAM_SAMPLES, machine, stream_agents, timed, write_results
 
 from compiler.compile import compile_scenario
 from dsl import load_scenario
@@ -62,15 +63,13 @@ from dsl.models import Scenario
 from rodplan.recording import record
 from solvers import certificate as cert
 from solvers.backends import SolveOptions, solve
-from solvers.solution import Solution, invert
+from solvers.solution import invert
 
 CASE1 = Path(__file__).resolve().parents[1] / "scenarios" / "paper_case1_ellipse.yaml"
 STAGE_BUDGET = 120.0
 """Seconds of timed calls per stage, at most (beyond the warm-up), when a call is long."""
 TIMES = 100
 """Time samples of each agent's extracted trajectory."""
-BATCH_SAMPLES = 5_000_000
-"""Agent-samples per call of ``Solution.agents`` (N x times in one call), to bound memory."""
 RECORD_LIMIT = 10_000
 TOL = 1e-6
 
@@ -124,17 +123,6 @@ def case1(agents: int = 10, degree: tuple[int, int] = (6, 6)) -> Scenario:
         "discretization": scenario.discretization.model_copy(update={"degree": degree})})
 
 
-def extract(solution: Solution, agents: int, times: np.ndarray) -> int:
-    """Every agent at every time, in batches of times; returns the agent-samples made."""
-    batch = max(1, BATCH_SAMPLES // agents)
-    made = 0
-    for start in range(0, times.size, batch):
-        chunk = times[start:start + batch]
-        solution.agents(agents, chunk)
-        made += agents * chunk.size
-    return made
-
-
 def solve_entry(nlp, repeat: int) -> tuple[dict[str, Any], Any]:
     timing, raws = measure(lambda: solve(nlp, "ipopt", SolveOptions()), repeat)
     raw = raws[-1]
@@ -160,7 +148,7 @@ def rodplan_at(agents: int, repeat: int, folder: Path, times_count: int = TIMES)
              for entry in certificate.entries if entry.key == "formation.agents"}
     times = np.linspace(0.0, solution.horizon, times_count)
     curves_seconds, _ = measure(lambda: solution.agent_curves(agents), repeat)
-    extract_seconds, _ = measure(lambda: extract(solution, agents, times), repeat)
+    extract_seconds, _ = measure(lambda: stream_agents(solution, agents, times), repeat)
     entry = {
         "agents": agents,
         "variables": nlp.variables, "constraints": nlp.constraints,
@@ -173,7 +161,7 @@ def rodplan_at(agents: int, repeat: int, folder: Path, times_count: int = TIMES)
         "separation": pairs,
         "curves_seconds": curves_seconds,
         "extract_seconds": extract_seconds,
-        "extract_batch_times": min(times_count, max(1, BATCH_SAMPLES // agents)),
+        "extract_batch_agents": min(agents, max(1, STREAM_SAMPLES // times_count)),
         "record_seconds": None,
     }
     if agents <= RECORD_LIMIT:

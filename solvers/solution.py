@@ -9,9 +9,9 @@ import casadi as ca
 import numpy as np
 
 from compiler import bernstein as bz
-from compiler import rotations
 from compiler.nlp import CompiledNLP
 from solvers.backends import RawResult, Status
+from solvers.sampling import sample_agents
 
 
 @dataclass(frozen=True)
@@ -57,34 +57,19 @@ class Solution:
         weights = bz.basis(self.degree[0], self.agent_positions(agents) / self.length)
         return np.einsum("ai,ijk->ajk", weights, self.fields["r"])
 
-    def agents(self, agents: int, times: Any) -> dict[str, np.ndarray]:
+    def agents(self, agents: int, times: Any, which: slice | None = None,
+               out: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
         """Positions, attitudes and rates of ``agents`` agents at ``times`` (seconds).
 
-        Returns arrays ``(N, len(times), ...)``: ``s``, ``position`` (world),
+        Returns arrays ``(n, len(times), ...)`` for the n agents of ``which``
+        (all N by default): ``s``, ``position`` (world),
         ``quaternion`` ([x, y, z, w]), ``velocity`` (world, r_t) and
-        ``body_rate`` (omega = J(theta) theta_t, from the attitude surface).
+        ``body_rate`` (omega = J(theta) theta_t, from the attitude surface);
+        see :func:`solvers.sampling.sample_agents` for ``which`` (a slice of
+        the agents) and ``out`` (arrays to write into).
         """
-        s = self.agent_positions(agents)
-        times = np.atleast_1d(np.asarray(times, dtype=float))
-        tau = times / self.horizon
-        weights_s = bz.basis(self.degree[0], s / self.length)
-
-        def at(coefficients: np.ndarray) -> np.ndarray:
-            n = coefficients.shape[1] - 1
-            return np.einsum("ai,ijk,bj->abk", weights_s, coefficients, bz.basis(n, tau),
-                             optimize=True)
-
-        theta = at(self.fields["theta"])
-        theta_t = at(bz.derivative_surface(self.fields["theta"], 1)) / self.horizon
-        rate = rotations.rate_entries(theta[..., 0], theta[..., 1])
-        body_rate = np.stack(rotations.apply(rate, [theta_t[..., k] for k in range(3)]), axis=-1)
-        return {
-            "s": s,
-            "position": at(self.fields["r"]),
-            "quaternion": rotations.quaternion_from_euler(theta),
-            "velocity": at(bz.derivative_surface(self.fields["r"], 1)) / self.horizon,
-            "body_rate": body_rate,
-        }
+        return sample_agents(self.fields, self.length, self.horizon, agents, times,
+                             which, out)
 
 
 def _violations(nlp: CompiledNLP, g: np.ndarray) -> np.ndarray:

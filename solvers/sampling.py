@@ -1,0 +1,111 @@
+"""Every agent's pose and rates at given times, evaluated block by block.
+
+The N agents sit at ``s_i = i L / (N - 1)`` on the rod, so sampling them at T
+times is the tensor-product evaluation of four surfaces (r, r_t, theta,
+theta_t) on an N x T grid followed by trigonometry at each of the N T points.
+This module does that in blocks of :data:`BLOCK` agent-samples, written
+straight into the result arrays, so that every temporary stays in the
+processor's cache (blocks twice as large ran four times slower here). The
+cost is linear in N T: three tangents per sample (:func:`compiler.rotations.
+cos_sin`), about seventy element-wise operations, and writing 13 numbers.
+Threads did not help: with blocks this small numpy's dispatch holds the GIL
+for a good part of the time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+
+from compiler import bernstein as bz
+from compiler import rotations
+
+BLOCK = 16_384
+"""Agent-samples per block: about 128 kB per temporary array."""
+
+SAMPLE_FIELDS = ("position", "quaternion", "velocity", "body_rate")
+"""The arrays of :func:`sample_agents`, besides ``s``, and their last axes below."""
+
+_WIDTH = {"position": 3, "quaternion": 4, "velocity": 3, "body_rate": 3}
+
+
+def sample_agents(fields: dict[str, np.ndarray], length: float, horizon: float,
+                  agents: int, times: Any, which: slice | None = None,
+                  out: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+    """Positions, attitudes and rates of ``agents`` evenly spaced agents at ``times``.
+
+    Parameters
+    ----------
+    fields
+        Control points of the surfaces ``r`` and ``theta``, ``(m+1, n+1, 3)``,
+        over ``s/L`` and ``t/T``.
+    length, horizon
+        L (metres) and T (seconds).
+    agents
+        N >= 2; agent i is the point ``s_i = i L / (N - 1)``.
+    times
+        Sample times in seconds, in ``[0, T]``.
+    which
+        The agents to sample, a slice of ``range(N)`` (default: all of them).
+    out
+        Arrays to write the four results into, shaped as returned (views
+        allowed). Streaming a large formation in batches of agents through
+        the same buffers saves allocating fresh memory for each batch, which
+        on some machines costs more than the sampling (``bench/extract.py``).
+
+    Returns
+    -------
+    dict
+        ``s`` ``(n,)`` of the n agents sampled, and ``(n, len(times), k)``
+        arrays: ``position`` (world),
+        ``quaternion`` ([x, y, z, w], w >= 0), ``velocity`` (world, r_t) and
+        ``body_rate`` (omega = J(theta) theta_t).
+    """
+    if agents < 2:
+        raise ValueError(f"at least 2 agents, got {agents}")
+    s = np.linspace(0.0, length, agents)[slice(None) if which is None else which]
+    times = np.atleast_1d(np.asarray(times, dtype=float))
+    tau = times / horizon
+    surfaces = {  # component first, (3, m+1, n+1): each component's values come out contiguous
+        "r": fields["r"],
+        "r_t": bz.derivative_surface(fields["r"], 1) / horizon,
+        "theta": fields["theta"],
+        "theta_t": bz.derivative_surface(fields["theta"], 1) / horizon,
+    }
+    surfaces = {name: np.moveaxis(c, -1, 0) for name, c in surfaces.items()}
+    in_t = {name: bz.basis(c.shape[2] - 1, tau).T for name, c in surfaces.items()}
+    result = _outputs(s.size, times.size, out)
+
+    def block(rows: slice) -> None:
+        weights = bz.basis(fields["r"].shape[0] - 1, s[rows] / length)
+        r, r_t, theta, theta_t = (weights @ surfaces[name] @ in_t[name]
+                                  for name in ("r", "r_t", "theta", "theta_t"))
+        quaternion, body_rate = rotations.quaternion_and_body_rate(*theta, *theta_t)
+        for name, components in (("position", r), ("velocity", r_t),
+                                 ("quaternion", quaternion), ("body_rate", body_rate)):
+            target = result[name][rows]
+            for k, values in enumerate(components):
+                target[..., k] = values
+
+    for rows in _blocks(s.size, max(1, BLOCK // max(times.size, 1))):
+        block(rows)
+    return {"s": s, **result}
+
+
+def _outputs(agents: int, samples: int, out: dict[str, np.ndarray] | None
+             ) -> dict[str, np.ndarray]:
+    shapes = {name: (agents, samples, width) for name, width in _WIDTH.items()}
+    if out is None:
+        return {name: np.empty(shape) for name, shape in shapes.items()}
+    for name, shape in shapes.items():
+        found = out[name].shape if name in out else "nothing"
+        if found != shape or out[name].dtype != np.float64:
+            raise ValueError(f"out[{name!r}]: expected a float64 array {shape}, found {found}")
+    return {name: out[name] for name in SAMPLE_FIELDS}
+
+
+def _blocks(count: int, size: int) -> Iterator[slice]:
+    for start in range(0, count, size):
+        yield slice(start, min(start + size, count))
