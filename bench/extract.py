@@ -2,13 +2,15 @@
 
 Case 1 at (6, 6) solved once (its solve timed in the same run, for the
 fraction), then N agents at 100 times (positions, quaternions, velocities,
-body rates) for N = 10^3 .. 10^6, four ways side by side:
+body rates) for N = 10^3 .. 10^6, five ways side by side:
 
 - ``streamed``: the current ``Solution.agents`` on batches of agents written
   into one set of buffers (``harness.stream_agents``, 10^6 agent-samples a
   batch), as a tool writing a large formation to disk would;
 - ``one_shot``: one call for all N (up to 10^5: it allocates the whole result,
   1.3 GB at 10^5);
+- ``positions``: positions only, ``Solution.sample("r", s, times)`` on the
+  same batches of agents (no trigonometry, 3 numbers a sample, not 13);
 - ``session_2``: the implementation this one replaced (whole-grid einsum in the
   optimal order, quaternions in closed form, numpy's ``cos`` and ``sin``),
   on batches of times of at most 5 x 10^6 agent-samples, as it was measured;
@@ -29,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from harness import machine, stream_agents, timed, write_results
+from harness import STREAM_SAMPLES, machine, stream_agents, timed, write_results
 
 from compiler import bernstein as bz
 from compiler import rotations
@@ -42,8 +44,8 @@ CASE1 = Path(__file__).resolve().parents[1] / "scenarios" / "paper_case1_ellipse
 BATCH = 5_000_000
 TIMES = 100
 AGENTS = (1_000, 10_000, 100_000, 1_000_000)
-LIMITS = {"streamed": 1_000_000, "one_shot": 100_000, "session_2": 1_000_000,
-          "session_1": 10_000}
+LIMITS = {"streamed": 1_000_000, "one_shot": 100_000, "positions": 1_000_000,
+          "session_2": 1_000_000, "session_1": 10_000}
 
 
 @contextmanager
@@ -91,6 +93,13 @@ def session_1(solution, agents: int, times: np.ndarray) -> dict[str, np.ndarray]
                 "body_rate": body_rate}
 
 
+def positions(solution, agents: int, times: np.ndarray) -> None:
+    s = solution.agent_positions(agents)
+    batch = max(1, STREAM_SAMPLES // times.size)
+    for start in range(0, agents, batch):
+        solution.sample("r", s[start:start + batch], times)
+
+
 def batched_times(function, solution, agents: int, times: np.ndarray) -> None:
     step = max(1, BATCH // agents)
     for start in range(0, times.size, step):
@@ -111,6 +120,7 @@ def main() -> None:
     ways = {
         "streamed": lambda n: stream_agents(solution, n, times),
         "one_shot": lambda n: solution.agents(n, times),
+        "positions": lambda n: positions(solution, n, times),
         "session_2": lambda n: batched_times(session_2, solution, n, times),
         "session_1": lambda n: batched_times(session_1, solution, n, times),
     }

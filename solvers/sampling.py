@@ -68,26 +68,24 @@ def sample_agents(fields: dict[str, np.ndarray], length: float, horizon: float,
     s = np.linspace(0.0, length, agents)[slice(None) if which is None else which]
     times = np.atleast_1d(np.asarray(times, dtype=float))
     tau = times / horizon
-    surfaces = {  # component first, (3, m+1, n+1): each component's values come out contiguous
-        "r": fields["r"],
-        "r_t": bz.derivative_surface(fields["r"], 1) / horizon,
-        "theta": fields["theta"],
-        "theta_t": bz.derivative_surface(fields["theta"], 1) / horizon,
-    }
-    surfaces = {name: np.moveaxis(c, -1, 0) for name, c in surfaces.items()}
-    in_t = {name: bz.basis(c.shape[2] - 1, tau).T for name, c in surfaces.items()}
+    # The six components of r and theta, and of their t-derivatives, each
+    # stacked component first, (6, m+1, n+1) and (6, m+1, n): one product
+    # W_s C W_t per stack gives every component's values contiguous.
+    values = np.concatenate([fields["r"], fields["theta"]], axis=-1)
+    rates = bz.derivative_surface(values, 1) / horizon
+    stacks = [(np.moveaxis(c, -1, 0), bz.basis(c.shape[1] - 1, tau).T) for c in (values, rates)]
+    weights = bz.basis(fields["r"].shape[0] - 1, s / length)
     result = _outputs(s.size, times.size, out)
 
     def block(rows: slice) -> None:
-        weights = bz.basis(fields["r"].shape[0] - 1, s[rows] / length)
-        r, r_t, theta, theta_t = (weights @ surfaces[name] @ in_t[name]
-                                  for name in ("r", "r_t", "theta", "theta_t"))
+        (r, theta), (r_t, theta_t) = (np.split(weights[rows] @ surface @ in_t, 2)
+                                      for surface, in_t in stacks)
         quaternion, body_rate = rotations.quaternion_and_body_rate(*theta, *theta_t)
         for name, components in (("position", r), ("velocity", r_t),
                                  ("quaternion", quaternion), ("body_rate", body_rate)):
             target = result[name][rows]
-            for k, values in enumerate(components):
-                target[..., k] = values
+            for k, component in enumerate(components):
+                target[..., k] = component
 
     for rows in _blocks(s.size, max(1, BLOCK // max(times.size, 1))):
         block(rows)

@@ -71,3 +71,17 @@ def test_streaming_visits_every_agent_once_through_the_same_buffers():
     assert len(bases) == len(SAMPLE_FIELDS)  # one buffer per array, reused by every batch
     size = calls[-1][1].stop - calls[-1][1].start
     assert calls[-1][2] == {name: ((size, 7, WIDTHS[name]), True) for name in SAMPLE_FIELDS}
+
+
+def test_positions_only_cover_every_agent(turning, monkeypatch):
+    seen = []
+    monkeypatch.setattr(extract, "STREAM_SAMPLES", 30)
+    original = type(turning).sample
+
+    def sample(self, name, s, t):
+        seen.extend(np.atleast_1d(s).tolist())
+        return original(self, name, s, t)
+
+    monkeypatch.setattr(type(turning), "sample", sample)
+    extract.positions(turning, 23, np.linspace(0.0, turning.horizon, 4))
+    np.testing.assert_array_equal(seen, turning.agent_positions(23))
