@@ -29,9 +29,10 @@ def cos_sin(angle: Any) -> tuple[np.ndarray, np.ndarray]:
     With ``u = tan(a / 2)``: ``cos a = (1 - u)(1 + u) / (1 + u^2)`` and
     ``sin a = 2 u / (1 + u^2)`` (the Weierstrass substitution), to within
     about 1e-16 for every finite ``a`` (``a`` = pi gives ``u`` about 1.6e16, not
-    infinity). numpy evaluates ``tan`` with SIMD instructions where its
-    double-precision ``sin`` and ``cos`` are scalar loops, which makes this
-    about five times faster than calling both.
+    infinity). numpy 2.4 on x86-64 evaluates ``tan`` in SIMD loops (about
+    1.5 ns a value here) where its double-precision ``sin`` and ``cos`` are
+    scalar (about 9 ns each), which makes this about four times faster than
+    calling both.
     """
     u = np.tan(np.asarray(angle, dtype=float) / 2.0)
     scale = 1.0 / (1.0 + u * u)
@@ -116,7 +117,7 @@ def quaternion_and_body_rate(roll: Any, pitch: Any, yaw: Any, roll_t: Any, pitch
                                       for a in (roll, pitch, yaw))
     quaternion = _quaternion((cr, sr), (cp, sp), halves_yaw)
     flip = quaternion[3] < 0
-    quaternion = [np.negative(q, out=q, where=flip) for q in quaternion]
+    quaternion = [np.where(flip, -q, q) for q in quaternion]
     cos_roll, sin_roll = (cr - sr) * (cr + sr), 2.0 * sr * cr
     cos_pitch, sin_pitch = (cp - sp) * (cp + sp), 2.0 * sp * cp
     yaw_cp = yaw_t * cos_pitch

@@ -51,9 +51,8 @@ def sample_agents(fields: dict[str, np.ndarray], length: float, horizon: float,
         The agents to sample, a slice of ``range(N)`` (default: all of them).
     out
         Arrays to write the four results into, shaped as returned (views
-        allowed). Streaming a large formation in batches of agents through
-        the same buffers saves allocating fresh memory for each batch, which
-        on some machines costs more than the sampling (``bench/extract.py``).
+        allowed): with ``which``, a large formation streams in batches of
+        agents through the same buffers, and memory stays at one batch.
 
     Returns
     -------
