@@ -11,10 +11,10 @@ body rates) for N = 10^3 .. 10^6, five ways side by side:
   1.3 GB at 10^5);
 - ``positions``: positions only, ``Solution.sample("r", s, times)`` on the
   same batches of agents (no trigonometry, 3 numbers a sample, not 13);
-- ``session_2``: the implementation this one replaced (whole-grid einsum in the
+- ``previous``: the implementation this one replaced (whole-grid einsum in the
   optimal order, quaternions in closed form, numpy's ``cos`` and ``sin``),
   on batches of times of at most 5 x 10^6 agent-samples, as it was measured;
-- ``session_1``: the first implementation (einsum in the default order,
+- ``first``: the first implementation (einsum in the default order,
   quaternions through rotation matrices), up to 10^4.
 
 Writes ``bench/results/extract.json``.
@@ -45,7 +45,7 @@ BATCH = 5_000_000
 TIMES = 100
 AGENTS = (1_000, 10_000, 100_000, 1_000_000)
 LIMITS = {"streamed": 1_000_000, "one_shot": 100_000, "positions": 1_000_000,
-          "session_2": 1_000_000, "session_1": 10_000}
+          "previous": 1_000_000, "first": 10_000}
 
 
 @contextmanager
@@ -78,14 +78,14 @@ def grid(solution, agents: int, times: np.ndarray, optimize: bool):
     return theta, position, velocity, body_rate
 
 
-def session_2(solution, agents: int, times: np.ndarray) -> dict[str, np.ndarray]:
+def previous(solution, agents: int, times: np.ndarray) -> dict[str, np.ndarray]:
     with libm_trigonometry():
         theta, position, velocity, body_rate = grid(solution, agents, times, optimize=True)
         return {"position": position, "quaternion": rotations.quaternion_from_euler(theta),
                 "velocity": velocity, "body_rate": body_rate}
 
 
-def session_1(solution, agents: int, times: np.ndarray) -> dict[str, np.ndarray]:
+def first(solution, agents: int, times: np.ndarray) -> dict[str, np.ndarray]:
     with libm_trigonometry():
         theta, position, velocity, body_rate = grid(solution, agents, times, optimize=False)
         quaternion = rotations.quaternion_from_matrix(rotations.rotation_matrix(theta))
@@ -121,8 +121,8 @@ def main() -> None:
         "streamed": lambda n: stream_agents(solution, n, times),
         "one_shot": lambda n: solution.agents(n, times),
         "positions": lambda n: positions(solution, n, times),
-        "session_2": lambda n: batched_times(session_2, solution, n, times),
-        "session_1": lambda n: batched_times(session_1, solution, n, times),
+        "previous": lambda n: batched_times(previous, solution, n, times),
+        "first": lambda n: batched_times(first, solution, n, times),
     }
     cases = {}
     for agents in AGENTS:
@@ -134,7 +134,7 @@ def main() -> None:
         now = entry["streamed"]["median"]
         entry["fraction_of_solve"] = now / solve_seconds["median"]
         entry["speedup"] = {name: entry[name]["median"] / now
-                            for name in ("session_2", "session_1") if name in entry}
+                            for name in ("previous", "first") if name in entry}
         cases[str(agents)] = entry
         print(agents, {k: (v["median"] if isinstance(v, dict) and "median" in v else v)
                        for k, v in entry.items()}, flush=True)

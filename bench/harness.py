@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from solvers.sampling import SAMPLE_WIDTHS
+
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
@@ -76,8 +78,6 @@ def write_results(name: str, payload: dict[str, Any]) -> Path:
     return path
 
 
-WIDTHS = {"position": 3, "quaternion": 4, "velocity": 3, "body_rate": 3}
-"""The arrays of ``Solution.agents`` and their last axes."""
 STREAM_SAMPLES = 1_000_000
 """Agent-samples per batch when streaming a formation (about 100 MB of buffers)."""
 
@@ -92,7 +92,8 @@ def stream_agents(solution: Any, agents: int, times: Any,
     """
     count = len(times)
     batch = max(1, min(agents, batch_samples // max(count, 1)))
-    buffers = {name: np.empty((batch, count, width)) for name, width in WIDTHS.items()}
+    buffers = {name: np.empty((batch, count, width))
+               for name, width in SAMPLE_WIDTHS.items()}
     for start in range(0, agents, batch):
         size = min(batch, agents - start)
         solution.agents(agents, times, which=slice(start, start + size),

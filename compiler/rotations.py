@@ -27,12 +27,14 @@ def cos_sin(angle: Any) -> tuple[np.ndarray, np.ndarray]:
     """``cos a`` and ``sin a`` of an array from one tangent of the half angle.
 
     With ``u = tan(a / 2)``: ``cos a = (1 - u)(1 + u) / (1 + u^2)`` and
-    ``sin a = 2 u / (1 + u^2)`` (the Weierstrass substitution), to within
-    about 1e-16 for every finite ``a`` (``a`` = pi gives ``u`` about 1.6e16, not
-    infinity). numpy 2.4 on x86-64 evaluates ``tan`` in SIMD loops (about
-    1.5 ns a value here) where its double-precision ``sin`` and ``cos`` are
-    scalar (about 9 ns each), which makes this about four times faster than
-    calling both.
+    ``sin a = 2 u / (1 + u^2)`` (the Weierstrass substitution), within 5e-16
+    of ``np.cos`` and ``np.sin`` for every finite ``a`` (``a`` = pi gives ``u``
+    about 1.6e16, not infinity). The error is absolute: near a zero of the
+    cosine it can be a large part of the value (1.1e-16 for cos(pi/2), whose
+    double is 6.1e-17), which is what rotations need. Always float64.
+    numpy 2.4 on x86-64 evaluates ``tan`` in SIMD loops (about 1.5 ns a value
+    here) where its double-precision ``sin`` and ``cos`` are scalar (about
+    9 ns each), which makes this about three times faster than calling both.
     """
     u = np.tan(np.asarray(angle, dtype=float) / 2.0)
     scale = 1.0 / (1.0 + u * u)

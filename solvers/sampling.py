@@ -14,6 +14,7 @@ for a good part of the time.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterator
 from typing import Any
 
@@ -25,10 +26,10 @@ from compiler import rotations
 BLOCK = 16_384
 """Agent-samples per block: about 128 kB per temporary array."""
 
-SAMPLE_FIELDS = ("position", "quaternion", "velocity", "body_rate")
-"""The arrays of :func:`sample_agents`, besides ``s``, and their last axes below."""
+SAMPLE_WIDTHS = {"position": 3, "quaternion": 4, "velocity": 3, "body_rate": 3}
+"""The arrays of :func:`sample_agents` besides ``s``: name and length of the last axis."""
 
-_WIDTH = {"position": 3, "quaternion": 4, "velocity": 3, "body_rate": 3}
+SAMPLE_FIELDS = tuple(SAMPLE_WIDTHS)
 
 
 def sample_agents(fields: dict[str, np.ndarray], length: float, horizon: float,
@@ -64,6 +65,11 @@ def sample_agents(fields: dict[str, np.ndarray], length: float, horizon: float,
     """
     if agents < 2:
         raise ValueError(f"at least 2 agents, got {agents}")
+    if which is not None and not isinstance(which, slice):
+        raise TypeError(f"which: expected a slice of the agents, found {which!r}")
+    if fields["r"].shape != fields["theta"].shape:
+        raise ValueError(f"r and theta must have the same degrees, found control points "
+                         f"{fields['r'].shape} and {fields['theta'].shape}")
     s = np.linspace(0.0, length, agents)[slice(None) if which is None else which]
     times = np.atleast_1d(np.asarray(times, dtype=float))
     tau = times / horizon
@@ -93,13 +99,17 @@ def sample_agents(fields: dict[str, np.ndarray], length: float, horizon: float,
 
 def _outputs(agents: int, samples: int, out: dict[str, np.ndarray] | None
              ) -> dict[str, np.ndarray]:
-    shapes = {name: (agents, samples, width) for name, width in _WIDTH.items()}
+    shapes = {name: (agents, samples, width) for name, width in SAMPLE_WIDTHS.items()}
     if out is None:
         return {name: np.empty(shape) for name, shape in shapes.items()}
     for name, shape in shapes.items():
-        found = out[name].shape if name in out else "nothing"
-        if found != shape or out[name].dtype != np.float64:
-            raise ValueError(f"out[{name!r}]: expected a float64 array {shape}, found {found}")
+        array = out.get(name)
+        if array is None or array.shape != shape or array.dtype != np.float64:
+            found = "nothing" if array is None else f"{array.dtype} {array.shape}"
+            raise ValueError(f"out[{name!r}]: expected float64 {shape}, found {found}")
+    for first, second in itertools.combinations(SAMPLE_FIELDS, 2):
+        if np.shares_memory(out[first], out[second]):
+            raise ValueError(f"out[{first!r}] and out[{second!r}] share memory")
     return {name: out[name] for name in SAMPLE_FIELDS}
 
 

@@ -15,10 +15,10 @@ if str(BENCH) not in sys.path:
     sys.path.insert(0, str(BENCH))
 
 import extract  # noqa: E402
-from harness import WIDTHS, stream_agents  # noqa: E402
+from harness import stream_agents  # noqa: E402
 
 from compiler import rotations  # noqa: E402
-from solvers.sampling import SAMPLE_FIELDS  # noqa: E402
+from solvers.sampling import SAMPLE_FIELDS, SAMPLE_WIDTHS  # noqa: E402
 
 
 @pytest.fixture
@@ -30,7 +30,7 @@ def turning(case1_solved):
     return dataclasses.replace(solution, fields={**solution.fields, "theta": theta})
 
 
-@pytest.mark.parametrize("previous", [extract.session_1, extract.session_2])
+@pytest.mark.parametrize("previous", [extract.first, extract.previous])
 def test_the_previous_implementations_compute_what_solution_agents_does(turning, previous):
     times = np.linspace(0.0, turning.horizon, 9)
     now = turning.agents(25, times)
@@ -70,7 +70,7 @@ def test_streaming_visits_every_agent_once_through_the_same_buffers():
     assert all(count == 1003 for count, _, _ in calls)
     assert len(bases) == len(SAMPLE_FIELDS)  # one buffer per array, reused by every batch
     size = calls[-1][1].stop - calls[-1][1].start
-    assert calls[-1][2] == {name: ((size, 7, WIDTHS[name]), True) for name in SAMPLE_FIELDS}
+    assert calls[-1][2] == {name: ((size, 7, SAMPLE_WIDTHS[name]), True) for name in SAMPLE_FIELDS}
 
 
 def test_positions_only_cover_every_agent(turning, monkeypatch):
@@ -85,3 +85,22 @@ def test_positions_only_cover_every_agent(turning, monkeypatch):
     monkeypatch.setattr(type(turning), "sample", sample)
     extract.positions(turning, 23, np.linspace(0.0, turning.horizon, 4))
     np.testing.assert_array_equal(seen, turning.agent_positions(23))
+
+
+def test_streaming_a_real_solution_leaves_its_last_batch_in_the_buffers(turning, monkeypatch):
+    times = np.linspace(0.0, turning.horizon, 5)
+    written = []
+    original = type(turning).agents
+
+    def agents(self, count, at, which=None, out=None):
+        result = original(self, count, at, which=which, out=out)
+        written.append((which, {name: result[name].copy() for name in SAMPLE_FIELDS}))
+        return result
+
+    monkeypatch.setattr(type(turning), "agents", agents)
+    assert stream_agents(turning, 103, times, batch_samples=100) == 103 * 5
+    whole = original(turning, 103, times)
+    for which, batch in written:
+        for name in SAMPLE_FIELDS:
+            np.testing.assert_allclose(batch[name], whole[name][which], rtol=0, atol=1e-14)
+    assert [which.start for which, _ in written] == list(range(0, 103, 20))

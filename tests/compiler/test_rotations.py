@@ -22,8 +22,9 @@ def test_quaternion_from_euler_is_the_quaternion_of_the_rotation_matrix():
     np.testing.assert_allclose(np.abs(np.sum(fast * slow, axis=-1)), 1.0, atol=1e-9)
 
 
-@settings(max_examples=200, deadline=None)
-@given(st.lists(st.floats(-1e4, 1e4, allow_nan=False), min_size=1, max_size=50))
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.floats(-1e4, 1e4, allow_nan=False) | st.floats(-1e300, 1e300),
+                min_size=1, max_size=50))
 def test_cos_sin_from_the_half_angle_tangent_match_libm(angles):
     angles = np.array(angles)
     cos, sin = rotations.cos_sin(angles)

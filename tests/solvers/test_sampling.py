@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from compiler import bernstein as bz
 from compiler import rotations
 from solvers import sampling
-from solvers.sampling import SAMPLE_FIELDS, sample_agents
+from solvers.sampling import SAMPLE_FIELDS, SAMPLE_WIDTHS, sample_agents
 
 LENGTH, HORIZON = 3.0, 7.0
 
@@ -96,9 +98,32 @@ def test_the_block_size_does_not_change_the_result(fields, monkeypatch):
         np.testing.assert_allclose(small[name], reference[name], rtol=0, atol=1e-14)
 
 
-def test_output_arrays_of_the_wrong_shape_are_refused(fields):
+def test_solution_agents_passes_the_selection_and_the_buffers_on(case1_solved, fields):
+    solution, _ = case1_solved
+    solution = dataclasses.replace(solution, fields=fields, length=LENGTH, horizon=HORIZON,
+                                   degree=(4, 5))
+    times = np.linspace(0.0, HORIZON, 6)
+    out = {name: np.empty((5, 6, width)) for name, width in SAMPLE_WIDTHS.items()}
+    part = solution.agents(40, times, which=slice(10, 15), out=out)
+    whole = direct(fields, 40, times)
+    for name in SAMPLE_FIELDS:
+        assert part[name] is out[name]
+    assert_same_poses(part, {name: values[10:15] for name, values in whole.items()})
+
+
+def test_bad_outputs_selections_and_fields_are_refused(fields):
     out = {name: np.empty((4, 2, 3)) for name in SAMPLE_FIELDS}
-    with pytest.raises(ValueError, match=r"out\['quaternion'\]: expected a float64 array"):
+    with pytest.raises(ValueError, match=r"out\['quaternion'\]: expected float64 \(4, 2, 4\), "
+                                         r"found float64 \(4, 2, 3\)"):
         sample_agents(fields, LENGTH, HORIZON, 4, [0.0, 1.0], out=out)
+    shared = np.empty((4, 2, 3))
+    out = {name: np.empty((4, 2, width)) for name, width in SAMPLE_WIDTHS.items()}
+    out["position"] = out["velocity"] = shared
+    with pytest.raises(ValueError, match=r"out\['position'\] and out\['velocity'\] share memory"):
+        sample_agents(fields, LENGTH, HORIZON, 4, [0.0, 1.0], out=out)
+    with pytest.raises(TypeError, match="which: expected a slice of the agents, found 3"):
+        sample_agents(fields, LENGTH, HORIZON, 4, [0.0], which=3)
+    with pytest.raises(ValueError, match="r and theta must have the same degrees"):
+        sample_agents({**fields, "theta": fields["theta"][:, :3]}, LENGTH, HORIZON, 4, [0.0])
     with pytest.raises(ValueError, match="at least 2 agents"):
         sample_agents(fields, LENGTH, HORIZON, 1, [0.0])
