@@ -2,7 +2,7 @@
 
 Case 1 at (6, 6) solved once (its solve timed in the same run, for the
 fraction), then N agents at 100 times (positions, quaternions, velocities,
-body rates) for N = 10^3 .. 10^6, five ways side by side:
+body rates) for N = 10^3 .. 10^6, six ways side by side:
 
 - ``streamed``: the current ``Solution.agents`` on batches of agents written
   into one set of buffers (``harness.stream_agents``, 10^6 agent-samples a
@@ -11,6 +11,9 @@ body rates) for N = 10^3 .. 10^6, five ways side by side:
   1.3 GB at 10^5);
 - ``positions``: positions only, ``Solution.sample("r", s, times)`` on the
   same batches of agents (no trigonometry, 3 numbers a sample, not 13);
+- ``floor``: only writing the 13 numbers of every sample into the same
+  buffers (``fill``), no arithmetic: what any float64 implementation that
+  hands out every pose pays at least;
 - ``previous``: the implementation this one replaced (whole-grid einsum in the
   optimal order, quaternions in closed form, numpy's ``cos`` and ``sin``),
   on batches of times of at most 5 x 10^6 agent-samples, as it was measured;
@@ -38,6 +41,7 @@ from compiler import rotations
 from compiler.compile import compile_scenario
 from dsl import load_scenario
 from solvers.backends import SolveOptions, solve
+from solvers.sampling import SAMPLE_WIDTHS
 from solvers.solution import invert
 
 CASE1 = Path(__file__).resolve().parents[1] / "scenarios" / "paper_case1_ellipse.yaml"
@@ -45,6 +49,7 @@ BATCH = 5_000_000
 TIMES = 100
 AGENTS = (1_000, 10_000, 100_000, 1_000_000)
 LIMITS = {"streamed": 1_000_000, "one_shot": 100_000, "positions": 1_000_000,
+          "floor": 1_000_000,
           "previous": 1_000_000, "first": 10_000}
 
 
@@ -100,6 +105,14 @@ def positions(solution, agents: int, times: np.ndarray) -> None:
         solution.sample("r", s[start:start + batch], times)
 
 
+def floor(agents: int, times: np.ndarray) -> None:
+    batch = max(1, min(agents, STREAM_SAMPLES // times.size))
+    buffers = [np.empty((batch, times.size, width)) for width in SAMPLE_WIDTHS.values()]
+    for start in range(0, agents, batch):
+        for buffer in buffers:
+            buffer[:min(batch, agents - start)].fill(1.0)
+
+
 def batched_times(function, solution, agents: int, times: np.ndarray) -> None:
     step = max(1, BATCH // agents)
     for start in range(0, times.size, step):
@@ -121,6 +134,7 @@ def main() -> None:
         "streamed": lambda n: stream_agents(solution, n, times),
         "one_shot": lambda n: solution.agents(n, times),
         "positions": lambda n: positions(solution, n, times),
+        "floor": lambda n: floor(n, times),
         "previous": lambda n: batched_times(previous, solution, n, times),
         "first": lambda n: batched_times(first, solution, n, times),
     }
