@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from harness import STREAM_SAMPLES, machine, stream_agents, timed, write_results
+from harness import STREAM_SAMPLES, machine, stream_agents, stream_positions, timed, write_results
 
 from compiler import bernstein as bz
 from compiler import rotations
@@ -98,13 +98,6 @@ def first(solution, agents: int, times: np.ndarray) -> dict[str, np.ndarray]:
                 "body_rate": body_rate}
 
 
-def positions(solution, agents: int, times: np.ndarray) -> None:
-    s = solution.agent_positions(agents)
-    batch = max(1, STREAM_SAMPLES // times.size)
-    for start in range(0, agents, batch):
-        solution.sample("r", s[start:start + batch], times)
-
-
 def floor(agents: int, times: np.ndarray) -> None:
     batch = max(1, min(agents, STREAM_SAMPLES // times.size))
     buffers = [np.empty((batch, times.size, width)) for width in SAMPLE_WIDTHS.values()]
@@ -133,7 +126,7 @@ def main() -> None:
     ways = {
         "streamed": lambda n: stream_agents(solution, n, times),
         "one_shot": lambda n: solution.agents(n, times),
-        "positions": lambda n: positions(solution, n, times),
+        "positions": lambda n: stream_positions(solution, n, times),
         "floor": lambda n: floor(n, times),
         "previous": lambda n: batched_times(previous, solution, n, times),
         "first": lambda n: batched_times(first, solution, n, times),

@@ -99,3 +99,13 @@ def stream_agents(solution: Any, agents: int, times: Any,
         solution.agents(agents, times, which=slice(start, start + size),
                         out={name: buffer[:size] for name, buffer in buffers.items()})
     return agents * count
+
+
+def stream_positions(solution: Any, agents: int, times: Any,
+                     batch_samples: int = STREAM_SAMPLES) -> int:
+    """Positions alone, ``Solution.sample("r", s, times)`` on the same batches of agents."""
+    s = solution.agent_positions(agents)
+    batch = max(1, min(agents, batch_samples // max(len(times), 1)))
+    for start in range(0, agents, batch):
+        solution.sample("r", s[start:start + batch], times)
+    return agents * len(times)

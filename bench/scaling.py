@@ -11,10 +11,11 @@ Case 1 (``scenarios/paper_case1_ellipse.yaml``, degree (6, 6)):
 
 1. rodplan for N = 10, 10^2, ..., 10^6 agents: compile, solve (CasADi's
    derivative setup and IPOPT), certify with N agents, the N exact Bernstein
-   trajectories (``Solution.agent_curves``), N agents at 100 times
-   (``Solution.agents`` streamed over batches of agents through one set of
-   buffers, ``harness.stream_agents``: 10^6 agent-samples, about 100 MB, a
-   batch) and a recording (N <= 10^4).
+   trajectories (``Solution.agent_curves``), N agents' positions at 100
+   times (``harness.stream_positions``), N agents' poses at 100 times
+   (position, quaternion, velocity, body rate: ``Solution.agents`` streamed
+   over batches of agents through one set of buffers, ``harness.stream_agents``:
+   10^6 agent-samples, about 100 MB, a batch) and a recording (N <= 10^4).
    ``certify`` checks every pair of agents up to 5000 agents
    (``solvers.certificate.ALL_PAIRS_LIMIT``) and neighbours only beyond.
 2. The per-agent baseline (``bench/baselines/per_agent.py``) for
@@ -55,7 +56,15 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from baselines.per_agent import per_agent_nlp, plan_of, sampled_check
 from baselines.slsqp import raw_result, solve_slsqp
-from harness import RESULTS, STREAM_SAMPLES, machine, stream_agents, timed, write_results
+from harness import (
+    RESULTS,
+    STREAM_SAMPLES,
+    machine,
+    stream_agents,
+    stream_positions,
+    timed,
+    write_results,
+)
 
 from compiler.compile import compile_scenario
 from dsl import load_scenario
@@ -149,6 +158,7 @@ def rodplan_at(agents: int, repeat: int, folder: Path, times_count: int = TIMES)
     times = np.linspace(0.0, solution.horizon, times_count)
     curves_seconds, _ = measure(lambda: solution.agent_curves(agents), repeat)
     extract_seconds, _ = measure(lambda: stream_agents(solution, agents, times), repeat)
+    positions_seconds, _ = measure(lambda: stream_positions(solution, agents, times), repeat)
     entry = {
         "agents": agents,
         "variables": nlp.variables, "constraints": nlp.constraints,
@@ -161,6 +171,7 @@ def rodplan_at(agents: int, repeat: int, folder: Path, times_count: int = TIMES)
         "separation": pairs,
         "curves_seconds": curves_seconds,
         "extract_seconds": extract_seconds,
+        "positions_seconds": positions_seconds,
         "extract_batch_agents": min(agents, max(1, STREAM_SAMPLES // times_count)),
         "record_seconds": None,
     }
@@ -266,14 +277,15 @@ def agents_label(n: int) -> str:
 
 def tables(results: dict) -> str:
     lines = ["| agents | compile | solve (setup + IPOPT) | iterations | certify | "
-             "N exact trajectories | N x 100 samples | recording |",
-             "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+             "N exact trajectories | N x 100 positions | N x 100 poses | recording |",
+             "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for entry in results["rodplan"]:
         lines.append(
             f"| {agents_label(entry['agents'])} | {span(entry['compile_seconds'])} | "
             f"{span(entry['solve']['seconds'])} | {entry['solve']['iterations']} | "
             f"{span(entry['certify_seconds'])}{'' if entry['all_pairs_checked'] else ' *'} | "
-            f"{span(entry['curves_seconds'])} | {span(entry['extract_seconds'])} | "
+            f"{span(entry['curves_seconds'])} | {span(entry.get('positions_seconds'))} | "
+            f"{span(entry['extract_seconds'])} | "
             f"{span(entry['record_seconds'])} |")
     lines += ["", "| agents | d_min | per-agent variables | rows | per-agent time "
               "(build + setup + IPOPT) | status | rodplan to N certified trajectories | ratio |",
@@ -398,7 +410,8 @@ def main() -> None:
                   f"{entry['solve']['iterations']} it.), certify {span(entry['certify_seconds'])}"
                   f" ({'passed' if entry['certificate_passed'] else 'FAILED'}), "
                   f"curves {span(entry['curves_seconds'])}, "
-                  f"extract {span(entry['extract_seconds'])}, "
+                  f"positions {span(entry['positions_seconds'])}, "
+                  f"poses {span(entry['extract_seconds'])}, "
                   f"record {span(entry['record_seconds'])}; load {entry['load_average']:.2f}",
                   flush=True)
 

@@ -15,7 +15,7 @@ if str(BENCH) not in sys.path:
     sys.path.insert(0, str(BENCH))
 
 import extract  # noqa: E402
-from harness import stream_agents  # noqa: E402
+from harness import stream_agents, stream_positions  # noqa: E402
 
 from compiler import rotations  # noqa: E402
 from solvers.sampling import SAMPLE_FIELDS, SAMPLE_WIDTHS  # noqa: E402
@@ -75,7 +75,6 @@ def test_streaming_visits_every_agent_once_through_the_same_buffers():
 
 def test_positions_only_cover_every_agent(turning, monkeypatch):
     seen = []
-    monkeypatch.setattr(extract, "STREAM_SAMPLES", 30)
     original = type(turning).sample
 
     def sample(self, name, s, t):
@@ -83,7 +82,8 @@ def test_positions_only_cover_every_agent(turning, monkeypatch):
         return original(self, name, s, t)
 
     monkeypatch.setattr(type(turning), "sample", sample)
-    extract.positions(turning, 23, np.linspace(0.0, turning.horizon, 4))
+    assert stream_positions(turning, 23, np.linspace(0.0, turning.horizon, 4),
+                            batch_samples=30) == 23 * 4
     np.testing.assert_array_equal(seen, turning.agent_positions(23))
 
 
