@@ -336,7 +336,7 @@ def plot(results: dict, path: Path) -> None:
     series(rodplan, lambda e: {"median": e["to_trajectories_seconds"],
                                "min": e["to_trajectories_seconds"],
                                "max": e["to_trajectories_seconds"]},
-           "rodplan: compile + solve + certify + N x 100 samples", marker="o",
+           "rodplan: compile + solve + certify + N x 100 poses", marker="o",
            linestyle="--", color="tab:cyan")
     baseline = results["per_agent"]
     series(baseline, lambda e: e["seconds"], "per-agent: build + setup + IPOPT",
