@@ -5,7 +5,7 @@ times is the tensor-product evaluation of four surfaces (r, r_t, theta,
 theta_t) on an N x T grid followed by trigonometry at each of the N T points.
 This module does that in blocks of :data:`BLOCK` agent-samples, written
 straight into the result arrays, so that every temporary stays in the
-processor's cache (blocks twice as large ran four times slower here). The
+processor's cache (blocks twice as large ran three to four times slower here). The
 cost is linear in N T: three tangents per sample (:func:`compiler.rotations.
 cos_sin`), about seventy element-wise operations, and writing 13 numbers.
 Threads did not help: with blocks this small numpy's dispatch holds the GIL
