@@ -36,15 +36,8 @@ class RowBlock:
 
 
 @dataclass(frozen=True)
-class CompiledNLP:
-    """One transcribed scenario (see the module docstring for its form).
-
-    ``length`` is L; ``horizon`` is T when fixed, ``None`` when T is the
-    decision variable ``layout.block('horizon')``; ``degree`` is (m, n).
-    ``fields`` gives the control points of r, theta, l, h, v, w as a function
-    of ``x`` (variables or expressions, by formulation), stacked in that order,
-    each ``(m+1, n+1, 3)`` in C order (see :meth:`field_values`).
-    """
+class NLP:
+    """The problem of the module docstring, all a backend needs (``solvers.backends``)."""
 
     x: ca.SX
     f: ca.SX
@@ -54,14 +47,6 @@ class CompiledNLP:
     lbg: np.ndarray
     ubg: np.ndarray
     x0: np.ndarray
-    layout: Layout
-    fields: ca.SX
-    blocks: tuple[RowBlock, ...]
-    costs: tuple[CostTerm, ...]
-    degree: tuple[int, int]
-    length: float
-    horizon: float | None
-    formulation: str
 
     @property
     def variables(self) -> int:
@@ -70,6 +55,27 @@ class CompiledNLP:
     @property
     def constraints(self) -> int:
         return self.g.numel()
+
+
+@dataclass(frozen=True)
+class CompiledNLP(NLP):
+    """One transcribed scenario (see the module docstring for its form).
+
+    ``length`` is L; ``horizon`` is T when fixed, ``None`` when T is the
+    decision variable ``layout.block('horizon')``; ``degree`` is (m, n).
+    ``fields`` gives the control points of r, theta, l, h, v, w as a function
+    of ``x`` (variables or expressions, by formulation), stacked in that order,
+    each ``(m+1, n+1, 3)`` in C order (see :meth:`field_values`).
+    """
+
+    layout: Layout
+    fields: ca.SX
+    blocks: tuple[RowBlock, ...]
+    costs: tuple[CostTerm, ...]
+    degree: tuple[int, int]
+    length: float
+    horizon: float | None
+    formulation: str
 
     def field_values(self, x: np.ndarray) -> dict[str, np.ndarray]:
         """Every field's control points ``(m+1, n+1, 3)`` at a numeric ``x``."""

@@ -1,6 +1,6 @@
 """NLP backends behind one small protocol.
 
-A backend knows nothing of scenarios: it takes a :class:`CompiledNLP`, solves
+A backend knows nothing of scenarios: it takes an :class:`~compiler.nlp.NLP`, solves
 it, and maps its own return status onto four canonical ones.  Backends import
 CasADi's plugins lazily (at solve time), and pass ``options`` through
 unchanged.
@@ -19,7 +19,7 @@ from typing import Any, Literal, Protocol
 import casadi as ca
 import numpy as np
 
-from compiler.nlp import CompiledNLP
+from compiler.nlp import NLP
 
 Status = Literal["solved", "infeasible", "not_converged", "failed"]
 STATUSES: tuple[Status, ...] = ("solved", "infeasible", "not_converged", "failed")
@@ -65,14 +65,14 @@ class Backend(Protocol):
 
     def available(self) -> bool: ...
 
-    def solve(self, nlp: CompiledNLP, options: SolveOptions) -> RawResult: ...
+    def solve(self, nlp: NLP, options: SolveOptions) -> RawResult: ...
 
 
-def _nlp_dict(nlp: CompiledNLP) -> dict[str, ca.SX]:
+def _nlp_dict(nlp: NLP) -> dict[str, ca.SX]:
     return {"x": nlp.x, "f": nlp.f, "g": nlp.g}
 
 
-def _run(solver: ca.Function, nlp: CompiledNLP, name: str, status_of,
+def _run(solver: ca.Function, nlp: NLP, name: str, status_of,
          setup_seconds: float) -> RawResult:
     start = time.perf_counter()
     result = solver(x0=nlp.x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
@@ -101,7 +101,7 @@ def _run(solver: ca.Function, nlp: CompiledNLP, name: str, status_of,
 class _ProgressCallback(ca.Callback):
     """Forwards IPOPT's per-iteration numbers to a Python function."""
 
-    def __init__(self, nlp: CompiledNLP, report: Callable[[dict[str, float]], None]):
+    def __init__(self, nlp: NLP, report: Callable[[dict[str, float]], None]):
         ca.Callback.__init__(self)
         self._sizes = (nlp.variables, nlp.constraints)
         self._report = report
@@ -177,7 +177,7 @@ class Ipopt:
     def available(self) -> bool:
         return bool(ca.has_nlpsol("ipopt"))
 
-    def solve(self, nlp: CompiledNLP, options: SolveOptions) -> RawResult:
+    def solve(self, nlp: NLP, options: SolveOptions) -> RawResult:
         ipopt = {
             "max_iter": options.max_iter,
             "tol": options.tol,
@@ -217,7 +217,7 @@ class Blocksqp:
     def available(self) -> bool:
         return bool(ca.has_nlpsol("blocksqp")) and bool(ca.has_linsol("mumps"))
 
-    def solve(self, nlp: CompiledNLP, options: SolveOptions) -> RawResult:
+    def solve(self, nlp: NLP, options: SolveOptions) -> RawResult:
         settings: dict[str, Any] = {
             "linsol": "mumps",   # the default, ma27, needs HSL, which the wheel lacks
             "schur": False,      # the Schur complement step needs ma27 too
@@ -300,6 +300,6 @@ def backend(name: str) -> Backend:
     return BACKENDS[name]
 
 
-def solve(nlp: CompiledNLP, name: str = "ipopt", options: SolveOptions | None = None) -> RawResult:
+def solve(nlp: NLP, name: str = "ipopt", options: SolveOptions | None = None) -> RawResult:
     """Solve a compiled NLP with the named backend."""
     return backend(name).solve(nlp, options or SolveOptions())

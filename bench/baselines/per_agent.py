@@ -46,6 +46,7 @@ import numpy as np
 
 from compiler import bernstein as bz
 from compiler.hull import refinement_matrix
+from compiler.nlp import NLP
 from dsl import geometry
 from dsl.models import Scenario
 from solvers.backends import RawResult
@@ -55,8 +56,8 @@ __all__ = ["PerAgentNLP", "PerAgentPlan", "boundary_points", "per_agent_nlp", "p
 
 
 @dataclass(frozen=True)
-class PerAgentNLP:
-    """minimize f(x) s.t. lbg <= g(x) <= ubg, lbx <= x <= ubx (the fields of ``CompiledNLP``).
+class PerAgentNLP(NLP):
+    """The per-agent problem as an :class:`compiler.nlp.NLP`, and how to read its ``x``.
 
     ``x`` holds the interior control points of every vehicle, then T when the
     horizon is free.  ``control_points`` gives all of them, boundary ones
@@ -66,28 +67,12 @@ class PerAgentNLP:
     a compiled scenario.
     """
 
-    x: ca.SX
-    f: ca.SX
-    g: ca.SX
-    lbx: np.ndarray
-    ubx: np.ndarray
-    lbg: np.ndarray
-    ubg: np.ndarray
-    x0: np.ndarray
     agents: int
     degree: int
     separation: float
     horizon: float | None
     control_points: ca.SX
     families: tuple[tuple[str, int, int], ...]
-
-    @property
-    def variables(self) -> int:
-        return self.x.numel()
-
-    @property
-    def constraints(self) -> int:
-        return self.g.numel()
 
     def rows_by_family(self) -> dict[str, int]:
         return {name: stop - start for name, start, stop in self.families}
