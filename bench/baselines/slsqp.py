@@ -30,6 +30,7 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import Bounds, minimize
 
+from compiler.nlp import NLP
 from solvers.backends import RawResult, Status
 
 __all__ = ["SlsqpResult", "raw_result", "solve_slsqp"]
@@ -65,15 +66,15 @@ class SlsqpResult:
                 "time_limited": self.time_limited}
 
 
-def _violation(nlp: Any, x: np.ndarray, g: np.ndarray) -> float:
+def _violation(nlp: NLP, x: np.ndarray, g: np.ndarray) -> float:
     parts = [nlp.lbg - g, g - nlp.ubg, nlp.lbx - x, x - nlp.ubx, [0.0]]
     with np.errstate(invalid="ignore"):
         return float(np.nanmax(np.concatenate(parts)))
 
 
-def solve_slsqp(nlp: Any, max_time: float | None = 300.0, max_iter: int = 3000,
+def solve_slsqp(nlp: NLP, max_time: float | None = 300.0, max_iter: int = 3000,
                 ftol: float = 1e-6) -> SlsqpResult:
-    """Solve ``nlp`` (any object with ``x, f, g, lbx, ubx, lbg, ubg, x0``) with SLSQP.
+    """Solve ``nlp`` (a compiled scenario or the per-agent problem) with SLSQP.
 
     ``ftol`` is SLSQP's accuracy goal (its default, 1e-6, rodplan's IPOPT
     ``tol``); ``max_time`` in seconds, ``None`` for none.
