@@ -23,7 +23,7 @@ from pydantic import BaseModel, ValidationError
 from dsl.errors import Diagnostic, KeyPath, ScenarioError, sort_diagnostics
 from dsl.models import UNION_TAGS, Scenario
 from dsl.types import closest, describe
-from dsl.yaml_source import SourceMap, load_yaml
+from dsl.yaml_source import LoadedYaml, SourceMap, load_yaml
 
 Translation = Callable[[dict[str, Any]], tuple[str, str | None]]
 """error -> (message, expected)"""
@@ -76,6 +76,10 @@ TRANSLATIONS: dict[str, Translation] = {
 }
 
 
+SCENARIO_EXPECTED = "a mapping with at least 'formations' and 'bounds'"
+"""What the top level of a scenario file must be."""
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Read, validate and normalize a scenario file.
 
@@ -88,6 +92,18 @@ def load_scenario(path: str | Path) -> Scenario:
     ------
     ScenarioError
         With every error of the file (or one line when the file cannot be read).
+    """
+    return loads_scenario(read_text(path), filename=str(path))
+
+
+def read_text(path: str | Path) -> str:
+    """The UTF-8 text of a file, named in messages exactly as given.
+
+    Raises
+    ------
+    ScenarioError
+        One line when the file cannot be read; the line and column of the
+        first byte that is not UTF-8.
     """
     name = str(path)
     file = Path(path)
@@ -121,7 +137,7 @@ def load_scenario(path: str | Path) -> Scenario:
                 )
             ]
         ) from None
-    return loads_scenario(text, filename=name)
+    return text
 
 
 def loads_scenario(text: str, filename: str = "<string>") -> Scenario:
@@ -130,47 +146,50 @@ def loads_scenario(text: str, filename: str = "<string>") -> Scenario:
     ``filename`` names the text in messages and gives the default ``name``
     (its stem).
     """
+    loaded = read_scenario_data(text, filename)
+    return validate_data(loaded.data, loaded.source, loaded.errors, loaded.invalid_paths)
+
+
+def read_scenario_data(text: str, filename: str) -> LoadedYaml:
+    """A scenario's YAML as plain data, not yet validated, its ``name`` defaulted.
+
+    What :func:`loads_scenario` validates, and what a sweep puts its values
+    into. Raises :class:`ScenarioError` as :func:`read_mapping` does.
+    """
+    loaded = read_mapping(text, filename, SCENARIO_EXPECTED)
+    if "name" not in loaded.data:
+        loaded.data["name"] = default_name(filename)
+    return loaded
+
+
+def read_mapping(text: str, filename: str, expected: str) -> LoadedYaml:
+    """YAML text whose top level must be a mapping (``expected`` says of what).
+
+    Raises
+    ------
+    ScenarioError
+        A syntax or reader error, an empty text, or a top level that is not
+        a mapping (with the reader's own errors). Other reader errors, such
+        as duplicate keys, are returned in ``errors`` for the caller to report.
+    """
     try:
         loaded = load_yaml(text, filename)
     except yaml.MarkedYAMLError as error:
         raise ScenarioError([yaml_error(filename, error)]) from None
     except yaml.YAMLError as error:
         raise ScenarioError([reader_error(filename, text, error)]) from None
-    data, source = loaded.data, loaded.source
-    if data is None and not loaded.errors:
-        raise ScenarioError(
-            [
-                Diagnostic(
-                    "error",
-                    "the file is empty",
-                    (),
-                    filename,
-                    1,
-                    1,
-                    expected="a mapping with at least 'formations' and 'bounds'",
-                )
-            ]
-        )
-    if not isinstance(data, dict):
-        position = source.position(())
-        raise ScenarioError(
-            [
-                *loaded.errors,
-                Diagnostic(
-                    "error",
-                    "the top level is not a mapping",
-                    (),
-                    filename,
-                    position.line,
-                    position.column,
-                    found=describe(data),
-                    expected="a mapping with at least 'formations' and 'bounds'",
-                ),
-            ]
-        )
-    if "name" not in data:
-        data["name"] = default_name(filename)
-    return validate_data(data, source, loaded.errors, loaded.invalid_paths)
+    if loaded.data is None and not loaded.errors:
+        raise ScenarioError([Diagnostic("error", "the file is empty", (), filename, 1, 1,
+                                        expected=expected)])
+    if not isinstance(loaded.data, dict):
+        position = loaded.source.position(())
+        raise ScenarioError([
+            *loaded.errors,
+            Diagnostic("error", "the top level is not a mapping", (), filename,
+                       position.line, position.column, found=describe(loaded.data),
+                       expected=expected),
+        ])
+    return loaded
 
 
 def validate_data(data: dict[str, Any], source: SourceMap,

@@ -34,15 +34,14 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
-import yaml
 from pydantic import Discriminator, Field, Tag, ValidationError, field_validator, model_validator
 
 from dsl.check import check
 from dsl.errors import Diagnostic, KeyPath, ScenarioError, format_path, sort_diagnostics
-from dsl.loader import reader_error, translate, validate_data, yaml_error
+from dsl.loader import read_mapping, read_scenario_data, read_text, translate, validate_data
 from dsl.models import Model, Scenario
 from dsl.types import Integer, Number, Text, describe, rule
-from dsl.yaml_source import SourceEntry, SourceMap, load_yaml
+from dsl.yaml_source import SourceEntry, SourceMap
 
 _NAME = r"[A-Za-z_][A-Za-z0-9_]*"
 KEY_PATH = re.compile(rf"^{_NAME}(\[\d+\])*(\.{_NAME}(\[\d+\])*)*$")
@@ -217,30 +216,13 @@ class LoadedSweep:
 
     sweep: Sweep
     source: SourceMap
-    base_path: Path
     base_data: dict[str, Any]
     base_source: SourceMap
 
-
-def _read(path: Path, name: str) -> str:
-    try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError([Diagnostic("error", "no such file", (), name)]) from None
-    except (OSError, UnicodeDecodeError) as error:
-        reason = getattr(error, "strerror", None) or type(error).__name__
-        raise ScenarioError([Diagnostic("error", f"cannot be read ({reason})", (),
-                                        name)]) from None
-
-
-def _yaml(text: str, name: str):
-    """The loader's reading of YAML text, with its syntax and reader errors."""
-    try:
-        return load_yaml(text, name)
-    except yaml.MarkedYAMLError as error:
-        raise ScenarioError([yaml_error(name, error)]) from None
-    except yaml.YAMLError as error:
-        raise ScenarioError([reader_error(name, text, error)]) from None
+    @property
+    def base_path(self) -> Path:
+        """The base scenario file."""
+        return Path(self.base_source.file)
 
 
 def load_sweep(path: str | Path) -> LoadedSweep:
@@ -253,12 +235,8 @@ def load_sweep(path: str | Path) -> LoadedSweep:
         scenario's YAML errors).
     """
     name = str(path)
-    loaded = _yaml(_read(Path(path), name), name)
-    if not isinstance(loaded.data, dict):
-        raise ScenarioError([Diagnostic("error", "the top level is not a mapping", (), name,
-                                        1, 1, found=describe(loaded.data),
-                                        expected="a mapping with 'scenario' and 'product', "
-                                                 "'zip' or 'random'")])
+    loaded = read_mapping(read_text(path), name, "a mapping with 'scenario' and 'product', "
+                                                 "'zip' or 'random'")
     diagnostics = list(loaded.errors)
     try:
         sweep = Sweep.model_validate(loaded.data)
@@ -274,18 +252,17 @@ def load_sweep(path: str | Path) -> LoadedSweep:
         base = Path(path).parent / base
     base_name = str(base)
     try:
-        base_loaded = _yaml(_read(base, base_name), base_name)
+        base_text = read_text(base)
     except ScenarioError as error:
         where = loaded.source.position(("scenario",))
         raise ScenarioError([Diagnostic(
             "error", f"the base scenario {base_name}: {error.diagnostics[0].message}",
             ("scenario",), where.file, where.line, where.column)]) from None
+    # the scenario loader's own reading: its errors are at the base file's lines
+    base_loaded = read_scenario_data(base_text, base_name)
     if base_loaded.errors:  # duplicate keys, unsafe tags: what `rodplan check` reports
         raise ScenarioError(sort_diagnostics(base_loaded.errors))
-    if not isinstance(base_loaded.data, dict):
-        raise ScenarioError([Diagnostic("error", "the top level is not a mapping", (),
-                                        base_name, 1, 1)])
-    return LoadedSweep(sweep, loaded.source, base, base_loaded.data, base_loaded.source)
+    return LoadedSweep(sweep, loaded.source, base_loaded.data, base_loaded.source)
 
 
 def _sweep_diagnostic(diagnostic: Diagnostic, item: dict[str, Any], loaded) -> Diagnostic:
@@ -375,7 +352,7 @@ def variant_name(base: str, index: int) -> str:
 
 def variants(loaded: LoadedSweep) -> list[Variant]:
     """Every variant of the sweep, in order, each validated and checked like a scenario."""
-    base_name = str(loaded.base_data.get("name") or Path(loaded.base_path).stem)
+    base_name = str(loaded.base_data["name"])
     out = []
     combinations = itertools.product(*loaded.sweep.axes())
     for index, parts in enumerate(combinations):

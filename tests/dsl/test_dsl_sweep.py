@@ -114,6 +114,29 @@ def test_a_missing_base_scenario_is_reported_at_its_key(tmp_path):
     assert "no such file" in line
 
 
+def test_the_base_is_read_as_the_scenario_loader_reads_it(tmp_path):
+    # no name: the default comes from the file name, as `rodplan check` makes it
+    text = "\n".join(line for line in CASE1.read_text().splitlines()
+                     if not line.startswith("name:"))
+    (tmp_path / "my case.yaml").write_text(text + "\n")
+    path = tmp_path / "sweep.yaml"
+    path.write_text("scenario: my case.yaml\nproduct: {bounds.speed: [0.3]}\n")
+    (variant,) = variants(load_sweep(path))
+    assert variant.valid
+    assert variant.name == "my_case-0000"
+    # a byte that is not UTF-8: the loader's message, not a bare exception name
+    (tmp_path / "bad.yaml").write_bytes(b"name: x\n\xff\n")
+    path.write_text("scenario: bad.yaml\nproduct: {bounds.speed: [0.3]}\n")
+    (line,) = rendered(path)
+    assert line == (f"{path}:1:11: scenario: the base scenario {tmp_path / 'bad.yaml'}: "
+                    "the file is not UTF-8 text")
+    # an empty base is empty, and its YAML errors are at its own lines
+    (tmp_path / "empty.yaml").write_text("")
+    path.write_text("scenario: empty.yaml\nproduct: {bounds.speed: [0.3]}\n")
+    (line,) = rendered(path)
+    assert line.startswith(f"{tmp_path / 'empty.yaml'}:1:1: the file is empty")
+
+
 def test_an_invalid_variant_points_at_the_sweep_line_that_set_it(tmp_path):
     path = write(tmp_path, """\
 scenario: BASE
