@@ -522,7 +522,8 @@ class RangeResult:
 
 
 @cache
-def _halving_matrices(n: int) -> tuple[np.ndarray, np.ndarray]:
+def halving_matrices(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`split_matrices` at 1/2, computed once per degree (read-only arrays)."""
     left, right = split_matrices(n, 0.5)
     return _frozen(left), _frozen(right)
 
@@ -539,8 +540,8 @@ def _minimize(surface: np.ndarray, tol: float, max_patches: int):
     by more than ``tol``.
     """
     m, n = _surface_degrees(surface)
-    left_s, right_s = _halving_matrices(m)
-    left_t, right_t = _halving_matrices(n)
+    left_s, right_s = halving_matrices(m)
+    left_t, right_t = halving_matrices(n)
 
     best_value = np.inf
     best_point = (0.0, 0.0)

@@ -372,55 +372,60 @@ def _pair_minimum(curves: np.ndarray, first: np.ndarray, second: np.ndarray,
     n = curves.shape[1] - 1
     grid = np.linspace(0.0, 1.0, 2 * n + 1)
     values_at = bz.basis(2 * n, grid)
-    left, right = bz.split_matrices(2 * n, 0.5)
+    left, right = bz.halving_matrices(2 * n)
 
     def squared_curves(start: int, stop: int) -> np.ndarray:
         difference = curves[first[start:stop]] - curves[second[start:stop]]  # (P, n+1, 3)
         along = np.moveaxis(difference, 0, 1)
         return bz.product_curve(along, along).sum(axis=-1).T  # (P, 2n+1)
 
-    # first pass: the best sampled value (an attained upper bound), chunk by chunk
-    best, best_pair, best_t = math.inf, 0, 0.0
-    for start in range(0, first.size, PAIR_CHUNK):
-        values = squared_curves(start, min(start + PAIR_CHUNK, first.size)) @ values_at.T
-        k = np.unravel_index(int(values.argmin()), values.shape)
-        if values[k] < best:
-            best, best_pair, best_t = float(values[k]), start + int(k[0]), float(grid[k[1]])
-
     def squared_tol() -> float:  # the width on squares that is tol wide on distances
         return tol * max(math.sqrt(max(best, 0.0)), tol)
 
-    # second pass: keep only the pairs whose hull could hold a smaller value
+    best, best_pair, best_t = math.inf, 0, 0.0
     pruned = math.inf
-    kept, owners = [], []
-    for start in range(0, first.size, PAIR_CHUNK):
-        squared = squared_curves(start, min(start + PAIR_CHUNK, first.size))
-        lower = squared.min(axis=1)
+    patches, owner = np.empty((0, 2 * n + 1)), np.empty(0, dtype=int)
+
+    def prune(candidates: np.ndarray, owners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Keep the curves whose hull could hold a value below the best one yet."""
+        nonlocal pruned
+        lower = candidates.min(axis=1)
         keep = lower < best - squared_tol()
         if np.any(~keep):
             pruned = min(pruned, float(lower[~keep].min()))
-        kept.append(squared[keep])
-        owners.append(np.arange(start, min(start + PAIR_CHUNK, first.size))[keep])
-    patches, owner = np.concatenate(kept), np.concatenate(owners)
+        return candidates[keep], owners[keep]
+
+    # one pass over chunks of pairs: sampled values (attained upper bounds) lower
+    # the best, and the curves that can still beat it are kept; the best only
+    # falls, so what is dropped against an earlier best stays dropped
+    for start in range(0, first.size, PAIR_CHUNK):
+        stop = min(start + PAIR_CHUNK, first.size)
+        squared = squared_curves(start, stop)
+        values = squared @ values_at.T
+        k = np.unravel_index(int(values.argmin()), values.shape)
+        if values[k] < best:
+            best, best_pair, best_t = float(values[k]), start + int(k[0]), float(grid[k[1]])
+            patches, owner = prune(patches, owner)  # memory stays at the candidates
+        kept, kept_owner = prune(squared, np.arange(start, stop))
+        patches, owner = np.concatenate([patches, kept]), np.concatenate([owner, kept_owner])
     low_t = np.zeros(owner.size)
-    width = np.ones(owner.size)
+    width = 1.0  # every patch is halved on every round, so all have the same width
     # branch and bound over the (pair, t-interval) patches left, all at once
     while owner.size:
-        width = width / 2.0
+        width /= 2.0
         patches = np.concatenate([patches @ left.T, patches @ right.T])
         owner = np.concatenate([owner, owner])
         low_t = np.concatenate([low_t, low_t + width])
-        width = np.concatenate([width, width])
         for column, offset in ((0, 0.0), (-1, 1.0)):
             k = int(patches[:, column].argmin())
             if patches[k, column] < best:
                 best, best_pair = float(patches[k, column]), int(owner[k])
-                best_t = float(low_t[k] + offset * width[k])
+                best_t = float(low_t[k] + offset * width)
         lower = patches.min(axis=1)
         keep = lower < best - squared_tol()
         if np.any(~keep):
             pruned = min(pruned, float(lower[~keep].min()))
-        patches, owner, low_t, width = patches[keep], owner[keep], low_t[keep], width[keep]
+        patches, owner, low_t = patches[keep], owner[keep], low_t[keep]
     lower = math.sqrt(max(min(pruned, best), 0.0))
     return lower, math.sqrt(max(best, 0.0)), best_pair, best_t
 

@@ -177,8 +177,8 @@ class _Operators:
 
 
 def _operators(m: int, n: int) -> _Operators:
-    left_s, right_s = bz.split_matrices(m, 0.5)
-    left_t, right_t = bz.split_matrices(n, 0.5)
+    left_s, right_s = bz.halving_matrices(m)
+    left_t, right_t = bz.halving_matrices(n)
     return _Operators(left_s, right_s, left_t, right_t, bz.basis(m, [0.5]), bz.basis(n, [0.5]))
 
 

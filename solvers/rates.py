@@ -52,7 +52,7 @@ class RateRange:
 
 def _halve(patch: np.ndarray, axis: int, side: int) -> np.ndarray:
     n = patch.shape[axis] - 1
-    operator = bz.split_matrices(n, 0.5)[side]
+    operator = bz.halving_matrices(n)[side]
     return operator @ patch if axis == 0 else patch @ operator.T
 
 
