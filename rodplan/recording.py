@@ -61,9 +61,9 @@ from compiler import rotations
 from compiler.surfaces import FIELDS
 from dsl import Scenario, geometry
 from rodplan.agents import RATE, sample_times
+from solvers import margins
 from solvers.certificate import Certificate
 from solvers.files import atomic_path
-from solvers.margins import body_rate_norm
 from solvers.solution import Solution
 
 APPLICATION_ID = "rodplan"
@@ -145,24 +145,8 @@ def evaluate(coefficients: np.ndarray, s_unit: np.ndarray, t_unit: np.ndarray) -
 
 def motion_norms(solution: Solution, s_unit: np.ndarray,
                  t_unit: np.ndarray) -> dict[str, np.ndarray]:
-    """The four bounded norms of the motion on the grid, each ``(len(t), len(s))``.
-
-    ``speed`` norm(r_t), ``strain`` norm(r_s), ``bending`` norm(h) with
-    h = J(theta) theta_s, ``angular_rate`` norm(w) with w = J(theta) theta_t.
-    """
-    fields, length, horizon = solution.fields, solution.length, solution.horizon
-
-    def derivative(name: str, axis: int) -> np.ndarray:
-        scale = length if axis == 0 else horizon
-        return evaluate(bz.derivative_surface(fields[name], axis), s_unit, t_unit) / scale
-
-    theta = evaluate(fields["theta"], s_unit, t_unit)
-    return {
-        "speed": np.linalg.norm(derivative("r", 1), axis=-1),
-        "strain": np.linalg.norm(derivative("r", 0), axis=-1),
-        "bending": body_rate_norm(theta, derivative("theta", 0)),
-        "angular_rate": body_rate_norm(theta, derivative("theta", 1)),
-    }
+    """:func:`solvers.margins.motion_norms` time-major, as drawn: each ``(len(t), len(s))``."""
+    return {key: values.T for key, values in margins.motion_norms(solution, s_unit, t_unit).items()}
 
 
 def directors(theta: np.ndarray, length: float) -> np.ndarray:
@@ -170,7 +154,7 @@ def directors(theta: np.ndarray, length: float) -> np.ndarray:
 
     ``out[..., k, :]`` is the k-th column of R, the director d_(k+1), in the world frame.
     """
-    theta = np.asarray(theta, dtype=np.float32)  # drawn in single precision: twice as fast
+    theta = np.asarray(theta, dtype=float)
     entries = rotations.rotation_entries(theta[..., 0], theta[..., 1], theta[..., 2])
     out = np.empty((*theta.shape[:-1], 3, 3), dtype=np.float32)
     for row in range(3):
@@ -267,8 +251,7 @@ def polytope_mesh(vertices: Any) -> rr.Mesh3D:
 
 
 def _quaternion(euler: Any) -> rr.Quaternion:
-    matrix = rotations.rotation_matrix(np.asarray(euler, dtype=float))
-    return rr.Quaternion(xyzw=rotations.quaternion_from_matrix(matrix))
+    return rr.Quaternion(xyzw=rotations.quaternion_from_euler(euler))
 
 
 def obstacle_archetype(shape: Any, centre: np.ndarray, extent: float) -> Any:
@@ -306,7 +289,7 @@ def obstacle_archetype(shape: Any, centre: np.ndarray, extent: float) -> Any:
 
 
 def _log_world(rec: rr.RecordingStream, solution: Solution, scenario: Scenario,
-               colour: str) -> None:
+               colour: str, norms: dict[str, np.ndarray]) -> None:
     """The static 3-D scene: obstacles, target and achieved curves, the swept surface."""
     length = solution.length
     s = np.linspace(0.0, length, CURVE_SAMPLES)
@@ -323,7 +306,7 @@ def _log_world(rec: rr.RecordingStream, solution: Solution, scenario: Scenario,
     unit = np.linspace(0.0, 1.0, GRID_SAMPLES)
     surface = evaluate(solution.fields["r"], unit, unit)  # (t, s, 3)
     if colour == "speed":
-        values = motion_norms(solution, unit, unit)["speed"] / scenario.bounds.speed
+        values = norms["speed"] / scenario.bounds.speed
     else:
         values = np.broadcast_to(unit[:, None], surface.shape[:2])
     rec.log("world/surface",
@@ -339,11 +322,10 @@ def _log_world(rec: rr.RecordingStream, solution: Solution, scenario: Scenario,
                 static=True)
 
 
-def _log_bound_surfaces(rec: rr.RecordingStream, solution: Solution,
-                        scenario: Scenario) -> None:
+def _log_bound_surfaces(rec: rr.RecordingStream, scenario: Scenario,
+                        norms: dict[str, np.ndarray]) -> None:
     """``bounds/surfaces/<key>``: height norm / bound over (s / L, t / T); the plane z = 1."""
     unit = np.linspace(0.0, 1.0, GRID_SAMPLES)
-    norms = motion_norms(solution, unit, unit)
     bounds = scenario.bounds
     limits = {"speed": bounds.speed, "angular_rate": bounds.angular_rate,
               "strain": bounds.strain[1], "bending": bounds.bending}
@@ -496,8 +478,10 @@ def log_solution(rec: rr.RecordingStream, solution: Solution, scenario: Scenario
     rec.send_recording_name(scenario.name)
     if certificate is not None:
         _log_certificate(rec, solution, certificate)
-    _log_world(rec, solution, scenario, colour)
-    _log_bound_surfaces(rec, solution, scenario)
+    unit = np.linspace(0.0, 1.0, GRID_SAMPLES)
+    norms = motion_norms(solution, unit, unit)  # (t, s), for the surfaces
+    _log_world(rec, solution, scenario, colour, norms)
+    _log_bound_surfaces(rec, scenario, norms)
     _log_bounds(rec, solution, scenario, times)
     _log_motion(rec, solution, agents, times)
 

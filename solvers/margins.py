@@ -42,6 +42,26 @@ def body_rate_norm(theta: np.ndarray, derivative: np.ndarray) -> np.ndarray:
                                    axis=-1), axis=-1)
 
 
+def motion_norms(solution: Solution, s_unit: np.ndarray,
+                 t_unit: np.ndarray) -> dict[str, np.ndarray]:
+    """The four bounded norms of the motion on the grid ``s_unit x t_unit`` (in [0, 1]).
+
+    Each ``(len(s_unit), len(t_unit))``: ``speed`` norm(r_t), ``strain``
+    norm(r_s), ``bending`` norm(J(theta) theta_s), ``angular_rate``
+    norm(J(theta) theta_t).
+    """
+    def derivative(name: str, axis: int) -> np.ndarray:
+        return bz.evaluate_surface(solution.derivative(name, axis), s_unit, t_unit)
+
+    theta = bz.evaluate_surface(solution.fields["theta"], s_unit, t_unit)
+    return {
+        "speed": np.linalg.norm(derivative("r", 1), axis=-1),
+        "strain": np.linalg.norm(derivative("r", 0), axis=-1),
+        "bending": body_rate_norm(theta, derivative("theta", 0)),
+        "angular_rate": body_rate_norm(theta, derivative("theta", 1)),
+    }
+
+
 def motion_margins(solution: Solution, scenario, samples: int = 201) -> list[Margin]:
     """Every bound and obstacle of ``scenario`` checked on a ``samples x samples`` grid."""
     unit = np.linspace(0.0, 1.0, samples)
@@ -53,10 +73,7 @@ def motion_margins(solution: Solution, scenario, samples: int = 201) -> list[Mar
 
     r = grid(fields["r"])
     theta = grid(fields["theta"])
-    r_s = grid(bz.derivative_surface(fields["r"], 0)) / solution.length
-    r_t = grid(bz.derivative_surface(fields["r"], 1)) / solution.horizon
-    theta_s = grid(bz.derivative_surface(fields["theta"], 0)) / solution.length
-    theta_t = grid(bz.derivative_surface(fields["theta"], 1)) / solution.horizon
+    norms = motion_norms(solution, unit, unit)
 
     def upper(key: str, values: np.ndarray, bound: float) -> Margin:
         i, j = np.unravel_index(np.argmax(values), values.shape)
@@ -70,13 +87,12 @@ def motion_margins(solution: Solution, scenario, samples: int = 201) -> list[Mar
         return Margin(key, "min", value, bound, margin, s[i], t[j])
 
     bounds = scenario.bounds
-    strain = np.linalg.norm(r_s, axis=-1)
     out = [
-        upper("bounds.speed", np.linalg.norm(r_t, axis=-1), bounds.speed),
-        upper("bounds.strain", strain, bounds.strain[1]),
-        lower("bounds.strain", strain, bounds.strain[0]),
-        upper("bounds.bending", body_rate_norm(theta, theta_s), bounds.bending),
-        upper("bounds.angular_rate", body_rate_norm(theta, theta_t), bounds.angular_rate),
+        upper("bounds.speed", norms["speed"], bounds.speed),
+        upper("bounds.strain", norms["strain"], bounds.strain[1]),
+        lower("bounds.strain", norms["strain"], bounds.strain[0]),
+        upper("bounds.bending", norms["bending"], bounds.bending),
+        upper("bounds.angular_rate", norms["angular_rate"], bounds.angular_rate),
         upper("bounds.pitch", np.abs(theta[..., 1]), bounds.pitch),
     ]
     if bounds.acceleration is not None:
