@@ -32,6 +32,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from compiler.compile import resolve
 from dsl import Scenario
 from dsl.sweep import Variant
 from rodplan.pipeline import plan
@@ -63,21 +64,21 @@ class Task:
     warm_start: str | None = None
 
 
-def task_of(variant: Variant, out: Path, base_folder: Path | None = None) -> Task:
+def task_of(variant: Variant, out: Path) -> Task:
     """The task of a valid variant, its solution to be written to ``out/<name>/``.
 
     Paths are made absolute (the output folder, and a warm-start file the base
-    scenario names relative to ``base_folder``), so that a worker in another
+    scenario names relative to its own folder), so that a worker in another
     working folder, or on another machine with the same file system, finds them.
     """
-    assert variant.scenario is not None
-    scenario = variant.scenario.model_dump(mode="json")
-    guess = scenario.get("solver", {}).get("initial_guess")
-    if guess not in (None, "interpolate", "static") and not Path(guess).is_absolute():
-        folder = base_folder if base_folder is not None else Path(".")
-        scenario["solver"] = {**scenario["solver"],
-                              "initial_guess": str((folder / guess).resolve())}
-    return Task(variant.index, variant.name, variant.values, scenario,
+    scenario = variant.scenario
+    assert scenario is not None
+    data = scenario.model_dump(mode="json")
+    guess = scenario.solver.warm_start_path
+    if guess is not None:
+        base = Path(scenario.source_file).parent if scenario.source_file else None
+        data["solver"] = {**data["solver"], "initial_guess": str(resolve(guess, base).resolve())}
+    return Task(variant.index, variant.name, variant.values, data,
                 str((out / variant.name).resolve()))
 
 
@@ -181,6 +182,27 @@ def _cell(value: Any) -> Any:
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return ""
     return value
+
+
+def throttled(write: Callable[[list[dict[str, Any]]], None], every: float = 2.0,
+              clock: Callable[[], float] = time.monotonic
+              ) -> Callable[[list[dict[str, Any]]], None]:
+    """``write`` at most once every ``every`` seconds; the caller writes the last rows.
+
+    Rewriting the whole table after each of thousands of variants costs time
+    quadratic in their number; every finished solution is on disk at once
+    anyway, and ``--resume`` finds it.
+    """
+    last = -math.inf
+
+    def call(rows: list[dict[str, Any]]) -> None:
+        nonlocal last
+        now = clock()
+        if now - last >= every:
+            write(rows)
+            last = now
+
+    return call
 
 
 def write_table(out: Path, rows: list[dict[str, Any]], sweep_file: str) -> None:

@@ -28,6 +28,7 @@ from rodplan.sweep import (
     parse_scheduler,
     run_sweep,
     task_of,
+    throttled,
     write_table,
 )
 
@@ -90,7 +91,7 @@ def sweep_command(
             rows.append(failed_row(variant.index, variant.name, variant.values, "invalid",
                                    "; ".join(d.render() for d in variant.diagnostics)))
             continue
-        task = task_of(variant, folder, loaded.base_path.parent)
+        task = task_of(variant, folder)
         done = finished_row(task) if resume else None
         if done is not None:
             rows.append(done)
@@ -114,8 +115,12 @@ def sweep_command(
                     typer.echo(f"--scheduler {scheduler}: cannot connect ({error})", err=True)
                     raise typer.Exit(code=2) from None
                 typer.echo(f"running on {workers} {kind} worker(s)", err=True)
-                run_sweep(tasks, rows, lambda r: write_table(folder, r, sweep_file), pool,
-                          workers, warm_start=warm_start, report=_printer(show))
+                try:
+                    run_sweep(tasks, rows,
+                              throttled(lambda r: write_table(folder, r, sweep_file)), pool,
+                              workers, warm_start=warm_start, report=_printer(show))
+                finally:  # the rows the throttle held back, also when interrupted
+                    write_table(folder, rows, sweep_file)
     except KeyboardInterrupt:
         if show:
             sys.stderr.write("\n")

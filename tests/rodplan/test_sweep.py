@@ -298,7 +298,7 @@ def test_a_relative_warm_start_of_the_base_is_found_from_any_folder(tmp_path, mo
     path.write_text(f"scenario: {base}\nproduct: {{discretization.degree: [[4, 4]]}}\n")
     (variant,) = variants(load_sweep(path))
     assert variant.valid
-    task = sweep_module.task_of(variant, tmp_path / "out", base.parent)
+    task = sweep_module.task_of(variant, tmp_path / "out")
     monkeypatch.chdir(tmp_path)  # a worker elsewhere
     row = sweep_module.run_task(task)
     assert row["status"] == "solved", row
@@ -319,3 +319,13 @@ def test_errors_of_the_base_scenario_are_not_lost(tmp_path):
     assert result.exit_code == 2
     assert "Traceback" not in result.output
     assert "character YAML does not allow" in result.output
+
+
+def test_the_table_is_rewritten_at_most_once_per_interval():
+    written, now = [], [0.0]
+    save = sweep_module.throttled(lambda rows: written.append(len(rows)), every=2.0,
+                                  clock=lambda: now[0])
+    for step, moment in enumerate([0.0, 0.5, 1.9, 2.0, 2.1, 5.0]):
+        now[0] = moment
+        save(list(range(step + 1)))
+    assert written == [1, 4, 6]  # at 0, 2.0 and 5.0 s
