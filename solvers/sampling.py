@@ -63,14 +63,12 @@ def sample_agents(fields: dict[str, np.ndarray], length: float, horizon: float,
         ``quaternion`` ([x, y, z, w], w >= 0), ``velocity`` (world, r_t) and
         ``body_rate`` (omega = J(theta) theta_t).
     """
-    if agents < 2:
-        raise ValueError(f"at least 2 agents, got {agents}")
     if which is not None and not isinstance(which, slice):
         raise TypeError(f"which: expected a slice of the agents, found {which!r}")
     if fields["r"].shape != fields["theta"].shape:
         raise ValueError(f"r and theta must have the same degrees, found control points "
                          f"{fields['r'].shape} and {fields['theta'].shape}")
-    s = np.linspace(0.0, length, agents)[slice(None) if which is None else which]
+    s = agent_positions(length, agents)[slice(None) if which is None else which]
     times = np.atleast_1d(np.asarray(times, dtype=float))
     tau = times / horizon
     # The six components of r and theta, and of their t-derivatives, each
@@ -95,6 +93,13 @@ def sample_agents(fields: dict[str, np.ndarray], length: float, horizon: float,
     for rows in _blocks(s.size, max(1, BLOCK // max(times.size, 1))):
         block(rows)
     return {"s": s, **result}
+
+
+def agent_positions(length: float, agents: int) -> np.ndarray:
+    """The s of each of N >= 2 evenly spaced agents: ``s_i = i L / (N - 1)``."""
+    if agents < 2:
+        raise ValueError(f"at least 2 agents, got {agents}")
+    return np.linspace(0.0, length, agents)
 
 
 def _outputs(agents: int, samples: int, out: dict[str, np.ndarray] | None

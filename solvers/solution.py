@@ -10,8 +10,8 @@ import numpy as np
 
 from compiler import bernstein as bz
 from compiler.nlp import CompiledNLP
-from solvers.backends import RawResult, Status
-from solvers.sampling import sample_agents
+from solvers.backends import RawResult, SolveOptions, Status
+from solvers.sampling import agent_positions, sample_agents
 
 
 @dataclass(frozen=True)
@@ -48,9 +48,7 @@ class Solution:
 
     def agent_positions(self, agents: int) -> np.ndarray:
         """The s of each agent: ``s_i = i L / (N - 1)``."""
-        if agents < 2:
-            raise ValueError(f"at least 2 agents, got {agents}")
-        return np.linspace(0.0, self.length, agents)
+        return agent_positions(self.length, agents)
 
     def agent_curves(self, agents: int) -> np.ndarray:
         """Each agent's exact trajectory: Bernstein control points in t/T, ``(N, n+1, 3)``."""
@@ -77,7 +75,7 @@ def _violations(nlp: CompiledNLP, g: np.ndarray) -> np.ndarray:
 
 
 def diagnose(nlp: CompiledNLP, x: np.ndarray, g: np.ndarray, horizon: float,
-             worst: int = 5, tolerance: float = 1e-6) -> tuple[dict[str, Any], ...]:
+             worst: int = 5, tolerance: float = SolveOptions.tol) -> tuple[dict[str, Any], ...]:
     """The most violated constraint blocks: scenario key, amount, and (s, t) where.
 
     Rows are scaled to order one, so violations below ``tolerance`` (the

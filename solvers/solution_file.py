@@ -177,7 +177,8 @@ def load_document(path: str | os.PathLike[str]) -> dict[str, Any]:
     return document
 
 
-def _solution_from(document: dict[str, Any], path: str) -> Solution:
+def solution_from(document: dict[str, Any], path: str) -> Solution:
+    """The ``Solution`` of a document from :func:`load_document`, ``path`` naming it."""
     try:
         m, n = (int(value) for value in document["degree"])
         fields = {}
@@ -233,4 +234,4 @@ def read_certificate(document: dict[str, Any], path: str = "") -> Certificate | 
 def read_solution(path: str | os.PathLike[str]) -> tuple[Solution, dict[str, Any]]:
     """The ``Solution`` stored at ``path`` and its normalized scenario (a dict)."""
     document = load_document(path)
-    return _solution_from(document, str(path)), document.get("scenario", {})
+    return solution_from(document, str(path)), document.get("scenario", {})

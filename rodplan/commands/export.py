@@ -20,6 +20,7 @@ import numpy as np
 import typer
 
 from rodplan.agents import agents_csv, agents_table, sample_times
+from rodplan.commands.record import check_rate
 from solvers.files import atomic_write_bytes, atomic_write_folder, atomic_write_text
 from solvers.solution import Solution
 from solvers.solution_file import SolutionFileError, read_solution
@@ -117,9 +118,7 @@ def export_command(
     Exits with 0 on success, 2 for a bad file or option, 3 when the solution
     is not solved (it holds no plan to export).
     """
-    if rate is not None and not rate > 0:
-        raise typer.BadParameter(f"expected samples per second > 0, found {rate:g}",
-                                 param_hint="--rate")
+    per_second = check_rate(rate)
     if rate is not None and times is not None:
         raise typer.BadParameter("give --rate or --times, not both", param_hint="--rate")
     try:
@@ -140,7 +139,7 @@ def export_command(
         typer.echo(f"wrote {agents} files to {target}")
         return
     samples = (parse_times(times, solution.horizon) if times is not None
-               else sample_times(solution.horizon, rate or 20.0))
+               else sample_times(solution.horizon, per_second))
     target = Path(out) if out else folder / f"agents-{agents}.{fmt}"
     if fmt == "csv":
         atomic_write_text(target, agents_csv(agents_table(solution, agents, samples)))

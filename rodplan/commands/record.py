@@ -16,7 +16,7 @@ from pydantic import ValidationError
 from rodplan.agents import RATE
 from solvers.certificate import Certificate
 from solvers.solution import Solution
-from solvers.solution_file import SolutionFileError, load_document, read_certificate, read_solution
+from solvers.solution_file import SolutionFileError, load_document, read_certificate, solution_from
 
 RECORDING_NAME = "recording.rrd"
 """The recording's file name next to ``solution.json``."""
@@ -37,29 +37,23 @@ def check_rate(rate: float | None) -> float:
     return rate
 
 
-def load(solution_file: str) -> tuple[Solution, Any]:
-    """The solution and its scenario model; a bad file exits 2 with a one-line message."""
+def load(solution_file: str) -> tuple[Solution, Any, Certificate | None]:
+    """The solution, its scenario model and its stored certificate, from one reading of
+    the file; a bad file exits 2 with a one-line message."""
     from rodplan.recording import as_scenario
 
     try:
-        solution, scenario = read_solution(solution_file)
+        document = load_document(solution_file)
+        solution = solution_from(document, solution_file)
+        certificate = read_certificate(document, solution_file)
     except SolutionFileError as error:
         typer.echo(str(error), err=True)
         raise typer.Exit(code=2) from None
     try:
-        return solution, as_scenario(scenario)
+        return solution, as_scenario(document.get("scenario", {})), certificate
     except ValidationError as error:
         typer.echo(f"{solution_file}: scenario: not a valid scenario "
                    f"({error.error_count()} errors, first: {error.errors()[0]['msg']})", err=True)
-        raise typer.Exit(code=2) from None
-
-
-def stored_certificate(solution_file: str) -> Certificate | None:
-    """The certificate stored in a (readable) solution file, if it has one."""
-    try:
-        return read_certificate(load_document(solution_file), solution_file)
-    except SolutionFileError as error:
-        typer.echo(str(error), err=True)
         raise typer.Exit(code=2) from None
 
 
@@ -100,9 +94,9 @@ def record_command(
     cannot be drawn (no finite horizon).
     """
     samples = check_rate(rate)
-    solution, scenario = load(solution_file)
+    solution, scenario, certificate = load(solution_file)
     target = Path(out) if out else Path(solution_file).parent / RECORDING_NAME
     written = write_recording(solution, scenario, target, agents, samples, colour.value,
-                              stored_certificate(solution_file))
+                              certificate)
     count = agents if agents is not None else scenario.formation.agents
     typer.echo(f"wrote {written} ({count} agents, {samples:g} Hz)")

@@ -18,7 +18,7 @@ from urllib.parse import quote
 import typer
 
 from rodplan.agents import RATE
-from rodplan.commands.record import RECORDING_NAME, load, stored_certificate, write_recording
+from rodplan.commands.record import RECORDING_NAME, load, write_recording
 
 LOCAL = "127.0.0.1"
 
@@ -99,10 +99,10 @@ def replay_command(
             raise typer.Exit(code=2)
         code = _view(path, web, web_port, grpc_port, bind)
     else:
-        solution, scenario = load(file)
+        solution, scenario, certificate = load(file)
         with tempfile.TemporaryDirectory(prefix="rodplan-replay-") as folder:
             recorded = write_recording(solution, scenario, Path(folder) / RECORDING_NAME,
-                                       None, RATE, certificate=stored_certificate(file))
+                                       None, RATE, certificate=certificate)
             code = _view(recorded, web, web_port, grpc_port, bind)
     if code:
         raise typer.Exit(code=code)

@@ -63,7 +63,7 @@ def verify_command(
     if not MIN_TOL <= tol <= 1.0:
         raise typer.BadParameter(f"expected a tolerance in [{MIN_TOL:g}, 1], found {tol:g}",
                                  param_hint="--tol")
-    solution, scenario = load(solution_file)
+    solution, scenario, _ = load(solution_file)
     try:
         certificate = certify(solution, scenario, agents=agents, tol=tol)
     except ValueError as error:
