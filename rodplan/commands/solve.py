@@ -133,15 +133,12 @@ def _remove_stale(path: Path) -> None:
         typer.echo(f"removed {path}: it belonged to an earlier run", err=True)
 
 
-def _record(solution: Solution, scenario: Scenario, document: dict[str, Any], folder: Path,
-            agents: int, rate: float, certificate: Certificate | None) -> list[Path]:
+def _record(solution: Solution, scenario: Scenario, folder: Path, agents: int, rate: float,
+            certificate: Certificate | None) -> list[Path]:
     """Write ``recording.rrd``, solved or not (a failed plan is worth a look): ``[path]``,
-    or ``[]`` when the solver's result is not finite and there is nothing to draw."""
+    or ``[]`` when there is nothing to draw (non-finite values: ``RecordingError``)."""
     from rodplan.recording import RecordingError, record
 
-    if "non_finite" in document:
-        typer.echo("no recording: the solver returned non-finite values", err=True)
-        return []
     try:
         return [record(solution, scenario, folder / RECORDING_NAME, agents=agents, rate=rate,
                        certificate=certificate)]
@@ -262,7 +259,7 @@ def solve_command(
                 written.append(atomic_write_text(folder / "agents.csv", agents_csv(table)))
             else:
                 _remove_stale(folder / "agents.csv")
-            recorded = [] if no_record else _record(solution, scenario, document, folder,
+            recorded = [] if no_record else _record(solution, scenario, folder,
                                                     count, samples_per_second, certificate)
             if not recorded:
                 _remove_stale(folder / RECORDING_NAME)

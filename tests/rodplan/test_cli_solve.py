@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import dataclasses
 import json
 import os
 import signal
@@ -281,3 +282,16 @@ def test_a_certificate_not_decided_fails_the_plan_but_keeps_the_file(tmp_path, m
     assert document["diagnosis"][0]["key"] == "certificate"
     assert "not decided" in document["diagnosis"][0]["constraint"]
     assert not (out / "agents.csv").exists()
+
+
+def test_a_plan_with_non_finite_values_is_written_but_not_recorded(case1_solved, tmp_path,
+                                                                   capsys):
+    from rodplan.commands.solve import _record
+
+    solution, scenario = case1_solved
+    broken = dataclasses.replace(solution, fields={**solution.fields,
+                                                   "r": solution.fields["r"] * np.nan})
+    assert _record(broken, scenario, tmp_path, 3, 20.0, None) == []
+    assert ("no recording: cannot draw the solution: fields.r is not finite"
+            in capsys.readouterr().err)
+    assert not any(tmp_path.iterdir())
