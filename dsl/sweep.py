@@ -108,7 +108,7 @@ TAGS = {"uniform-draw", "choice-draw", "list-values", "range-values", "draws"}
 ALLOWED = {"product": ["start", "stop", "num"], "random": ["uniform", "choice"]}
 
 
-def _key(path: str, where: str) -> None:
+def _key(path: str) -> None:
     if not KEY_PATH.match(path):
         raise rule("not a key path", [path], found=repr(path),
                    expected="names joined by '.', with [i] for list items, as in "
@@ -129,7 +129,7 @@ class Random(Model):
             return data
         draws = {key: value for key, value in data.items() if key not in RESERVED}
         for key in draws:
-            _key(key, "random")
+            _key(key)
         return {**{key: data[key] for key in RESERVED if key in data}, "draws": draws}
 
 
@@ -146,7 +146,7 @@ class Sweep(Model):
     @classmethod
     def _keys(cls, value: dict[str, Any]) -> dict[str, Any]:
         for key, values in value.items():
-            _key(key, "")
+            _key(key)
             if isinstance(values, list) and not values:
                 raise rule("no values", [key], expected="at least one value")
         return value
@@ -333,8 +333,7 @@ def _variant_source(loaded: LoadedSweep, values: dict[str, Any]) -> SourceMap:
         for known in [known for known in entries if known[:len(path)] == path]:
             del entries[known]
         section = _section(loaded.sweep, key)
-        where = loaded.source.entry((section, key)) if section != "random" else \
-            loaded.source.entry(("random", key))
+        where = loaded.source.entry((section, key))
         if where is not None:
             entries[path] = SourceEntry(value=where.key or where.value, key=where.key)
     return SourceMap(loaded.base_source.file, entries)
