@@ -58,6 +58,7 @@ __all__ = [
     "product_matrices",
     "product_surface",
     "project_curve",
+    "restriction_matrix",
     "self_product_operators",
     "split_matrices",
     "squared_norm_surface",
@@ -392,11 +393,15 @@ def split_matrices(n: int, tau: float) -> tuple[np.ndarray, np.ndarray]:
     return left, right
 
 
-def _restriction_matrix(n: int, start: float, stop: float) -> np.ndarray:
-    """Control points of ``c`` restricted to [start, stop], reparameterized to [0, 1]."""
+def restriction_matrix(n: int, start: float, stop: float) -> np.ndarray:
+    """Control points of ``c`` restricted to [start, stop], reparameterized to [0, 1].
+
+    Two de Casteljau splits: at ``start``, then the right part at the image of
+    ``stop``.  Shape ``(n+1, n+1)``; the identity for [0, 1].
+    """
+    if not 0.0 <= start < stop <= 1.0:
+        raise ValueError(f"need 0 <= start < stop <= 1, got [{start}, {stop}]")
     _, right = split_matrices(n, start)
-    if start >= 1.0:
-        return right
     left, _ = split_matrices(n, (stop - start) / (1.0 - start))
     return left @ right
 
@@ -410,7 +415,7 @@ def subdivision_matrix(n: int, pieces: int) -> np.ndarray:
     """
     if pieces < 1:
         raise ValueError(f"pieces must be >= 1, got {pieces}")
-    blocks = [_restriction_matrix(n, k / pieces, (k + 1) / pieces) for k in range(pieces)]
+    blocks = [restriction_matrix(n, k / pieces, (k + 1) / pieces) for k in range(pieces)]
     return _frozen(np.vstack(blocks))
 
 

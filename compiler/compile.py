@@ -1,8 +1,9 @@
 """``compile_scenario``: a scenario becomes the seed paper's Problem 2 as a CasADi NLP.
 
-The decision vector holds the control points of r, theta, l, h, v, w (18
-(m+1)(n+1) numbers), T when the horizon is free, and one separating plane per
-patch for each box or polytope obstacle.  The number of agents appears nowhere.
+The decision vector holds the control points of r and theta (6 (m+1)(n+1)
+numbers; the ``paper`` formulation adds l, h, v, w), T when the horizon is
+free, and per patch the direction fields and separating planes of the
+certified rows.  The number of agents appears nowhere.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import numpy as np
 from compiler import bernstein as bz
 from compiler import guess
 from compiler.formations import EdgeTarget, NotRepresentable, edge_target
+from compiler.hull import Patches
 from compiler.layout import Layout
 from compiler.lifting import Lifting
 from compiler.nlp import CompiledNLP, assemble
@@ -23,14 +25,18 @@ from compiler.surfaces import FIELDS, POSE_FIELDS, Surfaces
 from compiler.table import (
     CONSTRAINTS,
     COSTS,
+    STRAIN_DIRECTIONS,
     Context,
+    direction_block,
+    needs_directions,
     needs_planes,
     obstacle_vertices,
     plane_block,
     soft_edge_costs,
 )
+from compiler.terms.bounds import direction_guess, direction_shape
 from compiler.terms.kinematics import consistent_strains
-from compiler.terms.obstacles import plane_guess
+from compiler.terms.obstacles import obstacle_frame, plane_guess
 from dsl.errors import Diagnostic, ScenarioError
 from dsl.models import Scenario
 
@@ -59,18 +65,32 @@ def _targets(scenario: Scenario, m: int) -> tuple[EdgeTarget, EdgeTarget]:
     return out[0], out[1]
 
 
-def layout_of(scenario: Scenario, eliminate: bool = False) -> Layout:
-    """The decision vector's blocks for a scenario (independent of the agents)."""
+def patches_of(scenario: Scenario) -> Patches:
+    """The patches of ``discretization.split`` (a uniform grid)."""
+    return Patches.grid(*scenario.discretization.split)
+
+
+def layout_of(scenario: Scenario, patches: Patches | None = None) -> Layout:
+    """The decision vector's blocks for a scenario (independent of the agents).
+
+    ``certified``: r, theta, T when free, and per patch the direction fields
+    of the lower strain bound and of each sphere or ellipsoid and the
+    separating plane of each box or polytope; ``paper`` adds l, h, v, w.
+    """
     m, n = scenario.discretization.degree
+    patches = patches or patches_of(scenario)
     paper = scenario.discretization.formulation == "paper"
-    variables = POSE_FIELDS if eliminate and not paper else FIELDS
+    variables = FIELDS if paper else POSE_FIELDS
     shapes: dict[str, tuple[int, ...]] = dict.fromkeys(variables, (m + 1, n + 1, 3))
     if scenario.time.is_free:
         shapes["horizon"] = (1,)
-    p, q = scenario.discretization.split
+    if not paper and scenario.bounds.strain[0] > 0:
+        shapes[STRAIN_DIRECTIONS] = direction_shape(len(patches))
     for index, obstacle in enumerate(scenario.obstacles):
         if needs_planes(obstacle.shape):
-            shapes[plane_block(index)] = (p * q, 4)
+            shapes[plane_block(index)] = (len(patches), 4)
+        elif needs_directions(obstacle.shape):
+            shapes[direction_block(index)] = direction_shape(len(patches))
     return Layout.of(shapes)
 
 
@@ -81,7 +101,11 @@ def _guess_fields(scenario: Scenario, initial: EdgeTarget, final: EdgeTarget,
     attitude = initial.attitude if initial.attitude is not None else np.zeros((m + 1, 3))
     choice = scenario.solver.initial_guess
     if choice == "interpolate":
-        return guess.interpolate(initial.position, final.position, attitude, n, length, horizon)
+        fields = guess.interpolate(initial.position, final.position, attitude, n, length, horizon)
+        frames = [obstacle_frame(obstacle.shape, scenario.obstacle_margin(obstacle))
+                  for obstacle in scenario.obstacles if needs_directions(obstacle.shape)]
+        fields["r"] = guess.route_around(fields["r"], frames)
+        return fields
     if choice == "static":
         return guess.static(initial.position, attitude, n, length, horizon)
     return warm_start(resolve(choice, base), (m, n))
@@ -118,18 +142,18 @@ def warm_start(path: Path, degree: tuple[int, int]) -> dict[str, np.ndarray]:
 
 
 def compile_scenario(scenario: Scenario, *, lift: bool = True,
-                     eliminate: bool = False) -> CompiledNLP:
+                     patches: Patches | None = None) -> CompiledNLP:
     """Transcribe a scenario into a :class:`CompiledNLP` (the scenario is not changed).
 
-    ``lift`` (default) makes the elevated and split control points and the
-    product surfaces auxiliary variables, which keeps the Jacobian sparse;
-    ``lift=False`` bounds them as direct expressions (the same feasible set).
+    ``lift`` (default) makes the elevated and split control points
+    auxiliary variables, which keeps the Jacobian sparse; ``lift=False``
+    bounds them as direct expressions (the same feasible set).  ``patches``
+    replaces the uniform grid of ``discretization.split`` (adaptive
+    refinement passes the partition it grew).
 
-    ``eliminate`` (certified formulation only) leaves l, h, v, w out of the
-    decision vector: they follow from the pose (``consistent_strains``) and
-    the kinematic rows vanish.  The optimum is the same, but IPOPT needs 2-3
-    times more iterations without the lifted fields (Case 1: 172 against 75
-    at (4, 4), 175 against 66 at (6, 6)), so the default keeps them.
+    In the ``certified`` formulation only r, theta (and T) are fields of the
+    decision vector: l, h, v, w follow from the pose (``consistent_strains``,
+    for the cost and the outputs) and no kinematic rows are needed.
 
     Raises
     ------
@@ -140,12 +164,13 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
     m, n = scenario.discretization.degree
     length = scenario.length
     initial, final = _targets(scenario, m)
-    layout = layout_of(scenario, eliminate)
+    patches = patches or patches_of(scenario)
+    layout = layout_of(scenario, patches)
     x = ca.SX.sym("x", layout.size)
     free = scenario.time.is_free
     horizon = layout.entries(x, "horizon") if free else ca.SX(float(scenario.time.horizon))
     fields = {name: layout.components(x, name) for name in FIELDS if name in layout}
-    if "l" not in fields:  # eliminated (certified only): l, h, v, w follow from the pose
+    if "l" not in fields:  # certified: l, h, v, w follow from the pose
         fields.update(consistent_strains(fields["r"], fields["theta"], length, horizon))
     surfaces = Surfaces(**fields, horizon=horizon, length=length, degree=(m, n))
 
@@ -156,7 +181,7 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
     discretization = scenario.discretization
     lifting = Lifting() if lift else None
     ctx = Context(surfaces=surfaces, layout=layout, x=x, elevate=tuple(discretization.elevate),
-                  split=tuple(discretization.split), lifting=lifting,
+                  patches=patches, lifting=lifting,
                   formulation=discretization.formulation, initial=initial, final=final,
                   position=position)
     constraints = [part for _, family in CONSTRAINTS for part in family(scenario, ctx)]
@@ -173,10 +198,7 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
     if free:
         values.setdefault("horizon", np.array([horizon_guess]))
         values["horizon"] = np.clip(values["horizon"], *scenario.time.bounds)
-    for index, obstacle in enumerate(scenario.obstacles):
-        if needs_planes(obstacle.shape):
-            values[plane_block(index)] = plane_guess(values["r"], obstacle_vertices(obstacle.shape),
-                                                     discretization.split)
+    values.update(_guess_separations(scenario, values["r"], patches, layout))
     x0 = layout.pack({name: values[name] for name in layout.names})
     if lifting is not None and lifting.size:
         constraints.extend(lifting.rows())
@@ -192,3 +214,19 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
                     degree=(m, n), length=length,
                     horizon=None if free else float(scenario.time.horizon),
                     formulation=discretization.formulation)
+
+
+def _guess_separations(scenario: Scenario, r: np.ndarray, patches: Patches,
+                       layout: Layout) -> dict[str, np.ndarray]:
+    """Initial direction fields and separating planes for a guessed r."""
+    out = {}
+    if STRAIN_DIRECTIONS in layout:
+        derivative = bz.derivative_surface(r, 0)
+        out[STRAIN_DIRECTIONS] = direction_guess(derivative, patches)
+    for index, obstacle in enumerate(scenario.obstacles):
+        if needs_planes(obstacle.shape):
+            out[plane_block(index)] = plane_guess(r, obstacle_vertices(obstacle.shape), patches)
+        elif needs_directions(obstacle.shape):
+            center, matrix = obstacle_frame(obstacle.shape, scenario.obstacle_margin(obstacle))
+            out[direction_block(index)] = direction_guess((r - center) @ matrix.T, patches)
+    return out

@@ -67,3 +67,36 @@ def static(start: np.ndarray, attitude: np.ndarray, n: int, length: float,
     r = np.repeat(start[:, None, :], n + 1, axis=1)
     theta = np.repeat(attitude[:, None, :], n + 1, axis=1)
     return {"r": r, "theta": theta, **consistent_fields(r, theta, length, horizon)}
+
+
+def route_around(r: np.ndarray, frames: list[tuple[np.ndarray, np.ndarray]],
+                 clearance: float = 1.25) -> np.ndarray:
+    """The guess ``r`` with its interior control points pushed out of obstacles.
+
+    ``frames`` holds, per obstacle, ``(center, matrix)`` with
+    ``||matrix (x - center)|| >= 1`` outside it (its margin included).  Every
+    control point of the columns ``0 < j < n`` (the edges are the formations)
+    with ``||matrix (x - center)|| < clearance`` moves radially, in that frame,
+    to ``clearance``, so that the start does not run through an obstacle that
+    the straight blend crosses.
+    """
+    out = np.array(r, dtype=float, copy=True)
+    for center, matrix in frames:
+        inverse = np.linalg.inv(matrix)
+        inner = out[:, 1:-1]
+        local = (inner - center) @ matrix.T
+        radius = np.linalg.norm(local, axis=-1, keepdims=True)
+        inside = radius[..., 0] < clearance
+        if not inside.any():
+            continue
+        direction = np.where(radius > 1e-9, local / np.maximum(radius, 1e-9), _away(local, matrix))
+        moved = center + (clearance * direction) @ inverse.T
+        inner[inside] = moved[inside]
+    return out
+
+
+def _away(local: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """A unit direction for control points at an obstacle's centre: its shortest axis."""
+    axis = np.zeros(3)
+    axis[int(np.argmax(np.linalg.norm(matrix, axis=1)))] = 1.0
+    return np.broadcast_to(axis, local.shape)

@@ -1,8 +1,12 @@
-"""Tightening a convex hull before bounding: degree elevation, then de Casteljau splits.
+"""Tightening a convex hull before bounding: degree elevation, then patches.
 
-Both are linear maps of the control points.  With a ``lift`` (see
-``compiler.lifting``) each stage becomes a block of auxiliary variables, so
-the bounded rows stay short and the refinement rows have constant Jacobians.
+A bounded surface is elevated by ``discretization.elevate`` and restricted
+(de Casteljau) to each rectangle of a :class:`Patches` partition of the unit
+square: the uniform ``p x q`` grid of ``discretization.split``, or the locally
+refined partition that adaptive refinement (``split: auto``) grows.  Both are
+linear maps of the control points.  With a ``lift`` (see ``compiler.lifting``)
+each stage becomes a block of auxiliary variables, so the bounded rows stay
+short and the refinement rows have constant Jacobians.
 """
 
 from __future__ import annotations
@@ -15,18 +19,69 @@ import numpy as np
 
 from compiler import bernstein as bz
 
+Rectangle = tuple[float, float, float, float]
+"""``(s0, s1, t0, t1)``: a patch of the unit square."""
+
+
+@dataclass(frozen=True)
+class Patches:
+    """A partition of the unit square into rectangles, in a fixed order."""
+
+    rectangles: tuple[Rectangle, ...] = ((0.0, 1.0, 0.0, 1.0),)
+
+    @classmethod
+    def grid(cls, p: int, q: int) -> Patches:
+        """The ``p x q`` uniform grid, row-major (patch ``a q + b`` on ``[a/p, (a+1)/p]`` in s)."""
+        if p < 1 or q < 1:
+            raise ValueError(f"a grid needs p, q >= 1, got {p} x {q}")
+        return cls(tuple((a / p, (a + 1) / p, b / q, (b + 1) / q)
+                         for a in range(p) for b in range(q)))
+
+    def __len__(self) -> int:
+        return len(self.rectangles)
+
+    @property
+    def is_whole(self) -> bool:
+        return self.rectangles == ((0.0, 1.0, 0.0, 1.0),)
+
+    def centers(self) -> np.ndarray:
+        """``(P, 2)``: the centre of each patch."""
+        return np.array([((s0 + s1) / 2, (t0 + t1) / 2) for s0, s1, t0, t1 in self.rectangles])
+
+    def split(self, index: int, axis: int | None = None) -> Patches:
+        """Patch ``index`` halved along ``axis`` (0: s, 1: t; ``None``: both), in place."""
+        s0, s1, t0, t1 = self.rectangles[index]
+        sm, tm = (s0 + s1) / 2, (t0 + t1) / 2
+        if axis == 0:
+            parts = [(s0, sm, t0, t1), (sm, s1, t0, t1)]
+        elif axis == 1:
+            parts = [(s0, s1, t0, tm), (s0, s1, tm, t1)]
+        else:
+            parts = [(s0, sm, t0, tm), (s0, sm, tm, t1), (sm, s1, t0, tm), (sm, s1, tm, t1)]
+        return Patches(self.rectangles[:index] + tuple(parts) + self.rectangles[index + 1:])
+
+    def locate(self, s: float, t: float) -> int:
+        """The index of a patch that holds the point ``(s, t)`` of the unit square."""
+        for index, (s0, s1, t0, t1) in enumerate(self.rectangles):
+            if s0 <= s <= s1 and t0 <= t <= t1:
+                return index
+        raise ValueError(f"({s}, {t}) lies outside the unit square")
+
+    def as_list(self) -> list[list[float]]:
+        return [list(rectangle) for rectangle in self.rectangles]
+
 
 @dataclass(frozen=True)
 class Refinement:
-    """``discretization.elevate`` and ``discretization.split``, and how to lift stages."""
+    """``discretization.elevate``, the patches, and how to lift stages."""
 
     elevate: tuple[int, int] = (0, 0)
-    split: tuple[int, int] = (1, 1)
+    patches: Patches = Patches()
     lift: Callable[[Any], Any] | None = None
 
     @property
     def identity(self) -> bool:
-        return self.elevate == (0, 0) and self.split == (1, 1)
+        return self.elevate == (0, 0) and self.patches.is_whole
 
 
 def greville(n: int, start: float = 0.0, stop: float = 1.0) -> np.ndarray:
@@ -49,22 +104,68 @@ def refinement_matrix(n: int, elevate: int, pieces: int) -> tuple[np.ndarray, np
     return matrix, where
 
 
-def refine(surface: Any, refinement: Refinement):
-    """All control points of a scalar surface after elevation and splitting.
+@dataclass(frozen=True)
+class Piece:
+    """The control points of one patch of a refined surface, and where each applies.
 
-    Returns ``(points, s, t)``: a matrix of every refined control point (patches
-    as blocks) and the (s, t) abscissae of its rows and columns on the unit
-    square.  Works on numpy arrays and CasADi matrices.
+    ``points`` is ``(count, 2)``: the (s, t) Greville abscissae of the entries
+    of ``casadi.vec(block)`` (column-major), on the unit square.
+    """
+
+    block: Any
+    rectangle: Rectangle
+    points: np.ndarray
+
+
+def _vec_points(s: np.ndarray, t: np.ndarray) -> np.ndarray:
+    ss, tt = np.meshgrid(s, t, indexing="ij")
+    return np.stack([ss.T.reshape(-1), tt.T.reshape(-1)], axis=1)
+
+
+def refine(surface: Any, refinement: Refinement) -> list[Piece]:
+    """Every patch's control points of a scalar surface after elevation.
+
+    Works on numpy arrays and CasADi matrices.  Lifting (when given) follows
+    the stages: the t-restrictions (one per distinct t-interval), then each
+    patch's s-restriction, so every defining row is one short linear
+    combination.  A stage that only elevates is not lifted: its rows combine
+    at most ``k + 1`` neighbours, and lifting them (measured on
+    ``obstacle_course.yaml``, elevate 1) made 6000 auxiliary variables for
+    rows that are short anyway.
     """
     m, n = surface.shape[0] - 1, surface.shape[1] - 1
-    s_matrix, s = refinement_matrix(m, refinement.elevate[0], refinement.split[0])
-    t_matrix, t = refinement_matrix(n, refinement.elevate[1], refinement.split[1])
-    lift = refinement.lift
-    out = surface
-    if (refinement.elevate[1], refinement.split[1]) != (0, 1):
-        out = bz.transform_surface(out, None, t_matrix)
-        out = lift(out) if lift is not None else out
-    if (refinement.elevate[0], refinement.split[0]) != (0, 1):
-        out = bz.transform_surface(out, s_matrix, None)
-        out = lift(out) if lift is not None else out
-    return out, s, t
+    ks, kt = refinement.elevate
+    lift = refinement.lift if refinement.lift is not None else (lambda expr: expr)
+    raise_s, raise_t = bz.elevation_matrix(m, ks), bz.elevation_matrix(n, kt)
+    by_t: dict[tuple[float, float], Any] = {}
+    out = []
+    for rectangle in refinement.patches.rectangles:
+        s0, s1, t0, t1 = rectangle
+        if (t0, t1) not in by_t:
+            if (t0, t1, kt) == (0.0, 1.0, 0):
+                by_t[(t0, t1)] = surface
+            else:
+                t_matrix = bz.restriction_matrix(n + kt, t0, t1) @ raise_t
+                restricted = bz.transform_surface(surface, None, t_matrix)
+                by_t[(t0, t1)] = restricted if (t0, t1) == (0.0, 1.0) else lift(restricted)
+        block = by_t[(t0, t1)]
+        if (s0, s1, ks) != (0.0, 1.0, 0):
+            s_matrix = bz.restriction_matrix(m + ks, s0, s1) @ raise_s
+            block = bz.transform_surface(block, s_matrix, None)
+            block = block if (s0, s1) == (0.0, 1.0) else lift(block)
+        out.append(Piece(block, rectangle, _vec_points(greville(m + ks, s0, s1),
+                                                       greville(n + kt, t0, t1))))
+    return out
+
+
+def refine_components(components: list[Any], refinement: Refinement) -> list[list[Piece]]:
+    """:func:`refine` of each component of a vector surface."""
+    return [refine(component, refinement) for component in components]
+
+
+def stacked(pieces: list[Piece]) -> tuple[Any, np.ndarray]:
+    """All patches' control points as one column (CasADi) and their points."""
+    import casadi as ca
+
+    return (ca.vertcat(*[ca.vec(piece.block) for piece in pieces]),
+            np.concatenate([piece.points for piece in pieces]))

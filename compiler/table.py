@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from compiler.formations import EdgeTarget
-from compiler.hull import Refinement
+from compiler.hull import Patches, Refinement
 from compiler.layout import Layout
 from compiler.lifting import Lifting
 from compiler.rows import CostTerm, Origin, Rows
@@ -32,7 +32,7 @@ class Context:
     layout: Layout
     x: Any
     elevate: tuple[int, int]
-    split: tuple[int, int]
+    patches: Patches
     lifting: Lifting | None
     formulation: str
     initial: EdgeTarget
@@ -45,10 +45,14 @@ class Context:
     def refinement(self, origin: Origin) -> Refinement:
         """``elevate`` and ``split``, lifting each stage into auxiliary variables."""
         if self.lifting is None:
-            return Refinement(self.elevate, self.split)
+            return Refinement(self.elevate, self.patches)
         stage = Origin(origin.key, f"{origin.label} (refined control points)", origin.position)
-        return Refinement(self.elevate, self.split,
+        return Refinement(self.elevate, self.patches,
                           lambda expr: self.lifting.lift(expr, stage))
+
+    def directions(self, block: str):
+        """A direction-field block of the decision vector (``bounds.direction_shape``)."""
+        return self.layout.entries(self.x, block)
 
 
 def _key(path: tuple) -> str:
@@ -81,9 +85,10 @@ def _formulated(ctx: Context, name: str, auxiliary: list, lower: float | None, u
 
 def strain_rows(scenario, ctx: Context) -> list[Rows]:
     nu_min, nu_max = scenario.bounds.strain
-    return _formulated(ctx, "strain", ctx.surfaces.l, nu_min, nu_max, "r_s",
+    directions = ctx.directions(STRAIN_DIRECTIONS) if STRAIN_DIRECTIONS in ctx.layout else None
+    return _formulated(ctx, "strain", ctx.surfaces.l, nu_min or None, nu_max, "r_s",
                        lambda refinement, origin: bounds.strain_certified(
-                           ctx.surfaces, nu_min, nu_max, refinement, origin))
+                           ctx.surfaces, nu_min, nu_max, directions, refinement, origin))
 
 
 def bending_rows(scenario, ctx: Context) -> list[Rows]:
@@ -129,12 +134,14 @@ def obstacle_rows(scenario, ctx: Context) -> list[Rows]:
                             f"obstacle {obstacle_label(obstacle, index)} ({shape.kind})")
         refinement = ctx.refinement(origin)
         if shape.kind == "sphere":
-            out.append(obstacles.sphere(ctx.surfaces, shape.center, shape.radius, margin,
-                                        refinement, origin))
+            out.extend(obstacles.sphere(ctx.surfaces, shape.center, shape.radius, margin,
+                                        ctx.directions(direction_block(index)), refinement,
+                                        origin))
         elif shape.kind == "ellipsoid":
-            out.append(obstacles.ellipsoid(ctx.surfaces, shape.center, shape.semi_axes,
+            out.extend(obstacles.ellipsoid(ctx.surfaces, shape.center, shape.semi_axes,
                                            geometry.euler_to_matrix(shape.euler), margin,
-                                           refinement, origin))
+                                           ctx.directions(direction_block(index)), refinement,
+                                           origin))
         elif shape.kind == "halfspace":
             out.append(obstacles.halfspace(ctx.surfaces, shape.normal, shape.point, margin,
                                            refinement, origin))
@@ -149,7 +156,8 @@ def edge_rows(scenario, ctx: Context) -> list[Rows]:
     out = []
     for target in (ctx.initial, ctx.final):
         path = tuple(target.key.split("."))
-        out.extend(edges.edge_conditions(ctx.surfaces, target, ctx.position(path)))
+        out.extend(edges.edge_conditions(ctx.surfaces, target, ctx.position(path),
+                                         on_pose="v" not in ctx.layout))
     return out
 
 
@@ -230,6 +238,19 @@ def soft_edge_costs(ctx: Context) -> list[CostTerm]:
 
 
 # ------------------------------------------------------------------ helpers
+
+
+STRAIN_DIRECTIONS = "directions[bounds.strain]"
+"""The layout block of the lower strain bound's direction fields (certified, nu_min > 0)."""
+
+
+def direction_block(index: int) -> str:
+    """The layout block of the direction fields of obstacle ``index`` (sphere, ellipsoid)."""
+    return f"directions[obstacles[{index}]]"
+
+
+def needs_directions(shape) -> bool:
+    return shape.kind in ("sphere", "ellipsoid")
 
 
 def plane_block(index: int) -> str:

@@ -842,11 +842,23 @@ def _leader_targets(targets: LeaderTargets, final: Formation, length: float) -> 
     return targets.model_copy(update=filled)
 
 
+HORIZON_GUESS_FACTOR = 1.6
+"""The default ``time.guess`` over (the largest distance a point must travel) / speed.
+
+Chosen by measurement (IPOPT iterations from the default start, shipped
+scenarios, ``bench/solve.py``): 1.2, 1.6, 2.0 and 3.0 took 65, 51, 53, 54 on
+Case 1; 74, 51, 60, 59 on the 10x helix; 62, 54, 39, 43 on the obstacle
+course; 38, 34, 69, 36 on the points convoy.  A start well inside the speed
+bound is interior, which an interior-point method prefers.
+"""
+
+
 def _time_guess(scenario: Scenario) -> float:
-    """1.2 x (the largest distance a point must travel) / speed, within time.bounds."""
+    """``HORIZON_GUESS_FACTOR`` x (the largest distance a point must travel) / speed,
+    within time.bounds."""
     distance = travel_distance(scenario)[0]
     low, high = scenario.time.bounds
-    guess = 1.2 * distance / scenario.bounds.speed if distance > 0 else 1.0
+    guess = HORIZON_GUESS_FACTOR * distance / scenario.bounds.speed if distance > 0 else 1.0
     return float(min(max(guess, low), high)) if low <= high else float(guess)
 
 

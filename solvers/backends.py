@@ -169,6 +169,22 @@ IPOPT_STATUS: dict[str, Status] = {
 }
 
 
+IPOPT_DEFAULTS: dict[str, Any] = {
+    "mu_strategy": "adaptive",
+    "perturb_inc_fact_first": 10.0,
+    "perturb_inc_fact": 4.0,
+}
+"""IPOPT options rodplan sets unless ``solver.options`` says otherwise, chosen by
+measurement (``bench/solve.py``; iterations from the default start, the
+certified transcription).  The adaptive barrier update took Case 1 at (6, 6)
+from 169 iterations to 76; the direction-field rows make the Hessian
+indefinite, and raising the Hessian perturbation more gently after the first
+failed inertia test (factors 10 and 4 instead of 100 and 8) took it to 65 (the
+10x helix from 124 to 74, ``obstacle_course.yaml`` from 130, not converged in
+30 s, to 62).  The probing and LOQO barrier oracles, MUMPS pivot orders and
+scalings, SPRAL, and no NLP scaling were each slower or no better."""
+
+
 class Ipopt:
     """IPOPT (interior point) through CasADi, exact derivatives, MUMPS."""
 
@@ -179,6 +195,7 @@ class Ipopt:
 
     def solve(self, nlp: NLP, options: SolveOptions) -> RawResult:
         ipopt = {
+            **IPOPT_DEFAULTS,
             "max_iter": options.max_iter,
             "tol": options.tol,
             "print_level": 0,

@@ -5,7 +5,9 @@ each bound holds at every (s, t) (design notes, section 3):
 
 * an upper bound on a vector norm puts every refined control point of the
   vector surface in the ball of that radius (the ball is convex);
-* the lower strain bound bounds the product surface ``||r_s||^2`` from below;
+* the lower strain bound puts ``u . r_s >= nu_min`` on every control point of
+  the product with a unit direction field ``u`` per patch (decision
+  variables, :func:`directed_lower_bound`);
 * body rates: ``omega = J(theta) theta_t`` and ``h = J(theta) theta_s`` with
   ``||J|| <= sqrt(1 + sin(pitch_max))`` while ``|pitch| <= pitch_max``.
 
@@ -23,17 +25,20 @@ import casadi as ca
 import numpy as np
 
 from compiler import bernstein as bz
-from compiler.hull import Refinement, greville, refine
+from compiler.hull import Refinement, greville, refine, refine_components, stacked
 from compiler.rows import Origin, Rows, grid_points, rows
 from compiler.surfaces import Surfaces
 
 
-def refined_ball(components: list[ca.SX], refinement: Refinement):
-    """``sum_k q_k^2`` at every refined control point of a vector surface."""
-    refined = [refine(c, refinement) for c in components]
-    squared = sum(q * q for q, _, _ in refined)
-    _, s, t = refined[0]
-    return ca.vec(squared), grid_points(s, t)
+def refined_ball(components: list[ca.SX], refinement: Refinement, refined=None):
+    """``sum_k q_k^2`` at every refined control point of a vector surface.
+
+    ``refined`` (:func:`~compiler.hull.refine_components` of ``components``)
+    when the caller has refined them already.
+    """
+    refined = refined or refine_components(components, refinement)
+    columns = [stacked(pieces) for pieces in refined]
+    return sum(block**2 for block, _ in columns), columns[0][1]
 
 
 def refined_squared_norm(components: list[ca.SX], refinement: Refinement):
@@ -47,8 +52,77 @@ def refined_squared_norm(components: list[ca.SX], refinement: Refinement):
     squared = bz.squared_norm_surface(components)
     if refinement.lift is not None and not refinement.identity:
         squared = refinement.lift(squared)
-    refined, s, t = refine(squared, refinement)
-    return ca.vec(refined), grid_points(s, t)
+    return stacked(refine(squared, refinement))
+
+
+DIRECTION_DEGREE = (1, 1)
+"""Degrees (in s, t) of the direction field of one patch in a directed lower bound."""
+
+
+def direction_shape(patches: int) -> tuple[int, int, int, int]:
+    """Layout shape of the direction fields of ``patches`` patches: ``(P, a+1, b+1, 3)``."""
+    a, b = DIRECTION_DEGREE
+    return (patches, a + 1, b + 1, 3)
+
+
+def direction_components(directions: ca.SX, patch: int) -> list[ca.SX]:
+    """The three ``(a+1, b+1)`` component matrices of one patch's direction field.
+
+    ``directions`` is the block as ``Layout.entries`` gives it: ``(P, (a+1)(b+1) 3)``,
+    entry ``[k, (i (b+1) + j) 3 + c]``.
+    """
+    a, b = DIRECTION_DEGREE
+    return [ca.reshape(directions[patch, [(i * (b + 1) + j) * 3 + c
+                                           for j in range(b + 1) for i in range(a + 1)]],
+                       a + 1, b + 1)
+            for c in range(3)]
+
+
+def directed_lower_bound(components: list[ca.SX], directions: ca.SX, bound: float,
+                         refinement: Refinement, origin: Origin, refined=None) -> list[Rows]:
+    """``||f(s, t)|| >= bound`` everywhere, by a unit direction field per patch.
+
+    On each patch P a low-degree field ``u_P`` (control points in the unit
+    ball, so ``||u_P|| <= 1`` everywhere) with ``u_P . f >= bound`` on every
+    control point of the product surface (degree + ``DIRECTION_DEGREE``):
+    then ``||f|| >= u_P . f >= bound`` on P by Cauchy-Schwarz and the convex
+    hull.  Each row couples a few control points of f with four directions,
+    where the product surface ``||f||^2`` coupled all of f's: the KKT system
+    stays sparse.  Tight where ``u_P`` follows ``f / ||f||``.  ``refined`` as
+    for :func:`refined_ball`.
+    """
+    refined = refined or refine_components(components, refinement)
+    products, points = [], []
+    for k in range(len(refinement.patches)):
+        u = direction_components(directions, k)
+        product = sum(bz.product_surface(u[c], refined[c][k].block) for c in range(3))
+        s0, s1, t0, t1 = refined[0][k].rectangle
+        rows_, cols_ = product.shape
+        products.append(ca.vec(product))
+        points.append(grid_points(greville(rows_ - 1, s0, s1), greville(cols_ - 1, t0, t1)))
+    unit = directions[:, 0::3] ** 2 + directions[:, 1::3] ** 2 + directions[:, 2::3] ** 2
+    centers = np.repeat(refinement.patches.centers(), unit.size2(), axis=0)
+    return [
+        rows(ca.vertcat(*products) / bound, 1.0, np.inf,
+             origin, np.concatenate(points)),
+        rows(ca.vec(unit.T), -np.inf, 1.0,
+             Origin(origin.key, f"{origin.label}: unit directions", origin.position), centers),
+    ]
+
+
+def direction_guess(values: np.ndarray, patches, fallback=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """Directions ``(P, a+1, b+1, 3)`` from a numeric vector surface ``(m+1, n+1, 3)``.
+
+    Each patch's field interpolates ``f / ||f||`` at the Greville points of
+    its degree (for (1, 1): the patch's corners).
+    """
+    a, b = DIRECTION_DEGREE
+    out = np.zeros(direction_shape(len(patches)))
+    for k, (s0, s1, t0, t1) in enumerate(patches.rectangles):
+        sample = bz.evaluate_surface(values, greville(a, s0, s1), greville(b, t0, t1))
+        norm = np.linalg.norm(sample, axis=-1, keepdims=True)
+        out[k] = np.where(norm > 1e-12, sample / np.maximum(norm, 1e-12), np.asarray(fallback))
+    return out
 
 
 def rate_gain(pitch_max: float) -> float:
@@ -61,9 +135,19 @@ def rate_gain(pitch_max: float) -> float:
 
 def speed_certified(surfaces: Surfaces, v_max: float, refinement: Refinement,
                     origin: Origin) -> Rows:
-    """``||r_t|| <= v_max`` everywhere: ``||D_t r||^2 / v_max^2 - T^2 <= 0``."""
+    """``||r_t|| <= v_max`` everywhere: ``||D_t r||^2 / (v_max^2 T) - T <= 0``.
+
+    (Quadratic over linear: convex in (r, T) for T > 0, where the equivalent
+    ``||D_t r||^2 / v_max^2 - T^2`` is not.)
+    """
     squared, points = refined_ball(Surfaces.d_t(surfaces.r), refinement)
-    return rows(squared / v_max**2 - surfaces.horizon**2, -np.inf, 0.0, origin, points)
+    return rows(_over_horizon(squared / v_max**2, surfaces.horizon), -np.inf, 0.0, origin,
+                points)
+
+
+def _over_horizon(squared: ca.SX, horizon: ca.SX) -> ca.SX:
+    """``squared / T - T``: ``<= 0`` iff ``squared <= T^2``, convex in T > 0."""
+    return squared / horizon - horizon
 
 
 def acceleration_certified(surfaces: Surfaces, a_max: float, refinement: Refinement,
@@ -74,23 +158,25 @@ def acceleration_certified(surfaces: Surfaces, a_max: float, refinement: Refinem
     return rows(squared / a_max**2 - surfaces.horizon**4, -np.inf, 0.0, origin, points)
 
 
-def strain_certified(surfaces: Surfaces, nu_min: float, nu_max: float, refinement: Refinement,
-                     origin: Origin) -> list[Rows]:
+def strain_certified(surfaces: Surfaces, nu_min: float, nu_max: float, directions: ca.SX | None,
+                     refinement: Refinement, origin: Origin) -> list[Rows]:
     """``nu_min <= ||r_s|| <= nu_max`` everywhere.
 
-    The upper bound by the ball on ``D_s r``, the lower one by the product
-    surface ``||D_s r||^2`` (degree (2m-2, 2n)), each bounded from below.
+    The upper bound by the ball on ``D_s r``, the lower one by a direction
+    field per patch (:func:`directed_lower_bound`; none when ``nu_min`` is 0,
+    where ``directions`` is ``None``).
     """
     derivative = Surfaces.d_s(surfaces.r)
-    scale = surfaces.length**2
-    upper, upper_points = refined_ball(derivative, refinement)
-    lower, lower_points = refined_squared_norm(derivative, refinement)
-    return [
-        rows(upper / (nu_max**2 * scale), -np.inf, 1.0,
-             Origin(origin.key, f"{origin.label}, upper", origin.position), upper_points),
-        rows(lower / (nu_min**2 * scale), 1.0, np.inf,
-             Origin(origin.key, f"{origin.label}, lower", origin.position), lower_points),
-    ]
+    scale = surfaces.length
+    refined = refine_components(derivative, refinement)
+    upper, upper_points = refined_ball(derivative, refinement, refined)
+    out = [rows(upper / (nu_max * scale) ** 2, -np.inf, 1.0,
+                Origin(origin.key, f"{origin.label}, upper", origin.position), upper_points)]
+    if directions is not None:
+        out.extend(directed_lower_bound(
+            derivative, directions, nu_min * scale, refinement,
+            Origin(origin.key, f"{origin.label}, lower", origin.position), refined))
+    return out
 
 
 def bending_certified(surfaces: Surfaces, mu_max: float, pitch_max: float,
@@ -103,10 +189,12 @@ def bending_certified(surfaces: Surfaces, mu_max: float, pitch_max: float,
 
 def angular_rate_certified(surfaces: Surfaces, w_max: float, pitch_max: float,
                            refinement: Refinement, origin: Origin) -> Rows:
-    """``||omega|| <= w_max`` everywhere, from ``omega = J(theta) theta_t``."""
+    """``||omega|| <= w_max`` everywhere, from ``omega = J(theta) theta_t``
+    (``||D_t theta||^2 / (radius^2 T) - T <= 0``, as for the speed)."""
     radius = w_max / rate_gain(pitch_max)
     squared, points = refined_ball(Surfaces.d_t(surfaces.theta), refinement)
-    return rows(squared / radius**2 - surfaces.horizon**2, -np.inf, 0.0, origin, points)
+    return rows(_over_horizon(squared / radius**2, surfaces.horizon), -np.inf, 0.0, origin,
+                points)
 
 
 def pitch(surfaces: Surfaces, pitch_max: float, origin: Origin) -> Rows:

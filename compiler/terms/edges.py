@@ -1,6 +1,7 @@
 """Initial and final formations on the edges t = 0 and t = T (end-point values).
 
-``at_rest`` sets the edge control points of v and omega to zero.  The first
+``at_rest`` sets the edge control points of v and omega to zero (or, where
+they are not variables, those of ``D_t r`` and ``D_t theta``).  The first
 (or last) column of the square t-derivative is exactly the derivative's edge,
 so with the collocated kinematics (R and J invertible) this makes
 ``r_t(s, edge) = 0`` and ``theta_t(s, edge) = 0`` for every s, not just at
@@ -31,8 +32,14 @@ def _points(surfaces: Surfaces, column: int) -> np.ndarray:
     return np.tile(np.stack([along, np.full_like(along, t)], axis=1), (3, 1))
 
 
-def edge_conditions(surfaces: Surfaces, target: EdgeTarget, position: str | None) -> list[Rows]:
-    """Equality rows of one formation: position (unless soft), attitude, rest."""
+def edge_conditions(surfaces: Surfaces, target: EdgeTarget, position: str | None,
+                    on_pose: bool = False) -> list[Rows]:
+    """Equality rows of one formation: position (unless soft), attitude, rest.
+
+    ``on_pose`` (the certified formulation, where v and omega are not
+    variables) puts ``at_rest`` on the edge columns of ``D_t r`` and
+    ``D_t theta`` themselves: linear rows, ``r_t = theta_t = 0`` along the edge.
+    """
     column = target.column
     points = _points(surfaces, column)
     out = []
@@ -44,7 +51,11 @@ def edge_conditions(surfaces: Surfaces, target: EdgeTarget, position: str | None
         out.append(rows(_edge(surfaces.theta, column) - ca.DM(target.attitude.T.reshape(-1)),
                         0.0, 0.0, Origin(target.key, f"{target.key} attitude", position), points))
     if target.at_rest:
-        rest = ca.vertcat(_edge(surfaces.v, column), _edge(surfaces.w, column))
+        if on_pose:
+            rest = ca.vertcat(_edge(Surfaces.d_t(surfaces.r), column),
+                              _edge(Surfaces.d_t(surfaces.theta), column))
+        else:
+            rest = ca.vertcat(_edge(surfaces.v, column), _edge(surfaces.w, column))
         out.append(rows(rest, 0.0, 0.0, Origin(target.key, f"{target.key} at rest", position),
                         np.tile(points, (2, 1))))
     return out

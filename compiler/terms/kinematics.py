@@ -8,13 +8,15 @@ of each side must agree:
     J(theta_ij) D_s theta / L = h_ij      (R_s = R h^)
     J(theta_ij) D_t theta = T w_ij        (R_t = R w^)
 
-In the ``certified`` formulation no bound rests on l, h, v, w.  They stay
-decision variables with the kinematics collocated by :func:`kinematics`
-(default: these lifted variables make IPOPT converge in far fewer
-iterations), or, with ``compile_scenario(..., eliminate=True)``, they are left
-out and :func:`consistent_strains` gives them as the same equations solved for
-the auxiliary control points (a third of the variables, no trigonometric rows,
-the same optimum).
+In the ``certified`` formulation no bound rests on l, h, v, w, so they are not
+decision variables: :func:`consistent_strains` gives them as the same equations
+solved for the auxiliary control points (for the cost and the outputs), and
+no kinematic rows are needed.  The ``paper`` formulation keeps them as
+variables tied to the pose by :func:`kinematics`.  (Keeping them as variables
+in the certified formulation too once halved IPOPT's iterations; with the
+convex speed rows, the direction fields and the adaptive barrier, the lean
+problem takes 51 iterations on Case 1 at (6, 6), where the lifted one took
+59 with the same barrier strategy, and each is far cheaper.)
 """
 
 from __future__ import annotations

@@ -41,32 +41,55 @@ def test_compiling_leaves_the_scenario_unchanged(load_case):
 
 
 def test_problem_size_is_that_of_the_fields(load_case):
-    certified = compile_scenario(load_case("paper_case1_ellipse"), eliminate=True)
+    certified = compile_scenario(load_case("paper_case1_ellipse"))
     m, n = certified.degree
-    # eliminated: r and theta (3 components each) and the free horizon; no auxiliaries
-    # without refinement, and l, h, v, w follow from the pose (no kinematics rows)
-    assert certified.variables == 6 * (m + 1) * (n + 1) + 1
-    assert certified.layout.names == ("r", "theta", "horizon")
+    # certified: r and theta (3 components each), the free horizon, and one direction
+    # field (2 x 2 control points, 3 components) per patch for the lower strain bound and
+    # for the sphere; no auxiliaries without refinement, and l, h, v, w follow from the
+    # pose (no kinematics rows)
+    assert certified.variables == 6 * (m + 1) * (n + 1) + 1 + 2 * 12
+    assert certified.layout.names == ("r", "theta", "horizon", "directions[bounds.strain]",
+                                      "directions[obstacles[0]]")
     assert "formation" not in certified.rows_by_key()
-    lifted = compile_scenario(load_case("paper_case1_ellipse"))
-    assert lifted.layout.names == ("r", "theta", "l", "h", "v", "w", "horizon")
-    assert lifted.rows_by_key()["formation"] == 4 * 3 * (m + 1) * (n + 1)
     paper = compile_scenario(load_case("paper_case1_ellipse", formulation="paper"))
-    assert paper.variables == 18 * (m + 1) * (n + 1) + 1
-    assert paper.layout.names == ("r", "theta", "l", "h", "v", "w", "horizon")
+    assert paper.variables == 18 * (m + 1) * (n + 1) + 1 + 12
+    assert paper.layout.names == ("r", "theta", "l", "h", "v", "w", "horizon",
+                                  "directions[obstacles[0]]")
     assert paper.rows_by_key()["formation"] == 4 * 3 * (m + 1) * (n + 1)
 
 
-def test_certified_strains_satisfy_the_collocated_kinematics(load_case):
-    """The substituted l, h, v, w are exactly the paper's collocation solved for them."""
+def test_a_strain_bound_without_a_lower_limit_has_no_lower_rows(load_case):
+    """``strain: [0, nu_max]`` (no lower limit) builds no lower rows and no Inf in g."""
     scenario = load_case("paper_case1_ellipse")
-    certified = compile_scenario(scenario, eliminate=True)
+    free = scenario.model_copy(update={"bounds": scenario.bounds.model_copy(
+        update={"strain": (0.0, 2.25)})})
+    nlp = compile_scenario(free)
+    assert "directions[bounds.strain]" not in nlp.layout
+    labels = {block.origin.label for block in nlp.blocks if block.origin.key == "bounds.strain"}
+    assert labels == {"strain (certified, on r_s), upper"}
+    g = np.array(ca.Function("g", [nlp.x], [nlp.g])(nlp.x0)).reshape(-1)
+    assert np.all(np.isfinite(g))
+    assert not np.any(np.isnan(nlp.lbg))
+    assert not np.any(nlp.lbg == np.inf)
+    paper = compile_scenario(free.model_copy(update={"discretization":
+                             free.discretization.model_copy(update={"formulation": "paper"})}))
+    g = np.array(ca.Function("g", [paper.x], [paper.g])(paper.x0)).reshape(-1)
+    assert np.all(np.isfinite(g))
+    assert not np.any(np.isnan(paper.lbg))
+    assert not np.any(paper.lbg == np.inf)
+
+
+def test_certified_strains_satisfy_the_collocated_kinematics(load_case):
+    """The derived l, h, v, w are exactly the paper's collocation solved for them."""
+    scenario = load_case("paper_case1_ellipse")
+    certified = compile_scenario(scenario)
     paper = compile_scenario(scenario.model_copy(update={"discretization":
                              scenario.discretization.model_copy(update={"formulation": "paper"})}))
     rng = np.random.default_rng(0)
     x = certified.x0 + 0.01 * rng.normal(size=certified.variables)
     fields = certified.field_values(x)
-    values = {**fields, "horizon": x[certified.layout.block("horizon").slice]}
+    values = {**fields, "horizon": x[certified.layout.block("horizon").slice],
+              "directions[obstacles[0]]": certified.layout.unpack(x)["directions[obstacles[0]]"]}
     x_paper = paper.layout.pack({name: values[name] for name in paper.layout.names})
     g = np.array(ca.Function("g", [paper.x], [paper.g])(x_paper)).reshape(-1)
     for block in paper.blocks:
@@ -77,7 +100,7 @@ def test_certified_strains_satisfy_the_collocated_kinematics(load_case):
 def test_every_row_names_its_scenario_key_and_source_line(load_case):
     nlp = compile_scenario(load_case("obstacle_course"))
     keys = set(nlp.rows_by_key())
-    assert {"formation", "formations.initial", "formations.final", "bounds.strain",
+    assert {"formations.initial", "formations.final", "bounds.strain",
             "bounds.bending", "bounds.speed", "bounds.angular_rate", "bounds.pitch"} <= keys
     assert {f"obstacles[{i}]" for i in range(5)} <= keys
     for block in nlp.blocks:

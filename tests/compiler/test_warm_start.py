@@ -44,7 +44,10 @@ def test_a_warm_start_at_the_same_degree_starts_at_the_solution(load_case, tmp_p
     assert np.isclose(start["horizon"][0], first.horizon)
     warm = solve(nlp, "ipopt", SolveOptions())
     assert warm.status == "solved"
-    assert np.isclose(warm.objective, first.objective, rtol=1e-6)
+    # the solution file holds the fields, not the direction fields of the certified rows,
+    # which are guessed again from r: the re-solve agrees to IPOPT's tolerance (tol 1e-6
+    # on the scaled optimality error, not on the cost)
+    assert np.isclose(warm.objective, first.objective, rtol=1e-5)
 
 
 def test_a_warm_start_across_degrees_is_resampled(load_case, tmp_path):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import json
 from pathlib import Path
 from typing import Any
 
@@ -54,8 +53,10 @@ def _load_and_check(text: str) -> None:
         assert all(d.render().startswith("fuzz.yaml") for d in failure.diagnostics)
         return
     check(scenario)
-    # ensure_ascii=False: PyYAML reads a JSON surrogate pair as two lone surrogates.
-    dumped = json.dumps(scenario.model_dump(mode="json"), ensure_ascii=False)
+    # YAML, not JSON: PyYAML reads a JSON surrogate pair as two lone surrogates, and JSON
+    # written with ensure_ascii=False keeps characters (such as DEL in an option's name)
+    # that YAML does not allow unescaped; safe_dump escapes them.
+    dumped = yaml.safe_dump(scenario.model_dump(mode="json"), allow_unicode=True)
     assert loads_scenario(dumped).model_dump(mode="json") == scenario.model_dump(mode="json")
 
 

@@ -10,6 +10,7 @@ import yaml
 
 from dsl import loads_scenario
 from dsl.models import (
+    HORIZON_GUESS_FACTOR,
     Bounds,
     Cost,
     Discretization,
@@ -266,7 +267,7 @@ def test_defaults_of_the_spec():
     assert s.bounds.acceleration is None
     assert s.time.horizon == "free"
     assert s.time.bounds == (0.01, 1000)
-    assert s.time.guess == pytest.approx(1.2 * 1.0 / 0.35)
+    assert s.time.guess == pytest.approx(HORIZON_GUESS_FACTOR * 1.0 / 0.35)
     assert s.cost.leader_tracking.weight == 1
     assert set(s.cost.terms()) == {"leader_tracking"}
     assert s.cost.leader_tracking.targets.first.position == (1, 0, 0)

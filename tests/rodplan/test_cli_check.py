@@ -103,7 +103,8 @@ def test_json_output(monkeypatch):
     )
     assert first["path"] == ["formations", "initial"]
     assert bad["problem"] is None
-    assert good["problem"]["variables"] == 18 * 7 * 7 + 1
+    # r and theta, T, and the direction fields of the lower strain bound and the sphere
+    assert good["problem"]["variables"] == 6 * 7 * 7 + 1 + 2 * 12
     assert sum(good["problem"]["rows"].values()) == good["problem"]["constraints"]
 
 
@@ -112,10 +113,10 @@ def test_check_prints_the_problem_size_by_scenario_key(monkeypatch):
     result = invoke("check", "scenarios/paper_case1_ellipse.yaml")
     assert result.exit_code == 0
     (line,) = [text for text in result.output.splitlines() if "problem:" in text]
-    assert line.startswith("  problem: 883 variables, 1222 constraint rows (formation 588, "
-                           "formations.initial 84,")
+    assert line.startswith("  problem: 319 variables, 450 constraint rows (formations.initial 84,")
     assert "bounds.speed 42" in line
-    assert "obstacles[0] 169" in line
+    # 8 x 8 control points of the sphere's direction product, 4 unit directions
+    assert "obstacles[0] 68" in line
 
 
 def test_schema_command_prints_the_shipped_schema():

@@ -78,7 +78,9 @@ def test_case1_paper_formulation_solves_and_its_motion_is_measured(load_case):
     v = next(e for e in certificate.entries if e.quantity.startswith("norm(v)"))
     assert v.upper <= scenario.bounds.speed * (1 + 1e-6)
     motion = next(e for e in certificate.entries if e.quantity.startswith("norm(r_t)"))
-    assert motion.lower >= speed.value - 1e-12
+    # the dense sample is a value the motion attains: inside the certified interval, which
+    # is at most tol (1e-6) of the bound wide
+    assert motion.lower - 1e-6 * motion.bound <= speed.value <= motion.upper + 1e-12
     assert judge(solution, certificate, scenario).status == (
         "solved" if certificate.passed else "failed")
 

@@ -1,0 +1,141 @@
+"""Patches, refinement and the direction-field lower bound, against direct evaluation."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from compiler import bernstein as bz
+from compiler.guess import route_around
+from compiler.hull import Patches, Refinement, refine
+from compiler.rows import Origin
+from compiler.terms.bounds import (
+    DIRECTION_DEGREE,
+    directed_lower_bound,
+    direction_components,
+    direction_guess,
+    direction_shape,
+)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 7), st.floats(0.0, 0.9), st.floats(0.05, 1.0), st.integers(0, 10**6))
+def test_restriction_matches_the_curve_on_the_sub_interval(n, start, width, seed):
+    stop = min(start + width, 1.0)
+    coefficients = np.random.default_rng(seed).normal(size=(n + 1, 2))
+    restricted = bz.restriction_matrix(n, start, stop) @ coefficients
+    x = np.linspace(0.0, 1.0, 9)
+    assert np.allclose(bz.evaluate_curve(restricted, x),
+                       bz.evaluate_curve(coefficients, start + (stop - start) * x), atol=1e-12)
+
+
+def test_restriction_refuses_an_empty_interval():
+    with pytest.raises(ValueError, match="start < stop"):
+        bz.restriction_matrix(3, 0.5, 0.5)
+
+
+def test_patches_split_and_locate():
+    grid = Patches.grid(2, 3)
+    assert len(grid) == 6
+    assert grid.rectangles[4] == (0.5, 1.0, 1 / 3, 2 / 3)
+    halved = Patches().split(0, axis=1)
+    assert halved.rectangles == ((0.0, 1.0, 0.0, 0.5), (0.0, 1.0, 0.5, 1.0))
+    quartered = halved.split(1)
+    assert len(quartered) == 5
+    assert quartered.locate(0.75, 0.9) == 4
+    area = sum((s1 - s0) * (t1 - t0) for s0, s1, t0, t1 in quartered.rectangles)
+    assert area == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("lift", [False, True])
+def test_refined_patches_are_the_surface_on_each_rectangle(lift):
+    rng = np.random.default_rng(3)
+    surface = rng.normal(size=(5, 4))
+    patches = Patches.grid(2, 1).split(1)  # one half in s, and the other in quarters
+    symbol = ca.SX.sym("c", 5, 4)
+    lifted: list = []
+
+    def lifting(expr):
+        lifted.append(expr)
+        return expr
+
+    pieces = refine(symbol, Refinement((1, 2), patches, lifting if lift else None))
+    evaluate = ca.Function("f", [symbol], [piece.block for piece in pieces])
+    x = np.linspace(0.0, 1.0, 5)
+    for piece, block in zip(pieces, evaluate(surface), strict=True):
+        s0, s1, t0, t1 = piece.rectangle
+        block = np.array(block)
+        assert block.shape == (6, 6)
+        assert np.allclose(bz.evaluate_surface(block, x, x),
+                           bz.evaluate_surface(surface, s0 + (s1 - s0) * x, t0 + (t1 - t0) * x))
+        assert piece.points.shape == (36, 2)
+    # elevation alone is never lifted; every restriction is: two t-intervals besides the
+    # whole (elevated only), and the s-interval of each of the five patches
+    assert len(lifted) == (2 + 5 if lift else 0)
+
+
+def test_the_directed_product_is_the_dot_product_of_the_two_fields():
+    """Numeric against symbolic: the rows are u . f at the product's control points."""
+    rng = np.random.default_rng(7)
+    f = rng.normal(size=(4, 3, 3))
+    patches = Patches.grid(2, 2)
+    directions = rng.normal(size=direction_shape(len(patches)))
+    components = [ca.SX.sym(f"f{k}", 4, 3) for k in range(3)]
+    block = ca.SX.sym("u", len(patches), directions[0].size)
+    rows = directed_lower_bound(components, block, 1.0, Refinement(patches=patches),
+                                Origin("bounds.strain", "test"))
+    evaluate = ca.Function("rows", [*components, block], [rows[0].expr, rows[1].expr])
+    products, units = (np.array(v).reshape(-1) for v in evaluate(
+        *[f[..., k] for k in range(3)], directions.reshape(len(patches), -1)))
+    a, b = DIRECTION_DEGREE
+    size = (3 + a + 1) * (2 + b + 1)
+    x = np.linspace(0.0, 1.0, 6)
+    for k, (s0, s1, t0, t1) in enumerate(patches.rectangles):
+        product = products[k * size:(k + 1) * size].reshape(2 + b + 1, 3 + a + 1).T
+        direct = np.einsum("ijc,ijc->ij", bz.evaluate_surface(directions[k], x, x),
+                           bz.evaluate_surface(f, s0 + (s1 - s0) * x, t0 + (t1 - t0) * x))
+        assert np.allclose(bz.evaluate_surface(product, x, x), direct, atol=1e-12)
+        assert np.allclose(units[4 * k:4 * (k + 1)],
+                           (directions[k] ** 2).sum(axis=-1).reshape(-1))
+    symbolic = [np.array(ca.Function("u", [block], direction_components(block, k))(
+        directions.reshape(len(patches), -1))[c]) for k in range(1) for c in range(3)]
+    assert np.allclose(np.stack(symbolic, axis=-1), directions[0])
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 10**6))
+def test_rows_that_hold_prove_the_norm_bound_everywhere(seed):
+    """Soundness: wherever every row holds, ||f|| >= bound on a dense grid."""
+    rng = np.random.default_rng(seed)
+    f = rng.normal(size=(4, 4, 3)) * 0.3 + rng.normal(size=3)
+    patches = Patches.grid(2, 2)
+    directions = direction_guess(f, patches)
+    components = [ca.SX.sym(f"f{k}", 4, 4) for k in range(3)]
+    block = ca.SX.sym("u", len(patches), directions[0].size)
+    rows = directed_lower_bound(components, block, 1.0, Refinement(patches=patches),
+                                Origin("k", "test"))
+    evaluate = ca.Function("rows", [*components, block], [rows[0].expr])
+    products = np.array(evaluate(*[f[..., k] for k in range(3)],
+                                 directions.reshape(len(patches), -1))).reshape(-1)
+    bound = float(products.min())
+    if bound <= 0:
+        return  # the rows prove nothing positive for this draw
+    grid = np.linspace(0.0, 1.0, 41)
+    norms = np.linalg.norm(bz.evaluate_surface(f, grid, grid), axis=-1)
+    assert norms.min() >= bound - 1e-12
+
+
+def test_route_around_pushes_interior_control_points_out_of_a_ball():
+    start = np.stack([np.linspace(-1, 1, 4), np.zeros(4), np.zeros(4)], axis=1)
+    r = np.repeat(start[:, None, :], 5, axis=1)
+    frame = (np.zeros(3), np.eye(3) / 0.5)
+    routed = route_around(r, [frame])
+    assert np.array_equal(routed[:, 0], r[:, 0])
+    assert np.array_equal(routed[:, -1], r[:, -1])
+    radius = np.linalg.norm(routed[:, 1:-1], axis=-1)
+    assert radius.min() >= 1.25 * 0.5 - 1e-12
+    untouched = np.linalg.norm(r[:, 1:-1], axis=-1) >= 0.625
+    assert np.array_equal(routed[:, 1:-1][untouched], r[:, 1:-1][untouched])
