@@ -1,13 +1,15 @@
 """Facts the transcription fixes before any solve: the edges' own bounded control points.
 
 With ``fit: exact`` or ``project`` an edge of r is fixed, and so is every
-control point of its s-derivative that the certified strain rows bound (after
-``elevate`` and ``split`` along s: t-refinement keeps the edge columns).  When
-those fixed control points leave [nu_min, nu_max] no solver can succeed; this
+control point of its s-derivative that the certified upper strain rows bound
+(after ``elevate`` and ``split`` along s: t-refinement keeps the edge
+columns); the lower rows need at least the edge's own strain at its ends.
+When those fixed values leave [nu_min, nu_max] no solver can succeed; this
 module says so before the solve, with the split along s that would suffice, or
 that none does because the projection's own strain leaves the bounds (then only
-a higher degree or ``fit: soft`` helps).  Findings are warnings: the solve
-still runs and reports its own status.
+a higher degree or ``fit: soft`` helps).  Each finding proves the problem
+infeasible, so it is an error: ``rodplan check`` and ``rodplan solve`` exit 2
+instead of running a solver that cannot succeed.
 """
 
 from __future__ import annotations
@@ -27,14 +29,17 @@ MAX_SPLIT = 32
 
 def _edge_strain_hull(edge: EdgeTarget, length: float, elevate: int,
                       pieces: int) -> tuple[float, float]:
-    """(min, max) over the certified rows of one fixed edge, in strain units."""
+    """What the certified strain rows need of one fixed edge, in strain units.
+
+    ``(lower, upper)``: the smaller end-point strain (the lower rows' corner
+    control points are ``u . r_s`` there, at most the strain) and the largest
+    refined control point of ``r_s`` (the upper rows' ball).
+    """
     m = edge.position.shape[0] - 1
     derivative = bz.derivative_curve(edge.position) / length
     matrix, _ = refinement_matrix(m - 1, elevate, pieces)
     upper = float(np.linalg.norm(matrix @ derivative, axis=1).max())
-    squared = sum(bz.product_curve(derivative[:, k], derivative[:, k]) for k in range(3))
-    matrix, _ = refinement_matrix(2 * m - 2, elevate, pieces)
-    lower = float(np.sqrt(max(float((matrix @ squared).min()), 0.0)))
+    lower = float(np.linalg.norm(derivative[[0, -1]], axis=1).min())
     return lower, upper
 
 
@@ -68,17 +73,17 @@ def _attitude_hull(edge: EdgeTarget, length: float, elevate: int, pieces: int) -
     return float(np.linalg.norm(matrix @ derivative, axis=1).max())
 
 
-def _warning(scenario: Scenario, path: tuple, message: str, found: str,
-             expected: str) -> Diagnostic:
+def _error(scenario: Scenario, path: tuple, message: str, found: str,
+           expected: str) -> Diagnostic:
     where = scenario.position(path)
-    return Diagnostic("warning", message, path,
+    return Diagnostic("error", message, path,
                       file=where.file if where else scenario.source_file,
                       line=where.line if where else None,
                       column=where.column if where else None, found=found, expected=expected)
 
 
 def attitude_diagnostics(scenario: Scenario, edges=None) -> list[Diagnostic]:
-    """Warnings for fixed attitude edges whose theta_s control points break the bending rows.
+    """Errors for fixed attitude edges whose theta_s control points break the bending rows.
 
     The certified bending rows keep every refined control point of theta_s in
     the ball of radius ``mu_max / sqrt(1 + sin(pitch_max))``; an attitude edge
@@ -103,7 +108,7 @@ def attitude_diagnostics(scenario: Scenario, edges=None) -> list[Diagnostic]:
                       f"larger bounds.bending makes room")
         else:
             advice = "raise bounds.bending, split along s, or leave the attitude free"
-        out.append(_warning(
+        out.append(_error(
             scenario, ("formations", name, "attitude"),
             f"the {name} attitude fixes theta_s control points beyond what the certified bending "
             f"rows allow, so the problem is infeasible; {advice}",
@@ -114,7 +119,7 @@ def attitude_diagnostics(scenario: Scenario, edges=None) -> list[Diagnostic]:
 
 
 def edge_diagnostics(scenario: Scenario) -> list[Diagnostic]:
-    """Warnings for fixed edges whose bounded control points leave the bounds.
+    """Errors for fixed edges whose bounded control points leave the bounds.
 
     The strain of position edges (here) and the bending of attitude edges
     (:func:`attitude_diagnostics`).
@@ -142,12 +147,12 @@ def edge_diagnostics(scenario: Scenario) -> list[Diagnostic]:
                            if _fits(_edge_strain_hull(edge, length, elevate, p), nu)), None)
             advice = (f"discretization.split[0] = {enough} would suffice" if enough else
                       f"no split up to {MAX_SPLIT} suffices: raise the degree or elevate")
-        out.append(_warning(
+        out.append(_error(
             scenario, ("formations", name, formation.curve_key),
             f"with fit: {formation.fit} at degree {m}, the edge's certified strain control "
             f"points (elevate {elevate}, split {pieces} along s) leave bounds.strain, so the "
             f"problem is infeasible; {advice}",
-            found=f"strain control points in [{hull[0]:.4g}, {hull[1]:.4g}]",
+            found=f"end-point strain {hull[0]:.4g}, strain control points up to {hull[1]:.4g}",
             expected=f"[{nu[0]:g}, {nu[1]:g}]",
         ))
     return out + attitude_diagnostics(scenario, edges)

@@ -76,6 +76,7 @@ def check_command(
                 diagnostics, ok = [*diagnostics, *error.diagnostics], False
             else:
                 diagnostics = [*diagnostics, *edge_diagnostics(scenario)]
+                ok = not any(d.is_error for d in diagnostics)
         valid = valid and ok
         if json_output:
             reports.append(

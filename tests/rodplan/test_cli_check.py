@@ -17,7 +17,9 @@ from rodplan.cli import app
 from rodplan.commands.schema import schema_text
 
 ROOT = Path(__file__).resolve().parents[2]
-VALID = sorted((ROOT / "scenarios").glob("*.yaml"))
+INFEASIBLE = ("paper_case2_helix",)
+"""Shipped on purpose: the paper's Case 2 at its degree, provably infeasible before any solve."""
+VALID = sorted(p for p in (ROOT / "scenarios").glob("*.yaml") if p.stem not in INFEASIBLE)
 INVALID = sorted((ROOT / "scenarios" / "invalid").glob("*.yaml"))
 runner = CliRunner()
 
@@ -39,6 +41,15 @@ def test_every_shipped_scenario_checks_with_exit_0(monkeypatch):
         "scenarios/paper_case1_ellipse.yaml: paper_case1_ellipse: rod length 0.24 m, 10 agents, "
         "degree (6, 6), 1 obstacle, horizon free in [0.01, 1000] s"
     )
+
+
+def test_a_provably_infeasible_scenario_is_an_error_before_any_solve(monkeypatch):
+    monkeypatch.chdir(ROOT)
+    result = invoke("check", "scenarios/paper_case2_helix.yaml")
+    assert result.exit_code == 2, result.output
+    assert ("scenarios/paper_case2_helix.yaml:27:7: formations.final.helix: with fit: project "
+            "at degree 6") in result.output
+    assert "so no split helps: raise discretization.degree[0] or use fit: soft" in result.output
 
 
 @pytest.mark.parametrize("path", INVALID, ids=lambda p: p.stem)

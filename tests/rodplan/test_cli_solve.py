@@ -121,6 +121,20 @@ def test_bad_degree_is_a_usage_error():
     assert "--degree" in result.output
 
 
+def test_a_provably_infeasible_scenario_exits_2_before_the_solve(tmp_path, monkeypatch):
+    def no_solve(*args, **kwargs):
+        raise AssertionError("the solver must not run")
+
+    monkeypatch.setattr(pipeline_module, "plan", no_solve)
+    monkeypatch.setattr("rodplan.commands.solve.plan", no_solve)
+    out = tmp_path / "out"
+    result = invoke("solve", str(ROOT / "scenarios" / "paper_case2_helix.yaml"), "--out",
+                    str(out), "--quiet")
+    assert result.exit_code == 2, result.output
+    assert "formations.final.helix: with fit: project at degree 6" in result.output
+    assert not out.exists()
+
+
 def test_an_infeasible_scenario_exits_3_with_a_diagnosis(tmp_path):
     scenario = tmp_path / "too_fast_turn.yaml"
     scenario.write_text(TOO_FAST_TURN)
