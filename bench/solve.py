@@ -1,38 +1,49 @@
-"""Build and solve times of the paper's cases: ``python bench/solve.py [--repeat N]``.
+"""Build and solve times of the paper's cases, this tree against an earlier commit.
 
-Writes ``bench/results/solve.json``: for Case 1 and Case 2, degrees (4, 4) to
-(10, 10), and (6, 6) with elevate 2 and with split 2 x 2 (plus the paper-scale
-helix at (12, 6) split 3 x 1, and the 10x helix), the median, min and max of
-the build (transcription), the solver setup (CasADi's derivatives) and the
-solve seconds, with the status, iterations, horizon and problem size.  All
-cases run side by side in one process.
+``python bench/solve.py [--against REV] [--repeat N] [--max-time S] [--all] [--quick]``
+
+The earlier commit (``--against``, default ``745689e``, the state before the
+certified transcription on r and theta) is checked out in a temporary
+``git worktree``; each measurement runs in a fresh subprocess whose
+``PYTHONPATH`` is that worktree (old) or this checkout (new), and the runs
+alternate old, new, old, new ... so that the load of a shared machine falls
+on both alike.  One run loads the scenario, applies the case's
+discretization, times ``compile_scenario`` (build), then solves with IPOPT
+(the solver's own setup seconds, CasADi's derivatives, and solve seconds).
+
+Cases: Case 1 at degrees (4, 4) to (10, 10) and (6, 6) with elevate 2 and with
+split 2 x 2, the 10x helix at (6, 6), the obstacle course as shipped and
+Case 2 at (6, 6) (infeasible on purpose); ``--all`` adds the paper-scale helix
+at (12, 6) split 3 x 1.  Also the wall clock of the whole command
+``rodplan solve scenarios/paper_case1_ellipse.yaml --no-record`` (this tree).
+
+Writes ``bench/results/solve.json``: per case and tree the median, min and max
+of the build, setup, solve and total seconds, the status, iterations, cost,
+horizon and problem size, and old total / new total.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
+import os
+import shutil
+import signal
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from harness import machine, write_results
+SCRIPT = Path(__file__).resolve()
+ROOT = SCRIPT.parents[1]
+BASELINE = "745689e"
+"""The state before the current work: the default of ``--against``."""
 
-from compiler.compile import compile_scenario
-from dsl import load_scenario
-from solvers.backends import SolveOptions, solve
-
-SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
-CASES = {
-    "case1": "paper_case1_ellipse.yaml",
-    "case2": "paper_case2_helix.yaml",
-}
-EXTRA = {
-    # the paper-scale helix is only representable from degree 12, with 3 pieces along s
-    "case2 12x6 split 3x1": ("paper_case2_helix_deg12.yaml", {}),
-    "case2-10x 6x6": ("paper_case2_helix_10x.yaml", {}),
-}
+CASE1 = "paper_case1_ellipse.yaml"
 VARIANTS = {
     "degree 4x4": {"degree": (4, 4)},
     "degree 6x6": {"degree": (6, 6)},
@@ -41,63 +52,309 @@ VARIANTS = {
     "6x6 elevate 2": {"degree": (6, 6), "elevate": (2, 2)},
     "6x6 split 2x2": {"degree": (6, 6), "split": (2, 2)},
 }
+EXTRA = {
+    "case2-10x 6x6": ("paper_case2_helix_10x.yaml", {"degree": (6, 6)}),
+    "obstacle course": ("obstacle_course.yaml", {}),
+    "case2 6x6 (infeasible)": ("paper_case2_helix.yaml", {"degree": (6, 6)}),
+}
+SLOW = {
+    # the paper-scale helix is only representable from degree 12, with 3 pieces along s
+    "case2 12x6 split 3x1": ("paper_case2_helix_deg12.yaml", {}),
+}
+QUICK = ("degree 4x4", "degree 6x6")
+TIMES = ("build", "setup", "solve", "total")
 
 
-def stats(values: list[float]) -> dict[str, float]:
-    return {"median": statistics.median(values), "min": min(values), "max": max(values)}
+# --------------------------------------------------------------------------- one run (subprocess)
 
 
-def run(path: Path, update: dict, repeat: int, max_time: float) -> dict:
-    scenario = load_scenario(path)
-    scenario = scenario.model_copy(update={
-        "discretization": scenario.discretization.model_copy(update=update)})
-    builds, setups, solves, raw, nlp = [], [], [], None, None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        nlp = compile_scenario(scenario)
-        builds.append(time.perf_counter() - start)
-        raw = solve(nlp, "ipopt", SolveOptions(max_time=max_time))
-        setups.append(raw.setup_seconds)
-        solves.append(raw.solve_seconds)
+def measure(scenario_path: str, update: dict[str, Any], max_time: float) -> dict[str, Any]:
+    """One build and solve with whatever ``compiler``, ``dsl``, ``solvers`` import here.
+
+    Uses only what both trees offer: ``compile_scenario(scenario)`` and
+    ``solve(nlp, "ipopt", SolveOptions(max_time=...))``.
+    """
+    import compiler
+    import dsl
+    import solvers
+    from compiler.compile import compile_scenario
+    from dsl import load_scenario
+    from solvers.backends import SolveOptions, solve
+
+    scenario = load_scenario(Path(scenario_path))
+    if update:
+        update = {key: tuple(value) if isinstance(value, list) else value
+                  for key, value in update.items()}
+        scenario = scenario.model_copy(update={
+            "discretization": scenario.discretization.model_copy(update=update)})
+    start = time.perf_counter()
+    nlp = compile_scenario(scenario)
+    build = time.perf_counter() - start
+    raw = solve(nlp, "ipopt", SolveOptions(max_time=max_time))
     horizon = raw.x[nlp.layout.block("horizon").slice][0] if "horizon" in nlp.layout else None
     return {
-        "build_seconds": stats(builds),
-        "setup_seconds": stats(setups),
-        "solve_seconds": stats(solves),
+        "build": build,
+        "setup": raw.setup_seconds,
+        "solve": raw.solve_seconds,
+        "total": build + raw.setup_seconds + raw.solve_seconds,
         "status": raw.status,
         "return_status": raw.return_status,
         "iterations": raw.iterations,
-        "objective": raw.objective,
+        "objective": None if raw.objective is None else float(raw.objective),
         "horizon": None if horizon is None else float(horizon),
         "variables": nlp.variables,
         "constraints": nlp.constraints,
+        "modules": {module.__name__: str(Path(module.__file__).resolve().parent)
+                    for module in (compiler, dsl, solvers)},
     }
 
 
-def report(label: str, entry: dict) -> None:
-    print(f"{label:22s} build {entry['build_seconds']['median']:6.3f} s  "
-          f"setup {entry['setup_seconds']['median']:6.2f} s  "
-          f"solve {entry['solve_seconds']['median']:7.2f} s  {entry['status']:13s} "
-          f"iter {entry['iterations']:4d}  vars {entry['variables']:5d}", flush=True)
+def worker(spec: str, out: str) -> None:
+    """``--worker SPEC OUT``: measure the run SPEC (JSON) and write the result to OUT."""
+    request = json.loads(spec)
+    result = measure(request["scenario"], request["update"], request["max_time"])
+    root = Path(request["root"]).resolve()
+    for name, folder in result["modules"].items():
+        if not Path(folder).is_relative_to(root):
+            raise RuntimeError(f"{name} imported from {folder}, not from {root}")
+    Path(out).write_text(json.dumps(result))
+
+
+# --------------------------------------------------------------------------- orchestration
+
+
+def git(*args: str) -> str:
+    return subprocess.run(["git", "-C", str(ROOT), *args], check=True,
+                          capture_output=True, text=True).stdout.rstrip("\n")
+
+
+def run_tree(root: Path, scenario: str, update: dict[str, Any], max_time: float) -> dict[str, Any]:
+    """One run in a fresh interpreter importing the project from ``root``."""
+    spec = json.dumps({"root": str(root), "scenario": str(root / "scenarios" / scenario),
+                       "update": update, "max_time": max_time})
+    handle, out = tempfile.mkstemp(prefix="rodplan-bench-", suffix=".json")
+    os.close(handle)
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    try:
+        process = subprocess.run([sys.executable, str(SCRIPT), "--worker", spec, out],
+                                 cwd=root, env=env, capture_output=True, text=True,
+                                 timeout=max_time + 900)
+        if process.returncode != 0:
+            return {"error": process.stderr.strip().splitlines()[-1:] or
+                    [f"exit {process.returncode}"]}
+        return json.loads(Path(out).read_text())
+    except subprocess.TimeoutExpired:
+        return {"error": ["timed out"]}
+    finally:
+        Path(out).unlink(missing_ok=True)
+
+
+def stats(values: list[float]) -> dict[str, float] | None:
+    if not values:
+        return None
+    return {"median": statistics.median(values), "min": min(values), "max": max(values)}
+
+
+def summary(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """Median, min and max of the times; status, iterations, cost ... of the last good run."""
+    good = [run for run in runs if "error" not in run]
+    entry: dict[str, Any] = {f"{name}_seconds": stats([run[name] for run in good])
+                             for name in TIMES}
+    last = good[-1] if good else {}
+    for key in ("status", "return_status", "iterations", "objective", "horizon",
+                "variables", "constraints"):
+        entry[key] = last.get(key)
+    statuses = sorted({run["status"] for run in good})
+    iterations = sorted({run["iterations"] for run in good})
+    if len(statuses) > 1 or len(iterations) > 1:
+        entry["varied"] = {"statuses": statuses, "iterations": iterations}
+    errors = [run["error"] for run in runs if "error" in run]
+    if errors:
+        entry["errors"] = errors
+    entry["runs"] = len(good)
+    return entry
+
+
+def cases(quick: bool, everything: bool) -> dict[str, tuple[str, dict[str, Any]]]:
+    chosen = {f"case1 {name}": (CASE1, update) for name, update in VARIANTS.items()
+              if not quick or name in QUICK}
+    if not quick:
+        chosen.update(EXTRA)
+        if everything:
+            chosen.update(SLOW)
+    return chosen
+
+
+def snapshot(target: Path) -> str:
+    """Copy this checkout's files as they are now (uncommitted edits too) into ``target``.
+
+    Others may edit the checkout while the benchmark runs; every new run then
+    measures this one copy.  Returns a SHA-256 of the copied files.
+    """
+    digest = hashlib.sha256()
+    names = git("ls-files", "-z", "--cached", "--others", "--exclude-standard").split("\0")
+    for name in sorted(filter(None, names)):
+        source = ROOT / name
+        if not source.is_file():
+            continue  # deleted in the working tree
+        data = source.read_bytes()
+        digest.update(name.encode() + b"\0" + data)
+        destination = target / name
+        destination.parent.mkdir(parents=True, exist_ok=True)
+        destination.write_bytes(data)
+    return digest.hexdigest()
+
+
+def remove_worktree(worktree: Path) -> None:
+    try:
+        git("worktree", "remove", "--force", str(worktree))
+    except subprocess.CalledProcessError:
+        shutil.rmtree(worktree, ignore_errors=True)
+        git("worktree", "prune")
+
+
+def time_cli(root: Path, repeat: int) -> dict[str, Any]:
+    """Wall clock of ``rodplan solve scenarios/paper_case1_ellipse.yaml``, code from ``root``."""
+    command = shutil.which("rodplan") or str(Path(sys.executable).parent / "rodplan")
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    seconds, codes = [], []
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory(prefix="rodplan-bench-") as out:
+            start = time.perf_counter()
+            process = subprocess.run([command, "solve", f"scenarios/{CASE1}", "--out", out,
+                                      "--no-record"],
+                                     cwd=root, env=env, capture_output=True, text=True)
+            seconds.append(time.perf_counter() - start)
+            codes.append(process.returncode)
+        print(f"  rodplan solve {seconds[-1]:6.2f} s  exit {codes[-1]}", flush=True)
+    return {"command": f"rodplan solve scenarios/{CASE1} --out <tmp> --no-record",
+            "wall_seconds": stats(seconds), "exit_codes": codes}
+
+
+def cell(entry: dict[str, Any], key: str) -> str:
+    value = entry.get(key)
+    if key == "total":
+        seconds = entry["total_seconds"]
+        return "error" if seconds is None else f"{seconds['median']:.2f} s"
+    if value is None:
+        return "-"
+    return f"{value:.6g}" if isinstance(value, float) else str(value)
+
+
+def table(results: dict[str, dict[str, Any]]) -> str:
+    lines = ["| case | old total | new total | ratio | old iterations | new iterations "
+             "| old status | new status | old cost | new cost |",
+             "|---|---:|---:|---:|---:|---:|---|---|---:|---:|"]
+    for label, entry in results.items():
+        old, new = entry["old"], entry["new"]
+        ratio = "-" if entry["ratio"] is None else f"{entry['ratio']:.2f}"
+        lines.append(f"| {label} | {cell(old, 'total')} | {cell(new, 'total')} | {ratio} "
+                     f"| {cell(old, 'iterations')} | {cell(new, 'iterations')} "
+                     f"| {cell(old, 'status')} | {cell(new, 'status')} "
+                     f"| {cell(old, 'objective')} | {cell(new, 'objective')} |")
+    return "\n".join(lines)
+
+
+def compare(old_root: Path, new_root: Path, chosen: dict[str, tuple[str, dict[str, Any]]],
+            repeat: int, max_time: float) -> dict[str, dict[str, Any]]:
+    results = {}
+    for label, (scenario, update) in chosen.items():
+        runs: dict[str, list[dict[str, Any]]] = {"old": [], "new": []}
+        for index in range(repeat):
+            for tree, root in (("old", old_root), ("new", new_root)):
+                run = run_tree(root, scenario, update, max_time)
+                runs[tree].append(run)
+                detail = (f"error {run['error']}" if "error" in run else
+                          f"total {run['total']:7.2f} s  {run['status']:13s} "
+                          f"iter {run['iterations']:4d}")
+                print(f"{label:24s} {index + 1}/{repeat} {tree}  {detail}", flush=True)
+        same_input = (old_root / "scenarios" / scenario).read_bytes() == \
+            (new_root / "scenarios" / scenario).read_bytes()
+        old, new = summary(runs["old"]), summary(runs["new"])
+        ratio = (old["total_seconds"]["median"] / new["total_seconds"]["median"]
+                 if old["total_seconds"] and new["total_seconds"] else None)
+        results[label] = {"scenario": f"scenarios/{scenario}",
+                          "discretization": update, "same_scenario_file": same_input,
+                          "old": old, "new": new, "ratio": ratio}
+    return results
+
+
+def terminate(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--repeat", type=int, default=5)
-    parser.add_argument("--max-time", type=float, default=120.0)
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--against", default=BASELINE, metavar="REV",
+                        help=f"earlier commit to compare with (default {BASELINE})")
+    parser.add_argument("--new", metavar="REV",
+                        help="measure this commit instead of the checkout as it is at the start")
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--max-time", type=float, default=60.0, help="seconds per solve")
+    parser.add_argument("--all", action="store_true",
+                        help="also the paper-scale helix at (12, 6) split 3 x 1 (slow)")
+    parser.add_argument("--quick", action="store_true",
+                        help="check the script: 1 repeat, Case 1 at 4x4 and 6x6")
+    parser.add_argument("--worker", nargs=2, metavar=("SPEC", "OUT"), help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.worker:
+        worker(*args.worker)
+        return
+
+    sys.path.insert(0, str(SCRIPT.parent))
+    from harness import machine, write_results
+
+    repeat = 1 if args.quick else args.repeat
+    old_commit = git("rev-parse", "--verify", f"{args.against}^{{commit}}")
+    new_commit = git("rev-parse", "--verify", f"{args.new or 'HEAD'}^{{commit}}")
+    dirty = [] if args.new else git(
+        "status", "--porcelain", "--", "compiler", "dsl", "solvers", "rodplan",
+        "scenarios").splitlines()
     print(machine())
-    results = {}
-    for case, file in CASES.items():
-        for variant, update in VARIANTS.items():
-            entry = run(SCENARIOS / file, update, args.repeat, args.max_time)
-            results[f"{case} {variant}"] = entry
-            report(f"{case} {variant}", entry)
-    for label, (file, update) in EXTRA.items():
-        entry = run(SCENARIOS / file, update, args.repeat, args.max_time)
-        results[label] = entry
-        report(label, entry)
-    path = write_results("solve", {"repeat": args.repeat, "cases": results})
+    signal.signal(signal.SIGTERM, terminate)
+    old_root = Path(tempfile.mkdtemp(prefix="rodplan-old-"))
+    new_root = Path(tempfile.mkdtemp(prefix="rodplan-new-"))
+    try:
+        git("worktree", "add", "--detach", str(old_root), old_commit)
+        if args.new:
+            git("worktree", "add", "--detach", str(new_root), new_commit)
+            new_digest = None
+        else:
+            new_digest = snapshot(new_root)
+        print(f"old {old_commit} ({args.against}), new {new_commit}"
+              f"{' + uncommitted changes (snapshot at start)' if dirty else ''}", flush=True)
+        results = compare(old_root, new_root, cases(args.quick, args.all), repeat,
+                          args.max_time)
+        cli = time_cli(new_root, repeat)
+    finally:
+        remove_worktree(old_root)
+        if args.new:
+            remove_worktree(new_root)
+        else:
+            shutil.rmtree(new_root, ignore_errors=True)
+    path = write_results("solve", {
+        "against": args.against,
+        "old_commit": old_commit,
+        "new_commit": new_commit,
+        "new_uncommitted": dirty,
+        "new_snapshot_sha256": new_digest,
+        "repeat": repeat,
+        "max_time": args.max_time,
+        "method": "each run a fresh subprocess importing compiler, dsl, solvers from a "
+                  "worktree of the old commit or from a copy of this checkout taken at the "
+                  "start (uncommitted edits included; a worktree with --new REV); runs "
+                  "interleaved old, new per repeat; total = build + setup + solve; "
+                  "ratio = old total median / new total median",
+        "cases": results,
+        "rodplan_solve_case1": cli,
+    })
+    print()
+    print(table(results))
+    print()
+    wall = cli["wall_seconds"]
+    print(f"rodplan solve {CASE1} (new): median {wall['median']:.2f} s "
+          f"(min {wall['min']:.2f}, max {wall['max']:.2f}), exit codes {cli['exit_codes']}")
     print(f"written to {path}")
 
 

@@ -21,6 +21,7 @@ from compiler.hull import Patches
 from compiler.layout import Layout
 from compiler.lifting import Lifting
 from compiler.nlp import CompiledNLP, assemble
+from compiler.presolve import edge_pieces
 from compiler.surfaces import FIELDS, POSE_FIELDS, Surfaces
 from compiler.table import (
     CONSTRAINTS,
@@ -66,8 +67,17 @@ def _targets(scenario: Scenario, m: int) -> tuple[EdgeTarget, EdgeTarget]:
 
 
 def patches_of(scenario: Scenario) -> Patches:
-    """The patches of ``discretization.split`` (a uniform grid)."""
-    return Patches.grid(*scenario.discretization.split)
+    """The patches a compilation starts from.
+
+    ``split: [p, q]``: the uniform grid.  ``split: auto``: the fewest pieces
+    along s that the fixed edges need (``compiler.presolve.edge_pieces``), one
+    along t; adaptive refinement (``solvers.refine``) splits further where
+    the solve needs it.
+    """
+    discretization = scenario.discretization
+    if discretization.adaptive:
+        return Patches.grid(edge_pieces(scenario), 1)
+    return Patches.grid(*discretization.grid)
 
 
 def layout_of(scenario: Scenario, patches: Patches | None = None) -> Layout:

@@ -163,9 +163,10 @@ def refine_components(components: list[Any], refinement: Refinement) -> list[lis
     return [refine(component, refinement) for component in components]
 
 
-def stacked(pieces: list[Piece]) -> tuple[Any, np.ndarray]:
-    """All patches' control points as one column (CasADi) and their points."""
+def stacked(pieces: list[Piece]) -> tuple[Any, np.ndarray, np.ndarray]:
+    """All patches' control points as one column (CasADi), their points and patch indices."""
     import casadi as ca
 
     return (ca.vertcat(*[ca.vec(piece.block) for piece in pieces]),
-            np.concatenate([piece.points for piece in pieces]))
+            np.concatenate([piece.points for piece in pieces]),
+            np.concatenate([np.full(len(piece.points), k) for k, piece in enumerate(pieces)]))

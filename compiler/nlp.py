@@ -29,6 +29,7 @@ class RowBlock:
     start: int
     stop: int
     points: np.ndarray = field(repr=False)
+    patches: np.ndarray = field(repr=False, default=None)
 
     @property
     def count(self) -> int:
@@ -113,7 +114,8 @@ def assemble(layout: Layout, constraints: Sequence[Rows], costs: Sequence[CostTe
     """Stack the rows and sum the costs into one :class:`CompiledNLP`."""
     blocks, start = [], 0
     for part in constraints:
-        blocks.append(RowBlock(part.origin, start, start + part.count, part.points))
+        blocks.append(RowBlock(part.origin, start, start + part.count, part.points,
+                               part.patches))
         start += part.count
     g = ca.vertcat(*[part.expr for part in constraints]) if constraints else ca.SX(0, 1)
     f = sum((term.expr for term in costs), ca.SX(0.0))

@@ -65,6 +65,33 @@ def _edges(scenario: Scenario):
         yield name, formation, edge
 
 
+def edge_pieces(scenario: Scenario) -> int:
+    """The pieces along s whose rows the fixed edges are judged by.
+
+    ``split: [p, q]``: p.  ``split: auto``: the fewest pieces (up to
+    ``MAX_SPLIT``) with which every fixed edge fits the certified strain and
+    bending rows, where adaptive refinement starts (1 where none suffices:
+    then the diagnostics say why).
+    """
+    discretization = scenario.discretization
+    if not discretization.adaptive:
+        return discretization.grid[0]
+    if discretization.formulation != "certified" or discretization.degree[0] < 1:
+        return 1
+    edges = [edge for _, formation, edge in _edges(scenario) if formation.fit != "soft"]
+    attitudes = [edge for _, _, edge in _edges(scenario) if edge.attitude is not None]
+    nu = tuple(scenario.bounds.strain)
+    radius = scenario.bounds.bending / rate_gain(scenario.bounds.pitch)
+    elevate = discretization.elevate[0]
+    for pieces in range(1, MAX_SPLIT + 1):
+        if all(_fits(_edge_strain_hull(edge, scenario.length, elevate, pieces), nu)
+               for edge in edges) and all(
+                _attitude_hull(edge, scenario.length, elevate, pieces) <= radius * (1 + 1e-9)
+                for edge in attitudes):
+            return pieces
+    return 1
+
+
 def _attitude_hull(edge: EdgeTarget, length: float, elevate: int, pieces: int) -> float:
     """The largest norm of the fixed attitude edge's refined theta_s control points."""
     m = edge.attitude.shape[0] - 1
@@ -92,7 +119,7 @@ def attitude_diagnostics(scenario: Scenario, edges=None) -> list[Diagnostic]:
     if scenario.discretization.formulation != "certified":
         return []
     m = scenario.discretization.degree[0]
-    elevate, pieces = scenario.discretization.elevate[0], scenario.discretization.split[0]
+    elevate, pieces = scenario.discretization.elevate[0], edge_pieces(scenario)
     gain = rate_gain(scenario.bounds.pitch)
     radius = scenario.bounds.bending / gain
     out = []
@@ -127,7 +154,7 @@ def edge_diagnostics(scenario: Scenario) -> list[Diagnostic]:
     if scenario.discretization.formulation != "certified":
         return []
     m = scenario.discretization.degree[0]
-    elevate, pieces = scenario.discretization.elevate[0], scenario.discretization.split[0]
+    elevate, pieces = scenario.discretization.elevate[0], edge_pieces(scenario)
     nu = tuple(scenario.bounds.strain)
     length = scenario.length
     out = []
@@ -143,14 +170,18 @@ def edge_diagnostics(scenario: Scenario) -> list[Diagnostic]:
             advice = (f"its own strain spans [{own[0]:.4g}, {own[1]:.4g}], so no split helps: "
                       f"raise discretization.degree[0] or use fit: soft")
         else:
-            enough = next((p for p in range(pieces + 1, MAX_SPLIT + 1)
+            # split: auto already starts from the fewest pieces that fit, if any do
+            tried = MAX_SPLIT + 1 if scenario.discretization.adaptive else pieces + 1
+            enough = next((p for p in range(tried, MAX_SPLIT + 1)
                            if _fits(_edge_strain_hull(edge, length, elevate, p), nu)), None)
             advice = (f"discretization.split[0] = {enough} would suffice" if enough else
                       f"no split up to {MAX_SPLIT} suffices: raise the degree or elevate")
         out.append(_error(
             scenario, ("formations", name, formation.curve_key),
             f"with fit: {formation.fit} at degree {m}, the edge's certified strain control "
-            f"points (elevate {elevate}, split {pieces} along s) leave bounds.strain, so the "
+            f"points (elevate {elevate}, split {pieces} along s"
+            f"{', the most split: auto tries' if scenario.discretization.adaptive else ''}) "
+            f"leave bounds.strain, so the "
             f"problem is infeasible; {advice}",
             found=f"end-point strain {hull[0]:.4g}, strain control points up to {hull[1]:.4g}",
             expected=f"[{nu[0]:g}, {nu[1]:g}]",

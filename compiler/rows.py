@@ -29,7 +29,10 @@ class Rows:
     """``lower <= expr <= upper``, one row per entry, with where each row applies.
 
     ``points[k]`` is the (s/L, t/T) location a row constrains (the Greville
-    abscissae of its control point), used to say where a violation is.
+    abscissae of its control point), used to say where a violation is;
+    ``patches[k]`` the index of the patch (``compiler.hull.Patches``) whose
+    control points it bounds, or -1 for a row of no patch (an edge, the
+    pitch), used to refine where a family is tight.
     """
 
     expr: ca.SX
@@ -37,6 +40,7 @@ class Rows:
     upper: np.ndarray
     origin: Origin
     points: np.ndarray = field(repr=False)
+    patches: np.ndarray = field(repr=False, default=None)
 
     def __post_init__(self) -> None:
         count = self.expr.numel()
@@ -44,6 +48,10 @@ class Rows:
             raise ValueError(f"{self.origin.key}: bounds do not match {count} rows")
         if self.points.shape != (count, 2):
             raise ValueError(f"{self.origin.key}: points do not match {count} rows")
+        if self.patches is None:
+            object.__setattr__(self, "patches", np.full(count, -1, dtype=int))
+        if self.patches.shape != (count,):
+            raise ValueError(f"{self.origin.key}: patches do not match {count} rows")
 
     @property
     def count(self) -> int:
@@ -58,14 +66,15 @@ class CostTerm:
     origin: Origin
 
 
-def rows(expr, lower, upper, origin: Origin, points) -> Rows:
-    """A :class:`Rows` from an expression and scalar or per-row bounds."""
+def rows(expr, lower, upper, origin: Origin, points, patches=-1) -> Rows:
+    """A :class:`Rows` from an expression and scalar or per-row bounds (and patches)."""
     expr = ca.vec(ca.SX(expr)) if not isinstance(expr, ca.SX) else ca.vec(expr)
     count = expr.numel()
     lower = np.broadcast_to(np.asarray(lower, dtype=float), (count,)).copy()
     upper = np.broadcast_to(np.asarray(upper, dtype=float), (count,)).copy()
     points = np.asarray(points, dtype=float).reshape(count, 2)
-    return Rows(expr, lower, upper, origin, points)
+    patches = np.broadcast_to(np.asarray(patches, dtype=int), (count,)).copy()
+    return Rows(expr, lower, upper, origin, points, patches)
 
 
 def grid_points(s: np.ndarray, t: np.ndarray) -> np.ndarray:

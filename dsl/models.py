@@ -53,6 +53,7 @@ from dsl.types import (
     point_list,
     rule,
     shaped,
+    to_integer,
     to_number,
 )
 from dsl.yaml_source import SourceMap, SourcePosition
@@ -661,6 +662,29 @@ def _pair_shorthand(value: Any) -> Any:
     return [value, value] if isinstance(value, int | float | str) else value
 
 
+SPLIT_EXPECTED = "'auto' or a list of 2 integers >= 1: [p, q]"
+
+
+def _auto_or_pair(value: Any) -> Any:
+    """``split``: ``auto``, or ``[p, q]`` integers >= 1, validated here in full so that
+    a mistake gives one message (not one per member of the union)."""
+    if value == "auto":
+        return value
+    ctx: dict[str, Any] = {"expected": SPLIT_EXPECTED, "found": describe(value)}
+    if isinstance(value, str):
+        suggestion = closest(value.strip(), ["auto"])
+        if suggestion is not None:
+            ctx["suggestion"] = suggestion
+        raise PydanticCustomError("choice", "not an accepted split", ctx)
+    if not isinstance(value, list | tuple) or len(value) != 2:
+        message = "wrong number of items" if isinstance(value, list | tuple) else "not a list"
+        raise PydanticCustomError("shape", message, ctx)
+    pair = tuple(to_integer(item) for item in value)
+    if min(pair) < 1:
+        raise PydanticCustomError("shape", "each piece count must be >= 1", ctx)
+    return pair
+
+
 class Discretization(Model):
     """Bernstein orders [m, n] along s and t, elevation, splitting and formulation."""
 
@@ -673,14 +697,28 @@ class Discretization(Model):
         shaped(2, what="integers: [ks, kt]"),
     ] = (0, 0)
     split: Annotated[
-        tuple[Annotated[Integer, Field(ge=1)], Annotated[Integer, Field(ge=1)]],
-        shaped(2, what="integers: [p, q]"),
-    ] = (1, 1)
+        Literal["auto"] | tuple[Annotated[Integer, Field(ge=1)], Annotated[Integer, Field(ge=1)]],
+        Field(union_mode="left_to_right"),
+    ] = "auto"
     formulation: Formulation = "certified"
 
     _elevate_shorthand = field_validator("elevate", mode="before")(
         classmethod(lambda cls, v: _pair_shorthand(v) if not isinstance(v, bool) else v)
     )
+    _split_choice = field_validator("split", mode="before")(
+        classmethod(lambda cls, v: _auto_or_pair(v))
+    )
+
+    @property
+    def adaptive(self) -> bool:
+        """Whether the patches are refined adaptively (``split: auto``)."""
+        return self.split == "auto"
+
+    @property
+    def grid(self) -> tuple[int, int]:
+        """The uniform ``[p, q]`` of an explicit split; ``(1, 1)`` for ``auto`` (where
+        refinement starts, before the compiler's own pre-solve choice along s)."""
+        return (1, 1) if self.adaptive else tuple(self.split)
 
     @classmethod
     def __get_pydantic_json_schema__(

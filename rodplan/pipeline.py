@@ -1,21 +1,21 @@
 """The pure steps of one plan, composed once for ``rodplan solve`` and ``rodplan sweep``.
 
-compile -> solve -> invert -> certify -> judge -> dense margins -> document.
+compile -> solve (refining the patches with ``split: auto``, ``solvers.refine``) ->
+invert -> certify -> judge -> dense margins -> document.
 Nothing here writes a file or prints; the commands do.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
-from compiler.compile import compile_scenario
 from dsl import Scenario
-from solvers.backends import SolveOptions, solve
+from solvers.backends import SolveOptions
 from solvers.certificate import Certificate, certify, judge
 from solvers.margins import Margin, motion_margins
+from solvers.refine import solve_refined
 from solvers.solution import Solution, invert
 from solvers.solution_file import solution_document
 
@@ -40,9 +40,6 @@ def plan(scenario: Scenario, scenario_path: str | None = None, agents: int | Non
     the compiler refuses (e.g. ``fit: exact`` on a curve that is not a
     polynomial of the degree).
     """
-    start = time.perf_counter()
-    nlp = compile_scenario(scenario)
-    build_seconds = time.perf_counter() - start
     options = SolveOptions(
         max_iter=scenario.solver.max_iter,
         max_time=scenario.solver.max_time,
@@ -50,8 +47,9 @@ def plan(scenario: Scenario, scenario_path: str | None = None, agents: int | Non
         options=dict(scenario.solver.options),
         progress=progress,
     )
-    raw = solve(nlp, scenario.solver.name, options)
-    solution = invert(nlp, raw, build_seconds)
+    refined = solve_refined(scenario, options)
+    solution = replace(invert(refined.nlp, refined.raw, refined.build_seconds),
+                       refinement=refined.to_dict())
     certificate = None
     if solution.status == "solved":
         try:

@@ -34,6 +34,7 @@ class Solution:
     solve_seconds: float
     setup_seconds: float = 0.0
     diagnosis: tuple[dict[str, Any], ...] = field(default=())
+    refinement: dict[str, Any] | None = None
 
     def sample(self, name: str, s: Any, t: Any) -> np.ndarray:
         """Values of a field on the grid ``s x t`` (metres and seconds): ``(len(s), len(t), 3)``."""

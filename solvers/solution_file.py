@@ -128,6 +128,8 @@ def solution_document(
         },
         "margins": dense,
     }
+    if solution.refinement is not None:
+        document["refinement"] = _finite(solution.refinement, "refinement", replaced, None)
     if certificate is not None:
         document["certificate"] = stored_certificate
     if status != "solved":

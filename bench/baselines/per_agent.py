@@ -204,7 +204,7 @@ def per_agent_nlp(scenario: Scenario, agents: int, separation: float,
         x0 = np.append(x0, float(np.clip(scenario.time.guess, low, high)))
         lbx, ubx = np.append(lbx, low), np.append(ubx, high)
 
-    elevate, split = scenario.discretization.elevate[1], scenario.discretization.split[1]
+    elevate, split = scenario.discretization.elevate[1], scenario.discretization.grid[1]
 
     def refinement(count: int) -> np.ndarray | None:
         if (elevate, split) == (0, 1):

@@ -31,14 +31,15 @@ from compiler.surfaces import Surfaces
 
 
 def refined_ball(components: list[ca.SX], refinement: Refinement, refined=None):
-    """``sum_k q_k^2`` at every refined control point of a vector surface.
+    """``sum_k q_k^2`` at every refined control point of a vector surface, with the
+    rows' points and patches.
 
     ``refined`` (:func:`~compiler.hull.refine_components` of ``components``)
     when the caller has refined them already.
     """
     refined = refined or refine_components(components, refinement)
     columns = [stacked(pieces) for pieces in refined]
-    return sum(block**2 for block, _ in columns), columns[0][1]
+    return sum(block**2 for block, _, _ in columns), columns[0][1], columns[0][2]
 
 
 def refined_squared_norm(components: list[ca.SX], refinement: Refinement):
@@ -92,7 +93,7 @@ def directed_lower_bound(components: list[ca.SX], directions: ca.SX, bound: floa
     for :func:`refined_ball`.
     """
     refined = refined or refine_components(components, refinement)
-    products, points = [], []
+    products, points, patches = [], [], []
     for k in range(len(refinement.patches)):
         u = direction_components(directions, k)
         product = sum(bz.product_surface(u[c], refined[c][k].block) for c in range(3))
@@ -100,13 +101,15 @@ def directed_lower_bound(components: list[ca.SX], directions: ca.SX, bound: floa
         rows_, cols_ = product.shape
         products.append(ca.vec(product))
         points.append(grid_points(greville(rows_ - 1, s0, s1), greville(cols_ - 1, t0, t1)))
+        patches.append(np.full(rows_ * cols_, k))
     unit = directions[:, 0::3] ** 2 + directions[:, 1::3] ** 2 + directions[:, 2::3] ** 2
     centers = np.repeat(refinement.patches.centers(), unit.size2(), axis=0)
     return [
         rows(ca.vertcat(*products) / bound, 1.0, np.inf,
-             origin, np.concatenate(points)),
+             origin, np.concatenate(points), np.concatenate(patches)),
         rows(ca.vec(unit.T), -np.inf, 1.0,
-             Origin(origin.key, f"{origin.label}: unit directions", origin.position), centers),
+             Origin(origin.key, f"{origin.label}: unit directions", origin.position), centers,
+             np.repeat(np.arange(len(refinement.patches)), unit.size2())),
     ]
 
 
@@ -140,9 +143,9 @@ def speed_certified(surfaces: Surfaces, v_max: float, refinement: Refinement,
     (Quadratic over linear: convex in (r, T) for T > 0, where the equivalent
     ``||D_t r||^2 / v_max^2 - T^2`` is not.)
     """
-    squared, points = refined_ball(Surfaces.d_t(surfaces.r), refinement)
+    squared, points, patches = refined_ball(Surfaces.d_t(surfaces.r), refinement)
     return rows(_over_horizon(squared / v_max**2, surfaces.horizon), -np.inf, 0.0, origin,
-                points)
+                points, patches)
 
 
 def _over_horizon(squared: ca.SX, horizon: ca.SX) -> ca.SX:
@@ -154,8 +157,9 @@ def acceleration_certified(surfaces: Surfaces, a_max: float, refinement: Refinem
                            origin: Origin) -> Rows:
     """``||r_tt|| <= a_max`` everywhere: ``||D_tt r||^2 / a_max^2 - T^4 <= 0``."""
     second = Surfaces.d_t(Surfaces.d_t(surfaces.r))
-    squared, points = refined_ball(second, refinement)
-    return rows(squared / a_max**2 - surfaces.horizon**4, -np.inf, 0.0, origin, points)
+    squared, points, patches = refined_ball(second, refinement)
+    return rows(squared / a_max**2 - surfaces.horizon**4, -np.inf, 0.0, origin, points,
+                patches)
 
 
 def strain_certified(surfaces: Surfaces, nu_min: float, nu_max: float, directions: ca.SX | None,
@@ -169,9 +173,10 @@ def strain_certified(surfaces: Surfaces, nu_min: float, nu_max: float, direction
     derivative = Surfaces.d_s(surfaces.r)
     scale = surfaces.length
     refined = refine_components(derivative, refinement)
-    upper, upper_points = refined_ball(derivative, refinement, refined)
+    upper, upper_points, patches = refined_ball(derivative, refinement, refined)
     out = [rows(upper / (nu_max * scale) ** 2, -np.inf, 1.0,
-                Origin(origin.key, f"{origin.label}, upper", origin.position), upper_points)]
+                Origin(origin.key, f"{origin.label}, upper", origin.position), upper_points,
+                patches)]
     if directions is not None:
         out.extend(directed_lower_bound(
             derivative, directions, nu_min * scale, refinement,
@@ -183,8 +188,8 @@ def bending_certified(surfaces: Surfaces, mu_max: float, pitch_max: float,
                       refinement: Refinement, origin: Origin) -> Rows:
     """``||h|| <= mu_max`` everywhere, from ``h = J(theta) theta_s``."""
     radius = mu_max * surfaces.length / rate_gain(pitch_max)
-    squared, points = refined_ball(Surfaces.d_s(surfaces.theta), refinement)
-    return rows(squared / radius**2, -np.inf, 1.0, origin, points)
+    squared, points, patches = refined_ball(Surfaces.d_s(surfaces.theta), refinement)
+    return rows(squared / radius**2, -np.inf, 1.0, origin, points, patches)
 
 
 def angular_rate_certified(surfaces: Surfaces, w_max: float, pitch_max: float,
@@ -192,9 +197,9 @@ def angular_rate_certified(surfaces: Surfaces, w_max: float, pitch_max: float,
     """``||omega|| <= w_max`` everywhere, from ``omega = J(theta) theta_t``
     (``||D_t theta||^2 / (radius^2 T) - T <= 0``, as for the speed)."""
     radius = w_max / rate_gain(pitch_max)
-    squared, points = refined_ball(Surfaces.d_t(surfaces.theta), refinement)
+    squared, points, patches = refined_ball(Surfaces.d_t(surfaces.theta), refinement)
     return rows(_over_horizon(squared / radius**2, surfaces.horizon), -np.inf, 0.0, origin,
-                points)
+                points, patches)
 
 
 def pitch(surfaces: Surfaces, pitch_max: float, origin: Origin) -> Rows:
@@ -211,6 +216,6 @@ def squared_norm_bound(components: list[ca.SX], lower: float | None, upper: floa
                        refinement: Refinement, origin: Origin) -> Rows:
     """The seed's bound on an auxiliary field: ``lower^2 <= ||f||^2 <= upper^2``
     on every (refined) control point of the product surface ``||f||^2``."""
-    squared, points = refined_squared_norm(components, refinement)
+    squared, points, patches = refined_squared_norm(components, refinement)
     low = -np.inf if lower is None else lower**2 / upper**2
-    return rows(squared / upper**2, low, 1.0, origin, points)
+    return rows(squared / upper**2, low, 1.0, origin, points, patches)

@@ -75,6 +75,7 @@ def separating_planes(surfaces: Surfaces, planes: ca.SX, vertices: np.ndarray, m
         clearance.append(ca.vec(side))
         points.append(refined[0][k].points)
     centers = refinement.patches.centers()
+    every = np.arange(len(refinement.patches))
     vertices = np.asarray(vertices, dtype=float)
     vertex_side = ca.mtimes(planes[:, :3], ca.DM(vertices.T)) - ca.repmat(planes[:, 3], 1,
                                                                           len(vertices))
@@ -85,10 +86,10 @@ def separating_planes(surfaces: Surfaces, planes: ca.SX, vertices: np.ndarray, m
 
     return [
         rows(ca.vertcat(*clearance), margin, np.inf, part("rod side of each plane"),
-             np.concatenate(points)),
+             np.concatenate(points), np.repeat(every, [len(p) for p in points])),
         rows(vertex_side, -np.inf, 0.0, part("obstacle side of each plane"),
-             np.tile(centers, (len(vertices), 1))),
-        rows(unit, 1.0, 1.0, part("unit plane normals"), centers),
+             np.tile(centers, (len(vertices), 1)), np.tile(every, len(vertices))),
+        rows(unit, 1.0, 1.0, part("unit plane normals"), centers, every),
     ]
 
 
@@ -98,8 +99,8 @@ def halfspace(surfaces: Surfaces, normal, point, margin: float, refinement: Refi
     normal = np.asarray(normal, dtype=float)
     normal = normal / np.linalg.norm(normal)
     height = sum(float(normal[k]) * surfaces.r[k] for k in range(3)) - float(normal @ point)
-    refined, points = stacked(refine(height, refinement))
-    return rows(refined, margin, np.inf, origin, points)
+    refined, points, patches = stacked(refine(height, refinement))
+    return rows(refined, margin, np.inf, origin, points, patches)
 
 
 def plane_guess(r: np.ndarray, vertices: np.ndarray, patches: Patches) -> np.ndarray:

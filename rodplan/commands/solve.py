@@ -151,6 +151,20 @@ def _record(solution: Solution, scenario: Scenario, folder: Path, agents: int, r
         return []
 
 
+def _refinement_lines(refinement: dict | None) -> list[str]:
+    """The patches the plan was solved on, and the rounds of ``split: auto``."""
+    if not refinement:
+        return []
+    rounds = refinement["rounds"]
+    patches = len(refinement["patches"])
+    line = f"patches: {patches}"
+    if refinement["split"] == "auto":
+        steps = ", ".join(f"{r['patches']} ({r['status']}, {r['iterations']} iterations)"
+                          for r in rounds)
+        line += f" (split: auto, {len(rounds)} round{'s' if len(rounds) != 1 else ''}: {steps})"
+    return [line]
+
+
 def summary_lines(solution: Solution, margins: list[Margin]) -> list[str]:
     """The final summary: status, horizon, cost, iterations, times, margins."""
     lines = [
@@ -160,6 +174,7 @@ def summary_lines(solution: Solution, margins: list[Margin]) -> list[str]:
         f"iterations: {solution.iterations}",
         f"build: {solution.build_seconds:.3f} s, solver setup (derivatives): "
         f"{solution.setup_seconds:.3f} s, solve: {solution.solve_seconds:.3f} s",
+        *_refinement_lines(solution.refinement),
         "margins of the motion (dense check on a 201 x 201 grid of (s, t)):",
         *(_margin_line(margin) for margin in margins),
     ]

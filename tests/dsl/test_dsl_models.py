@@ -274,7 +274,8 @@ def test_defaults_of_the_spec():
     assert s.cost.leader_tracking.targets.last.position == pytest.approx((1, 0, 0.24))
     assert s.cost.leader_tracking.targets.last.euler is None
     d = s.discretization
-    assert (d.degree, d.elevate, d.split, d.formulation) == ((6, 6), (0, 0), (1, 1), "certified")
+    assert (d.degree, d.elevate, d.split, d.formulation) == ((6, 6), (0, 0), "auto", "certified")
+    assert (d.adaptive, d.grid) == (True, (1, 1))
     solver = s.solver
     assert (solver.name, solver.max_iter, solver.tol, solver.initial_guess) == (
         "ipopt",

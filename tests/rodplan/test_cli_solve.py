@@ -17,6 +17,7 @@ from typer.testing import CliRunner
 from rodplan import pipeline as pipeline_module
 from rodplan.agents import AGENT_COLUMNS, sample_times
 from rodplan.cli import app
+from solvers import refine as refine_module
 from solvers.solution_file import read_solution
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -156,7 +157,7 @@ def test_ctrl_c_during_the_solve_exits_130_and_writes_nothing(tmp_path, monkeypa
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(pipeline_module, "solve", interrupted)
+    monkeypatch.setattr(refine_module, "solve", interrupted)
     out = tmp_path / "out"
     result = invoke("solve", CASE1, "--degree", "4,4", "--out", str(out))
     assert result.exit_code == 130
@@ -165,14 +166,14 @@ def test_ctrl_c_during_the_solve_exits_130_and_writes_nothing(tmp_path, monkeypa
 
 
 def test_ctrl_c_swallowed_by_the_solver_still_exits_130(tmp_path, monkeypatch):
-    real = pipeline_module.solve
+    real = refine_module.solve
 
     def swallowing(nlp, name, options):  # what CasADi does: catch, then return 'failed'
         with contextlib.suppress(KeyboardInterrupt):
             os.kill(os.getpid(), signal.SIGINT)
         return real(nlp, name, options)
 
-    monkeypatch.setattr(pipeline_module, "solve", swallowing)
+    monkeypatch.setattr(refine_module, "solve", swallowing)
     out = tmp_path / "out"
     result = invoke("solve", CASE1, "--degree", "4,4", "--out", str(out))
     assert result.exit_code == 130
