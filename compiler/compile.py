@@ -21,6 +21,7 @@ from compiler.hull import Patches
 from compiler.layout import Layout
 from compiler.lifting import Lifting
 from compiler.nlp import CompiledNLP, assemble
+from compiler.parameters import Parameters
 from compiler.presolve import edge_pieces
 from compiler.surfaces import FIELDS, POSE_FIELDS, Surfaces
 from compiler.table import (
@@ -177,8 +178,10 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
     patches = patches or patches_of(scenario)
     layout = layout_of(scenario, patches)
     x = ca.SX.sym("x", layout.size)
+    parameters = Parameters()
     free = scenario.time.is_free
-    horizon = layout.entries(x, "horizon") if free else ca.SX(float(scenario.time.horizon))
+    horizon = (layout.entries(x, "horizon") if free
+               else parameters("time.horizon", float(scenario.time.horizon)))
     fields = {name: layout.components(x, name) for name in FIELDS if name in layout}
     if "l" not in fields:  # certified: l, h, v, w follow from the pose
         fields.update(consistent_strains(fields["r"], fields["theta"], length, horizon))
@@ -193,7 +196,7 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
     ctx = Context(surfaces=surfaces, layout=layout, x=x, elevate=tuple(discretization.elevate),
                   patches=patches, lifting=lifting,
                   formulation=discretization.formulation, initial=initial, final=final,
-                  position=position)
+                  position=position, parameter=parameters)
     constraints = [part for _, family in CONSTRAINTS for part in family(scenario, ctx)]
     cost_terms = [COSTS[name](scenario, ctx, spec) for name, spec in scenario.cost.terms().items()]
     cost_terms.extend(soft_edge_costs(ctx))
@@ -210,9 +213,10 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
         values["horizon"] = np.clip(values["horizon"], *scenario.time.bounds)
     values.update(_guess_separations(scenario, values["r"], patches, layout))
     x0 = layout.pack({name: values[name] for name in layout.names})
+    p, p0 = parameters.vector(), parameters.numbers()
     if lifting is not None and lifting.size:
         constraints.extend(lifting.rows())
-        aux_x0 = lifting.initial_values(x, x0)
+        aux_x0 = lifting.initial_values(x, x0, p, p0)
         layout = Layout.of({**{b.name: b.shape for b in layout.blocks},
                             "auxiliary": (lifting.size,)})
         x, x0 = ca.vertcat(x, lifting.vector()), np.concatenate([x0, aux_x0])
@@ -221,6 +225,7 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
     field_values = ca.vertcat(*[ca.vec(ca.horzcat(*[ca.vec(c.T) for c in fields[name]]).T)
                                 for name in FIELDS])
     return assemble(layout, constraints, cost_terms, x, lbx, ubx, x0, field_values,
+                    p=p, p0=p0, parameters=tuple(parameters.entries),
                     degree=(m, n), length=length,
                     horizon=None if free else float(scenario.time.horizon),
                     formulation=discretization.formulation)

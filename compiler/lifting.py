@@ -50,16 +50,16 @@ class Lifting:
             out.append(rows(ca.vec(symbol - expr), 0.0, 0.0, origin, np.full((count, 2), np.nan)))
         return out
 
-    def initial_values(self, x: ca.SX, x0: np.ndarray) -> np.ndarray:
-        """Values of the auxiliary variables consistent with ``x0``."""
+    def initial_values(self, x: ca.SX, x0: np.ndarray, p: ca.SX, p0: np.ndarray) -> np.ndarray:
+        """Values of the auxiliary variables consistent with ``x0`` (parameters ``p0``)."""
         if not self.symbols:
             return np.zeros(0)
         values = np.zeros(self.size)
-        evaluate = ca.Function("lifted", [x, self.vector()],
+        evaluate = ca.Function("lifted", [x, self.vector(), p],
                                [ca.vertcat(*[ca.vec(d) for d in self.definitions])])
         # definitions may use earlier auxiliaries: fix-point in definition order
         for _ in range(len(self.symbols)):
-            updated = np.array(evaluate(x0, values)).reshape(-1)
+            updated = np.array(evaluate(x0, values, p0)).reshape(-1)
             if np.allclose(updated, values, rtol=0, atol=0):
                 break
             values = updated

@@ -1,9 +1,12 @@
 """The compiled problem: plain, frozen data that any NLP backend can take.
 
-    minimize    f(x)
-    subject to  lbg <= g(x) <= ubg,   lbx <= x <= ubx
+    minimize    f(x, p)
+    subject to  lbg <= g(x, p) <= ubg,   lbx <= x <= ubx,   with p = p0
 
-``x``, ``f`` and ``g`` are CasADi SX expressions; the rest is numeric.  Each
+``x``, ``p``, ``f`` and ``g`` are CasADi SX expressions; the rest is numeric.
+``p`` holds the scenario's numbers (``compiler.parameters``): problems that
+differ only in ``p0`` (and the numeric bounds and start) share one structure,
+and a backend may reuse one solver for all of them.  Each
 block of rows of ``g`` keeps the scenario key it came from, so a violated row
 can be traced back to the line of the scenario that asked for it.
 """
@@ -17,6 +20,7 @@ import casadi as ca
 import numpy as np
 
 from compiler.layout import Layout
+from compiler.parameters import Parameter
 from compiler.rows import CostTerm, Origin, Rows
 from compiler.surfaces import FIELDS as FIELD_ORDER
 
@@ -48,10 +52,20 @@ class NLP:
     lbg: np.ndarray
     ubg: np.ndarray
     x0: np.ndarray
+    p: ca.SX
+    p0: np.ndarray
 
     @property
     def variables(self) -> int:
         return self.x.numel()
+
+    def function(self, name: str, *outputs: ca.SX) -> ca.Function:
+        """A CasADi function ``(x, p) -> outputs``."""
+        return ca.Function(name, [self.x, self.p], list(outputs))
+
+    def g_at(self, x: np.ndarray) -> np.ndarray:
+        """The constraint values ``g(x, p0)``."""
+        return np.array(self.function("g", self.g)(x, self.p0)).reshape(-1)
 
     @property
     def constraints(self) -> int:
@@ -71,6 +85,7 @@ class CompiledNLP(NLP):
 
     layout: Layout
     fields: ca.SX
+    parameters: tuple[Parameter, ...]
     blocks: tuple[RowBlock, ...]
     costs: tuple[CostTerm, ...]
     degree: tuple[int, int]
@@ -81,7 +96,7 @@ class CompiledNLP(NLP):
     def field_values(self, x: np.ndarray) -> dict[str, np.ndarray]:
         """Every field's control points ``(m+1, n+1, 3)`` at a numeric ``x``."""
         m, n = self.degree
-        flat = np.array(ca.Function("fields", [self.x], [self.fields])(x)).reshape(-1)
+        flat = np.array(self.function("fields", self.fields)(x, self.p0)).reshape(-1)
         size = (m + 1) * (n + 1) * 3
         return {name: flat[k * size:(k + 1) * size].reshape(m + 1, n + 1, 3)
                 for k, name in enumerate(FIELD_ORDER)}
@@ -109,6 +124,7 @@ class CompiledNLP(NLP):
 
 def assemble(layout: Layout, constraints: Sequence[Rows], costs: Sequence[CostTerm],
              x: ca.SX, lbx: np.ndarray, ubx: np.ndarray, x0: np.ndarray, fields: ca.SX, *,
+             p: ca.SX, p0: np.ndarray, parameters: tuple[Parameter, ...],
              degree: tuple[int, int], length: float, horizon: float | None,
              formulation: str) -> CompiledNLP:
     """Stack the rows and sum the costs into one :class:`CompiledNLP`."""
@@ -129,8 +145,11 @@ def assemble(layout: Layout, constraints: Sequence[Rows], costs: Sequence[CostTe
         lbg=np.concatenate([part.lower for part in constraints]) if constraints else empty,
         ubg=np.concatenate([part.upper for part in constraints]) if constraints else empty,
         x0=np.asarray(x0, dtype=float),
+        p=p,
+        p0=np.asarray(p0, dtype=float),
         layout=layout,
         fields=fields,
+        parameters=parameters,
         blocks=tuple(blocks),
         costs=tuple(costs),
         degree=degree,

@@ -38,6 +38,9 @@ class Context:
     initial: EdgeTarget
     final: EdgeTarget
     position: Callable[[tuple], str | None]
+    parameter: Callable[[str, Any], Any]
+    """``parameter(key, value)``: ``value`` as an entry of the NLP's parameter vector
+    (``compiler.parameters``), recorded under the scenario key it came from."""
 
     def origin(self, path: tuple, label: str) -> Origin:
         return Origin(_key(path), label, self.position(path))
@@ -72,9 +75,13 @@ def kinematics_rows(scenario, ctx: Context) -> list[Rows]:
     return kinematics.kinematics(ctx.surfaces, ctx.position(("formation",)))
 
 
-def _formulated(ctx: Context, name: str, auxiliary: list, lower: float | None, upper: float,
+def _formulated(ctx: Context, name: str, auxiliary: list, lower: float | None, upper,
                 certified_on: str, certified: Callable[[Refinement, Origin], list[Rows]]):
-    """Rows of one bound: the seed's on an auxiliary field, or the certified ones."""
+    """Rows of one bound: the seed's on an auxiliary field, or the certified ones.
+
+    ``upper`` is the bound's parameter; ``lower`` (paper, strain) the ratio
+    ``nu_min / nu_max`` as a number, which only sets the rows' lower limits.
+    """
     path, label = ("bounds", name), name.replace("_", " ")
     if ctx.formulation == "paper":
         origin = ctx.origin(path, f"{label} (paper, on the auxiliary field)")
@@ -86,42 +93,48 @@ def _formulated(ctx: Context, name: str, auxiliary: list, lower: float | None, u
 def strain_rows(scenario, ctx: Context) -> list[Rows]:
     nu_min, nu_max = scenario.bounds.strain
     directions = ctx.directions(STRAIN_DIRECTIONS) if STRAIN_DIRECTIONS in ctx.layout else None
-    return _formulated(ctx, "strain", ctx.surfaces.l, nu_min or None, nu_max, "r_s",
+    low = ctx.parameter("bounds.strain[0]", nu_min) if directions is not None else None
+    high = ctx.parameter("bounds.strain[1]", nu_max)
+    return _formulated(ctx, "strain", ctx.surfaces.l, (nu_min / nu_max) or None, high, "r_s",
                        lambda refinement, origin: bounds.strain_certified(
-                           ctx.surfaces, nu_min, nu_max, directions, refinement, origin))
+                           ctx.surfaces, low, high, directions, refinement, origin))
+
+
+def _pitch(scenario, ctx: Context):
+    return ctx.parameter("bounds.pitch", scenario.bounds.pitch)
 
 
 def bending_rows(scenario, ctx: Context) -> list[Rows]:
-    mu_max, pitch = scenario.bounds.bending, scenario.bounds.pitch
+    mu_max = ctx.parameter("bounds.bending", scenario.bounds.bending)
     return _formulated(ctx, "bending", ctx.surfaces.h, None, mu_max, "theta_s",
                        lambda refinement, origin: [bounds.bending_certified(
-                           ctx.surfaces, mu_max, pitch, refinement, origin)])
+                           ctx.surfaces, mu_max, _pitch(scenario, ctx), refinement, origin)])
 
 
 def speed_rows(scenario, ctx: Context) -> list[Rows]:
-    v_max = scenario.bounds.speed
+    v_max = ctx.parameter("bounds.speed", scenario.bounds.speed)
     return _formulated(ctx, "speed", ctx.surfaces.v, None, v_max, "r_t",
                        lambda refinement, origin: [bounds.speed_certified(
                            ctx.surfaces, v_max, refinement, origin)])
 
 
 def angular_rate_rows(scenario, ctx: Context) -> list[Rows]:
-    w_max, pitch = scenario.bounds.angular_rate, scenario.bounds.pitch
+    w_max = ctx.parameter("bounds.angular_rate", scenario.bounds.angular_rate)
     return _formulated(ctx, "angular_rate", ctx.surfaces.w, None, w_max, "theta_t",
                        lambda refinement, origin: [bounds.angular_rate_certified(
-                           ctx.surfaces, w_max, pitch, refinement, origin)])
+                           ctx.surfaces, w_max, _pitch(scenario, ctx), refinement, origin)])
 
 
 def acceleration_rows(scenario, ctx: Context) -> list[Rows]:
-    a_max = scenario.bounds.acceleration
-    if a_max is None:
+    if scenario.bounds.acceleration is None:
         return []
+    a_max = ctx.parameter("bounds.acceleration", scenario.bounds.acceleration)
     origin = ctx.origin(("bounds", "acceleration"), "acceleration (certified, on r_tt)")
     return [bounds.acceleration_certified(ctx.surfaces, a_max, ctx.refinement(origin), origin)]
 
 
 def pitch_rows(scenario, ctx: Context) -> list[Rows]:
-    return [bounds.pitch(ctx.surfaces, scenario.bounds.pitch,
+    return [bounds.pitch(ctx.surfaces, _pitch(scenario, ctx),
                          ctx.origin(("bounds", "pitch"), "pitch (on theta control points)"))]
 
 
@@ -133,22 +146,25 @@ def obstacle_rows(scenario, ctx: Context) -> list[Rows]:
         origin = ctx.origin(("obstacles", index),
                             f"obstacle {obstacle_label(obstacle, index)} ({shape.kind})")
         refinement = ctx.refinement(origin)
-        if shape.kind == "sphere":
-            out.extend(obstacles.sphere(ctx.surfaces, shape.center, shape.radius, margin,
-                                        ctx.directions(direction_block(index)), refinement,
-                                        origin))
-        elif shape.kind == "ellipsoid":
-            out.extend(obstacles.ellipsoid(ctx.surfaces, shape.center, shape.semi_axes,
-                                           geometry.euler_to_matrix(shape.euler), margin,
-                                           ctx.directions(direction_block(index)), refinement,
-                                           origin))
+        key = origin.key
+        if needs_directions(shape):  # sphere, ellipsoid: ||M (r - c)|| >= 1
+            center, matrix = obstacles.obstacle_frame(shape, margin)
+            out.extend(obstacles.ellipsoid_rows(
+                ctx.surfaces, ctx.parameter(f"{key}.center", center),
+                ctx.parameter(f"{key} frame", matrix), ctx.directions(direction_block(index)),
+                refinement, origin))
         elif shape.kind == "halfspace":
-            out.append(obstacles.halfspace(ctx.surfaces, shape.normal, shape.point, margin,
-                                           refinement, origin))
+            normal = np.asarray(shape.normal, dtype=float)
+            normal = normal / np.linalg.norm(normal)
+            out.append(obstacles.halfspace(
+                ctx.surfaces, ctx.parameter(f"{key}.normal", normal),
+                ctx.parameter(f"{key}.point", float(normal @ np.asarray(shape.point))), margin,
+                refinement, origin))
         else:
             planes = ctx.layout.entries(ctx.x, plane_block(index))
-            out.extend(obstacles.separating_planes(ctx.surfaces, planes, obstacle_vertices(shape),
-                                                   margin, refinement, origin))
+            out.extend(obstacles.separating_planes(
+                ctx.surfaces, planes, ctx.parameter(f"{key} vertices", obstacle_vertices(shape)),
+                margin, refinement, origin))
     return out
 
 
@@ -156,7 +172,7 @@ def edge_rows(scenario, ctx: Context) -> list[Rows]:
     out = []
     for target in (ctx.initial, ctx.final):
         path = tuple(target.key.split("."))
-        out.extend(edges.edge_conditions(ctx.surfaces, target, ctx.position(path),
+        out.extend(edges.edge_conditions(ctx.surfaces, target, ctx.position(path), ctx.parameter,
                                          on_pose="v" not in ctx.layout))
     return out
 
@@ -178,8 +194,10 @@ CONSTRAINTS: tuple[tuple[str, Callable[[Any, Context], list[Rows]]], ...] = (
 # ------------------------------------------------------------------- costs
 
 
-def _weight(value) -> float:
-    return float(value if isinstance(value, (int, float)) else value.weight)
+def _weight(ctx: Context, name: str, value):
+    """A cost term's weight, as a parameter."""
+    number = float(value if isinstance(value, (int, float)) else value.weight)
+    return ctx.parameter(f"cost.{name}.weight", number)
 
 
 def leader_tracking_cost(scenario, ctx: Context, spec) -> CostTerm:
@@ -196,8 +214,15 @@ def leader_tracking_cost(scenario, ctx: Context, spec) -> CostTerm:
         if targets.last is not None:
             last_position = _or(targets.last.position, last_position)
             last_euler = _or(targets.last.euler, last_euler)
-    return costs.leader_tracking(ctx.surfaces, _weight(spec), first_position, first_euler,
-                                 last_position, last_euler,
+    key = "cost.leader_tracking.targets"
+    first_position = ctx.parameter(f"{key}.first.position", first_position)
+    last_position = ctx.parameter(f"{key}.last.position", last_position)
+    if first_euler is not None:
+        first_euler = ctx.parameter(f"{key}.first.euler", first_euler)
+    if last_euler is not None:
+        last_euler = ctx.parameter(f"{key}.last.euler", last_euler)
+    return costs.leader_tracking(ctx.surfaces, _weight(ctx, "leader_tracking", spec),
+                                 first_position, first_euler, last_position, last_euler,
                                  ctx.origin(("cost", "leader_tracking"), "leader tracking"))
 
 
@@ -206,15 +231,17 @@ def _or(value, default):
 
 
 def time_cost(scenario, ctx: Context, spec) -> CostTerm:
-    return costs.time(ctx.surfaces, _weight(spec), ctx.origin(("cost", "time"), "time"))
+    return costs.time(ctx.surfaces, _weight(ctx, "time", spec),
+                      ctx.origin(("cost", "time"), "time"))
 
 
 def energy_cost(scenario, ctx: Context, spec) -> CostTerm:
-    return costs.energy(ctx.surfaces, _weight(spec), ctx.origin(("cost", "energy"), "energy"))
+    return costs.energy(ctx.surfaces, _weight(ctx, "energy", spec),
+                        ctx.origin(("cost", "energy"), "energy"))
 
 
 def acceleration_cost(scenario, ctx: Context, spec) -> CostTerm:
-    return costs.acceleration(ctx.surfaces, _weight(spec),
+    return costs.acceleration(ctx.surfaces, _weight(ctx, "acceleration", spec),
                               ctx.origin(("cost", "acceleration"), "acceleration"))
 
 
@@ -230,7 +257,9 @@ COSTS: dict[str, Callable[[Any, Context, Any], CostTerm]] = {
 def soft_edge_costs(ctx: Context) -> list[CostTerm]:
     """The terminal penalties of formations with ``fit: soft``."""
     return [
-        costs.soft_edge(ctx.surfaces, target.column, target.position, target.weight,
+        costs.soft_edge(ctx.surfaces, target.column,
+                        ctx.parameter(f"{target.key} position", target.position),
+                        ctx.parameter(f"{target.key}.weight", target.weight),
                         ctx.origin(tuple(target.key.split(".")), f"{target.key} (soft fit)"))
         for target in (ctx.initial, ctx.final)
         if target.fit == "soft"

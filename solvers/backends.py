@@ -8,9 +8,12 @@ unchanged.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import sys
 import time
+from collections import OrderedDict
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
@@ -69,13 +72,60 @@ class Backend(Protocol):
 
 
 def _nlp_dict(nlp: NLP) -> dict[str, ca.SX]:
-    return {"x": nlp.x, "f": nlp.f, "g": nlp.g}
+    return {"x": nlp.x, "p": nlp.p, "f": nlp.f, "g": nlp.g}
+
+
+def structure_key(nlp: NLP) -> str:
+    """A digest of ``f(x, p)`` and ``g(x, p)``: equal for problems that differ only in numbers.
+
+    Two problems with the same key have the same expressions, so a solver built
+    for one (its derivatives, sparsity patterns and symbolic factorization)
+    solves the other given its ``p0``, bounds and start.
+    """
+    function = ca.Function("structure", [nlp.x, nlp.p], [nlp.f, nlp.g])
+    return hashlib.sha256(function.serialize().encode()).hexdigest()
+
+
+@dataclass
+class SolverCache:
+    """Solvers built for problem structures, reused for every problem of the same one.
+
+    An explicit, bounded object (least recently used out first), held by the
+    caller: ``solve(..., cache=...)``; :data:`SOLVERS` is the process's own,
+    which the pipeline, sweeps and the Python API share.  ``hits`` and
+    ``misses`` count lookups.
+    """
+
+    size: int = 16
+    entries: OrderedDict = field(default_factory=OrderedDict)
+    hits: int = 0
+    misses: int = 0
+
+    def get(self, key: tuple, build: Callable[[], Any]) -> tuple[Any, bool]:
+        """The entry for ``key``, built (and kept) if missing; and whether it was found."""
+        if key in self.entries:
+            self.entries.move_to_end(key)
+            self.hits += 1
+            return self.entries[key], True
+        self.misses += 1
+        entry = build()
+        self.entries[key] = entry
+        while len(self.entries) > self.size:
+            self.entries.popitem(last=False)
+        return entry, False
+
+    def clear(self) -> None:
+        self.entries.clear()
+
+
+SOLVERS = SolverCache()
+"""The process's solver cache (see :class:`SolverCache`)."""
 
 
 def _run(solver: ca.Function, nlp: NLP, name: str, status_of,
          setup_seconds: float) -> RawResult:
     start = time.perf_counter()
-    result = solver(x0=nlp.x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    result = solver(x0=nlp.x0, p=nlp.p0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
     seconds = time.perf_counter() - start
     stats = solver.stats()
     x = np.array(result["x"]).reshape(-1)
@@ -98,17 +148,26 @@ def _run(solver: ca.Function, nlp: NLP, name: str, status_of,
     )
 
 
-class _ProgressCallback(ca.Callback):
-    """Forwards IPOPT's per-iteration numbers to a Python function."""
+class _Monitor(ca.Callback):
+    """IPOPT's iteration callback: enforces the limits of one solve and reports progress.
 
-    def __init__(self, nlp: NLP, report: Callable[[dict[str, float]], None]):
+    Built once per cached solver; :meth:`arm` sets the limits, the bounds and
+    the progress function of the next solve, so one solver serves every limit
+    (``max_iter``, ``max_time``) without being built again.  It stops IPOPT
+    (which then says ``User_Requested_Stop``) and remembers why.
+    """
+
+    def __init__(self, variables: int, constraints: int):
         ca.Callback.__init__(self)
-        self._sizes = (nlp.variables, nlp.constraints)
-        self._report = report
-        self._iteration = 0
-        self._lbg, self._ubg = nlp.lbg, nlp.ubg
-        self._start = time.perf_counter()
-        self.construct("progress", {})
+        self._sizes = (variables, constraints)
+        self.arm(None, np.zeros(constraints), np.zeros(constraints), None, None)
+        self.construct("monitor", {})
+
+    def arm(self, report: Callable[[dict[str, float]], None] | None, lbg: np.ndarray,
+            ubg: np.ndarray, max_iter: int | None, max_time: float | None) -> None:
+        self._report, self._lbg, self._ubg = report, lbg, ubg
+        self._max_iter, self._max_time = max_iter, max_time
+        self._iteration, self._start, self.stopped = 0, time.perf_counter(), None
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -134,16 +193,22 @@ class _ProgressCallback(ca.Callback):
         return ca.Sparsity(0, 0)
 
     def eval(self, arg):
-        g = np.array(arg[ca.nlpsol_out().index("g")]).reshape(-1)
-        violation = float(np.max(np.concatenate([self._lbg - g, g - self._ubg, [0.0]])))
-        self._report({
-            "iteration": self._iteration,
-            "objective": float(arg[ca.nlpsol_out().index("f")]),
-            "violation": violation,
-            "elapsed": time.perf_counter() - self._start,
-        })
+        elapsed = time.perf_counter() - self._start
+        if self._report is not None:
+            g = np.array(arg[ca.nlpsol_out().index("g")]).reshape(-1)
+            violation = float(np.max(np.concatenate([self._lbg - g, g - self._ubg, [0.0]])))
+            self._report({
+                "iteration": self._iteration,
+                "objective": float(arg[ca.nlpsol_out().index("f")]),
+                "violation": violation,
+                "elapsed": elapsed,
+            })
+        if self._max_iter is not None and self._iteration >= self._max_iter:
+            self.stopped = "Maximum_Iterations_Exceeded"
+        elif self._max_time is not None and elapsed >= self._max_time:
+            self.stopped = "Maximum_WallTime_Exceeded"
         self._iteration += 1
-        return [0]
+        return [1 if self.stopped else 0]
 
 
 IPOPT_STATUS: dict[str, Status] = {
@@ -186,34 +251,47 @@ scalings, SPRAL, and no NLP scaling were each slower or no better."""
 
 
 class Ipopt:
-    """IPOPT (interior point) through CasADi, exact derivatives, MUMPS."""
+    """IPOPT (interior point) through CasADi, exact derivatives, MUMPS.
+
+    Solvers are kept in a :class:`SolverCache` by problem structure and
+    options, so a problem that differs from an earlier one only in numbers
+    pays no derivative setup (``setup_seconds`` is then the cache lookup).
+    ``max_iter`` and ``max_time`` are enforced by the iteration callback,
+    not built into the solver, so they do not split the cache.
+    """
 
     name = "ipopt"
 
     def available(self) -> bool:
         return bool(ca.has_nlpsol("ipopt"))
 
-    def solve(self, nlp: NLP, options: SolveOptions) -> RawResult:
+    def solve(self, nlp: NLP, options: SolveOptions,
+              cache: SolverCache | None = None) -> RawResult:
         ipopt = {
             **IPOPT_DEFAULTS,
-            "max_iter": options.max_iter,
+            "max_iter": 10**9,  # the monitor stops at options.max_iter
             "tol": options.tol,
             "print_level": 0,
             "sb": "yes",
         }
-        if options.max_time is not None:
-            ipopt["max_wall_time"] = float(options.max_time)
         ipopt.update(options.options)
-        settings: dict[str, Any] = {"ipopt": ipopt, "print_time": False}
-        if options.progress is not None:
-            callback = _ProgressCallback(nlp, options.progress)
-            settings["iteration_callback"] = callback
         start = time.perf_counter()
-        solver = ca.nlpsol("rodplan", "ipopt", _nlp_dict(nlp), settings)
+        key = (self.name, structure_key(nlp), json.dumps(ipopt, sort_keys=True, default=str))
+
+        def build():
+            monitor = _Monitor(nlp.variables, nlp.constraints)
+            settings: dict[str, Any] = {"ipopt": ipopt, "print_time": False,
+                                        "iteration_callback": monitor}
+            return ca.nlpsol("rodplan", "ipopt", _nlp_dict(nlp), settings), monitor
+
+        (solver, monitor), _ = (cache if cache is not None else SOLVERS).get(key, build)
+        monitor.arm(options.progress, nlp.lbg, nlp.ubg, options.max_iter, options.max_time)
         setup = time.perf_counter() - start
 
         def status_of(stats):
             code = str(stats.get("return_status", "Internal_Error"))
+            if code == "User_Requested_Stop" and monitor.stopped:
+                code = monitor.stopped
             return IPOPT_STATUS.get(code, "failed"), code
 
         return _run(solver, nlp, self.name, status_of, setup)
@@ -318,5 +396,5 @@ def backend(name: str) -> Backend:
 
 
 def solve(nlp: NLP, name: str = "ipopt", options: SolveOptions | None = None) -> RawResult:
-    """Solve a compiled NLP with the named backend."""
+    """Solve a compiled NLP with the named backend (IPOPT reuses :data:`SOLVERS`)."""
     return backend(name).solve(nlp, options or SolveOptions())

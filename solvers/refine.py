@@ -178,7 +178,7 @@ def solve_refined(scenario: Scenario, options: SolveOptions,
         within_budget = now - began_all < max(TIME_BUDGET[0], TIME_BUDGET[1] * first)
         refined = None
         if np.all(np.isfinite(raw.x)):
-            g = nlp_g(nlp, raw.x)
+            g = nlp.g_at(raw.x)
             violation = float(np.max(np.maximum(nlp.lbg - g, g - nlp.ubg), initial=0.0))
             tried.append((violation, len(patches), nlp, raw, patches))
             if within_budget and (len(rounds) == 1 or violation <= PROGRESS * worst):
@@ -196,10 +196,3 @@ def solve_refined(scenario: Scenario, options: SolveOptions,
                     solve_seconds=sum(r.solve_seconds for r in rounds))
     return Refined(nlp, total, patches, tuple(rounds), sum(r.build_seconds for r in rounds),
                    adaptive)
-
-
-def nlp_g(nlp: CompiledNLP, x: np.ndarray) -> np.ndarray:
-    """The constraint values ``g(x)`` of a compiled problem."""
-    import casadi as ca
-
-    return np.array(ca.Function("g", [nlp.x], [nlp.g])(x)).reshape(-1)

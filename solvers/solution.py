@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
 from compiler import bernstein as bz
@@ -106,7 +105,7 @@ def invert(nlp: CompiledNLP, raw: RawResult, build_seconds: float = 0.0) -> Solu
     """Map a backend's flat result back to named surfaces (the inverse of the layout)."""
     values = nlp.layout.unpack(raw.x)
     horizon = float(values["horizon"][0]) if "horizon" in values else float(nlp.horizon)
-    g = np.array(ca.Function("g", [nlp.x], [nlp.g])(raw.x)).reshape(-1)
+    g = nlp.g_at(raw.x)
     status = raw.status
     diagnosis = diagnose(nlp, raw.x, g, horizon) if status != "solved" else ()
     return Solution(

@@ -278,14 +278,14 @@ def per_agent_nlp(scenario: Scenario, agents: int, separation: float,
     return PerAgentNLP(
         x=x, f=ca.SX(cost), g=ca.vertcat(*g_parts), lbx=lbx, ubx=ubx,
         lbg=np.concatenate(lbg), ubg=np.concatenate(ubg), x0=np.asarray(x0, dtype=float),
-        agents=agents, degree=n, separation=float(separation),
+        p=ca.SX(0, 1), p0=np.zeros(0), agents=agents, degree=n, separation=float(separation),
         horizon=None if free_horizon else float(scenario.time.horizon),
         control_points=points, families=tuple(families))
 
 
 def plan_of(nlp: PerAgentNLP, raw: RawResult) -> PerAgentPlan:
     """The vehicles' curves from a backend's result, with the largest row violation."""
-    g = np.array(ca.Function("g", [nlp.x], [nlp.g])(raw.x)).reshape(-1)
+    g = nlp.g_at(raw.x)
     violation = float(np.max(np.concatenate([nlp.lbg - g, g - nlp.ubg, [0.0]])))
     return PerAgentPlan(
         curves=nlp.curves(raw.x), horizon=nlp.horizon_of(raw.x), status=raw.status,

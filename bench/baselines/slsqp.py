@@ -79,8 +79,12 @@ def solve_slsqp(nlp: NLP, max_time: float | None = 300.0, max_iter: int = 3000,
     ``ftol`` is SLSQP's accuracy goal (its default, 1e-6, rodplan's IPOPT
     ``tol``); ``max_time`` in seconds, ``None`` for none.
     """
-    objective_function = ca.Function("f", [nlp.x], [nlp.f])
-    rows_function = ca.Function("g", [nlp.x], [nlp.g])
+    # the scenario's numbers (parameters p, where the problem has them) fixed at p0
+    p, p0 = getattr(nlp, "p", ca.SX(0, 1)), getattr(nlp, "p0", np.zeros(0))
+    f, g = (ca.substitute(expr, p, ca.DM(p0)) if p.numel() else expr
+            for expr in (nlp.f, nlp.g))
+    objective_function = ca.Function("f", [nlp.x], [f])
+    rows_function = ca.Function("g", [nlp.x], [g])
     counts = {"f": 0, "g": 0}
 
     def objective(x: np.ndarray) -> float:

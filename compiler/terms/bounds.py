@@ -128,8 +128,11 @@ def direction_guess(values: np.ndarray, patches, fallback=(0.0, 0.0, 1.0)) -> np
     return out
 
 
-def rate_gain(pitch_max: float) -> float:
-    """The bound ``sqrt(1 + sin(pitch_max))`` on ``||J(theta)||``."""
+def rate_gain(pitch_max):
+    """The bound ``sqrt(1 + sin(pitch_max))`` on ``||J(theta)||`` (``0 < pitch_max < pi/2``,
+    as ``bounds.pitch`` is validated): a number, or a CasADi expression of a parameter."""
+    if isinstance(pitch_max, ca.SX):
+        return ca.sqrt(1.0 + ca.sin(pitch_max))
     return sqrt(1.0 + sin(min(abs(pitch_max), np.pi / 2)))
 
 
@@ -212,10 +215,11 @@ def pitch(surfaces: Surfaces, pitch_max: float, origin: Origin) -> Rows:
 # --------------------------------------------------------------------- paper
 
 
-def squared_norm_bound(components: list[ca.SX], lower: float | None, upper: float,
+def squared_norm_bound(components: list[ca.SX], ratio: float | None, upper,
                        refinement: Refinement, origin: Origin) -> Rows:
-    """The seed's bound on an auxiliary field: ``lower^2 <= ||f||^2 <= upper^2``
-    on every (refined) control point of the product surface ``||f||^2``."""
+    """The seed's bound on an auxiliary field: ``(ratio upper)^2 <= ||f||^2 <= upper^2``
+    on every (refined) control point of the product surface ``||f||^2`` (``ratio``,
+    a number, is ``lower / upper``; ``None`` for no lower bound)."""
     squared, points, patches = refined_squared_norm(components, refinement)
-    low = -np.inf if lower is None else lower**2 / upper**2
+    low = -np.inf if ratio is None else ratio**2
     return rows(squared / upper**2, low, 1.0, origin, points, patches)

@@ -17,8 +17,8 @@ from compiler.surfaces import Surfaces
 def _tracking(edge: list[ca.SX], target) -> ca.SX:
     """``integral_0^1 ||c(tau) - target||^2 dtau`` of a curve given by components."""
     total = 0
-    for component, value in zip(edge, target, strict=True):
-        difference = component - float(value)
+    for k, component in enumerate(edge):
+        difference = component - target[k]
         total = total + bz.integral_curve(bz.product_curve(difference, difference))
     return total
 
@@ -60,10 +60,12 @@ def soft_edge(surfaces: Surfaces, column: int, target: np.ndarray, weight: float
               origin: Origin) -> CostTerm:
     """A formation imposed softly: ``weight int_0^1 ||r(sigma, t_edge) - target(sigma)||^2``.
 
-    ``target`` is the ``(m+1, 3)`` projection of the target curve.
+    ``target`` is the ``(m+1, 3)`` projection of the target curve (numbers or a
+    parameter).
     """
+    target = target if isinstance(target, ca.SX) else ca.DM(np.asarray(target, float))
     total = 0
     for k in range(3):
-        difference = surfaces.r[k][:, column] - ca.DM(target[:, k])
+        difference = surfaces.r[k][:, column] - target[:, k]
         total = total + bz.integral_curve(bz.product_curve(difference, difference))
     return CostTerm(weight * total, origin)

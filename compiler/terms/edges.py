@@ -33,22 +33,28 @@ def _points(surfaces: Surfaces, column: int) -> np.ndarray:
 
 
 def edge_conditions(surfaces: Surfaces, target: EdgeTarget, position: str | None,
-                    on_pose: bool = False) -> list[Rows]:
+                    parameter=None, on_pose: bool = False) -> list[Rows]:
     """Equality rows of one formation: position (unless soft), attitude, rest.
 
     ``on_pose`` (the certified formulation, where v and omega are not
     variables) puts ``at_rest`` on the edge columns of ``D_t r`` and
     ``D_t theta`` themselves: linear rows, ``r_t = theta_t = 0`` along the edge.
+    ``parameter`` (``Context.parameter``) makes the target's control points
+    parameters; without it they are constants.
     """
+    def value(label: str, array: np.ndarray):
+        flat = array.T.reshape(-1)
+        return parameter(f"{target.key} {label}", flat) if parameter else ca.DM(flat)
+
     column = target.column
     points = _points(surfaces, column)
     out = []
     if target.fit != "soft":
-        out.append(rows(_edge(surfaces.r, column) - ca.DM(target.position.T.reshape(-1)), 0.0, 0.0,
+        out.append(rows(_edge(surfaces.r, column) - value("position", target.position), 0.0, 0.0,
                         Origin(target.key, f"{target.key} position ({target.fit})", position),
                         points))
     if target.attitude is not None:
-        out.append(rows(_edge(surfaces.theta, column) - ca.DM(target.attitude.T.reshape(-1)),
+        out.append(rows(_edge(surfaces.theta, column) - value("attitude", target.attitude),
                         0.0, 0.0, Origin(target.key, f"{target.key} attitude", position), points))
     if target.at_rest:
         if on_pose:

@@ -16,17 +16,21 @@ from compiler.terms.bounds import directed_lower_bound
 from dsl import geometry
 
 
-def sphere(surfaces: Surfaces, center, radius: float, margin: float, directions: ca.SX,
-           refinement: Refinement, origin: Origin) -> list[Rows]:
-    """``||r - c|| >= rho + eps`` by a unit direction field per patch.
+def ellipsoid_rows(surfaces: Surfaces, center, frame, directions: ca.SX,
+                   refinement: Refinement, origin: Origin) -> list[Rows]:
+    """A sphere or an ellipsoid: ``||M (r - c)|| >= 1`` by a unit direction field per patch.
 
-    ``u_P . (r - c) >= rho + eps`` on every control point of the product
-    surface (``compiler.terms.bounds.directed_lower_bound``): a separating
-    plane through every point, turning with the patch, so the whole surface
-    clears the ball.
+    ``M`` (``frame``, 3 x 3) and ``c`` (``center``, 3) from
+    :func:`obstacle_frame`: the unit ball in the frame is the obstacle grown
+    by its margin.  ``u_P . M (r - c) >= 1`` on every control point of the
+    product surface (``compiler.terms.bounds.directed_lower_bound``): a plane
+    through every point, turning with the patch, so the whole surface clears
+    the obstacle.  ``M`` and ``c`` may be parameters: a sphere and an
+    ellipsoid then share one structure, whatever their sizes.
     """
-    offset = [component - float(c) for component, c in zip(surfaces.r, center, strict=True)]
-    return directed_lower_bound(offset, directions, radius + margin, refinement, origin)
+    offset = [component - center[k] for k, component in enumerate(surfaces.r)]
+    local = [sum(frame[k, b] * offset[b] for b in range(3)) for k in range(3)]
+    return directed_lower_bound(local, directions, 1.0, refinement, origin)
 
 
 def ellipsoid_scale(semi_axes, margin: float) -> np.ndarray:
@@ -38,15 +42,6 @@ def ellipsoid_scale(semi_axes, margin: float) -> np.ndarray:
     """
     semi_axes = np.asarray(semi_axes, dtype=float)
     return semi_axes * (1.0 + margin / semi_axes.min())
-
-
-def ellipsoid(surfaces: Surfaces, center, semi_axes, rotation: np.ndarray, margin: float,
-              directions: ca.SX, refinement: Refinement, origin: Origin) -> list[Rows]:
-    """``||diag(1/a') Q^T (r - c)|| >= 1`` (``a'`` from :func:`ellipsoid_scale`), by directions."""
-    axes = ellipsoid_scale(semi_axes, margin)
-    offset = [component - float(c) for component, c in zip(surfaces.r, center, strict=True)]
-    local = [sum(float(rotation[b, k]) * offset[b] for b in range(3)) / axes[k] for k in range(3)]
-    return directed_lower_bound(local, directions, 1.0, refinement, origin)
 
 
 def obstacle_frame(shape, margin: float):
@@ -76,9 +71,9 @@ def separating_planes(surfaces: Surfaces, planes: ca.SX, vertices: np.ndarray, m
         points.append(refined[0][k].points)
     centers = refinement.patches.centers()
     every = np.arange(len(refinement.patches))
-    vertices = np.asarray(vertices, dtype=float)
-    vertex_side = ca.mtimes(planes[:, :3], ca.DM(vertices.T)) - ca.repmat(planes[:, 3], 1,
-                                                                          len(vertices))
+    count = vertices.shape[0]
+    vertices = vertices if isinstance(vertices, ca.SX) else ca.DM(np.asarray(vertices, float))
+    vertex_side = ca.mtimes(planes[:, :3], vertices.T) - ca.repmat(planes[:, 3], 1, count)
     unit = ca.sum2(planes[:, :3] ** 2)
 
     def part(label: str) -> Origin:
@@ -88,17 +83,16 @@ def separating_planes(surfaces: Surfaces, planes: ca.SX, vertices: np.ndarray, m
         rows(ca.vertcat(*clearance), margin, np.inf, part("rod side of each plane"),
              np.concatenate(points), np.repeat(every, [len(p) for p in points])),
         rows(vertex_side, -np.inf, 0.0, part("obstacle side of each plane"),
-             np.tile(centers, (len(vertices), 1)), np.tile(every, len(vertices))),
+             np.tile(centers, (count, 1)), np.tile(every, count)),
         rows(unit, 1.0, 1.0, part("unit plane normals"), centers, every),
     ]
 
 
-def halfspace(surfaces: Surfaces, normal, point, margin: float, refinement: Refinement,
+def halfspace(surfaces: Surfaces, normal, offset, margin: float, refinement: Refinement,
               origin: Origin) -> Rows:
-    """``n . (r - point) >= eps`` (``n`` normalized), linear in the control points."""
-    normal = np.asarray(normal, dtype=float)
-    normal = normal / np.linalg.norm(normal)
-    height = sum(float(normal[k]) * surfaces.r[k] for k in range(3)) - float(normal @ point)
+    """``n . r - n . point >= eps``, linear in the control points (``normal`` the unit
+    ``n``, ``offset`` the number ``n . point``; either may be a parameter)."""
+    height = sum(normal[k] * surfaces.r[k] for k in range(3)) - offset
     refined, points, patches = stacked(refine(height, refinement))
     return rows(refined, margin, np.inf, origin, points, patches)
 

@@ -59,7 +59,7 @@ def test_sizes_follow_the_boundary_control_points(three):
 def test_pair_rows_are_the_product_control_points(three, case1):
     x = np.random.default_rng(7).normal(scale=0.1, size=three.variables)
     x[-1] = 1.3
-    g = np.array(ca.Function("g", [three.x], [three.g])(x)).reshape(-1)
+    g = three.g_at(x)
     curves = three.curves(x)
     difference = curves[0] - curves[1]
     squared = bz.product_curve(difference, difference).sum(axis=1)  # degree 8, numpy

@@ -21,9 +21,9 @@ def with_agents(loaded, agents: int):
 
 
 def nlp_fingerprint(nlp) -> tuple:
-    function = ca.Function("nlp", [nlp.x], [nlp.f, nlp.g])
+    function = ca.Function("nlp", [nlp.x, nlp.p], [nlp.f, nlp.g])
     return (function.serialize(), nlp.lbx.tobytes(), nlp.ubx.tobytes(), nlp.lbg.tobytes(),
-            nlp.ubg.tobytes(), nlp.x0.tobytes())
+            nlp.ubg.tobytes(), nlp.x0.tobytes(), nlp.p0.tobytes())
 
 
 def test_the_nlp_does_not_depend_on_the_number_of_agents(load_case):
@@ -67,13 +67,13 @@ def test_a_strain_bound_without_a_lower_limit_has_no_lower_rows(load_case):
     assert "directions[bounds.strain]" not in nlp.layout
     labels = {block.origin.label for block in nlp.blocks if block.origin.key == "bounds.strain"}
     assert labels == {"strain (certified, on r_s), upper"}
-    g = np.array(ca.Function("g", [nlp.x], [nlp.g])(nlp.x0)).reshape(-1)
+    g = nlp.g_at(nlp.x0)
     assert np.all(np.isfinite(g))
     assert not np.any(np.isnan(nlp.lbg))
     assert not np.any(nlp.lbg == np.inf)
     paper = compile_scenario(free.model_copy(update={"discretization":
                              free.discretization.model_copy(update={"formulation": "paper"})}))
-    g = np.array(ca.Function("g", [paper.x], [paper.g])(paper.x0)).reshape(-1)
+    g = paper.g_at(paper.x0)
     assert np.all(np.isfinite(g))
     assert not np.any(np.isnan(paper.lbg))
     assert not np.any(paper.lbg == np.inf)
@@ -91,7 +91,7 @@ def test_certified_strains_satisfy_the_collocated_kinematics(load_case):
     values = {**fields, "horizon": x[certified.layout.block("horizon").slice],
               "directions[obstacles[0]]": certified.layout.unpack(x)["directions[obstacles[0]]"]}
     x_paper = paper.layout.pack({name: values[name] for name in paper.layout.names})
-    g = np.array(ca.Function("g", [paper.x], [paper.g])(x_paper)).reshape(-1)
+    g = paper.g_at(x_paper)
     for block in paper.blocks:
         if block.origin.key == "formation":
             assert np.abs(g[block.start:block.stop]).max() < 1e-12, block.origin.label
@@ -118,7 +118,7 @@ def test_the_table_covers_every_bound_and_cost_term_of_the_language():
 
 def test_the_interpolated_guess_satisfies_the_kinematics(load_case):
     nlp = compile_scenario(load_case("paper_case1_ellipse"))
-    g = np.array(ca.Function("g", [nlp.x], [nlp.g])(nlp.x0)).reshape(-1)
+    g = nlp.g_at(nlp.x0)
     for block in nlp.blocks:
         consistent = block.origin.label.startswith("kinematics") or block.origin.label in (
             "formations.initial position (project)", "formations.initial attitude",
@@ -130,7 +130,7 @@ def test_the_interpolated_guess_satisfies_the_kinematics(load_case):
 def test_auxiliary_variables_start_consistent_and_keep_the_jacobian_sparse(load_case):
     refined = load_case("paper_case1_ellipse", split=(2, 2), elevate=(1, 1))
     lifted, direct = compile_scenario(refined), compile_scenario(refined, lift=False)
-    g = np.array(ca.Function("g", [lifted.x], [lifted.g])(lifted.x0)).reshape(-1)
+    g = lifted.g_at(lifted.x0)
     for block in lifted.blocks:
         if "refined control points" in block.origin.label:
             assert np.abs(g[block.start:block.stop]).max() < 1e-12
@@ -138,7 +138,7 @@ def test_auxiliary_variables_start_consistent_and_keep_the_jacobian_sparse(load_
     dense = ca.jacobian(direct.g, direct.x)
     assert jacobian.nnz() < dense.nnz() / 2
     # the same constraint values on the original rows at the same point
-    g_direct = np.array(ca.Function("g", [direct.x], [direct.g])(direct.x0)).reshape(-1)
+    g_direct = direct.g_at(direct.x0)
     for block in direct.blocks:
         match = next(b for b in lifted.blocks if b.origin == block.origin)
         assert np.allclose(g[match.start:match.stop], g_direct[block.start:block.stop],
@@ -162,3 +162,29 @@ def test_every_shipped_scenario_compiles(name, load_case):
     nlp = compile_scenario(load_case(name))
     assert nlp.constraints > 0
     assert np.all(np.isfinite(nlp.x0))
+
+
+def test_scenario_numbers_are_named_parameters(load_case):
+    """Bounds, obstacles, targets, weights and a fixed horizon enter as parameters."""
+    scenario = load_case("paper_case1_ellipse")
+    nlp = compile_scenario(scenario)
+    entries = {entry.key: nlp.p0[entry.start:entry.start + entry.size]
+               for entry in nlp.parameters}
+    assert entries["bounds.speed"].tolist() == [0.35]
+    assert entries["bounds.strain[0]"].tolist() == [0.7]
+    assert entries["obstacles[0].center"].tolist() == [0.11, 0.05, 0.16]
+    np.testing.assert_allclose(entries["obstacles[0] frame"], np.eye(3).reshape(-1) / 0.03)
+    assert entries["cost.leader_tracking.weight"].tolist() == [1.0]
+    assert "formations.final position" in entries
+    assert sum(entry.size for entry in nlp.parameters) == nlp.p.numel() == nlp.p0.size
+    fixed = compile_scenario(scenario.model_copy(update={"time": scenario.time.model_copy(
+        update={"horizon": 2.0})}))
+    assert any(entry.key == "time.horizon" for entry in fixed.parameters)
+    # no number is left in f or g where a parameter stands for it: moving the sphere
+    # changes p0 and nothing else
+    moved = scenario.model_copy(update={"obstacles": (scenario.obstacles[0].model_copy(
+        update={"sphere": scenario.obstacles[0].shape.model_copy(
+            update={"center": (0.12, 0.05, 0.16)})}),)})
+    other = compile_scenario(moved)
+    assert nlp_fingerprint(other)[:5] == nlp_fingerprint(nlp)[:5]
+    assert not np.array_equal(other.p0, nlp.p0)

@@ -6,7 +6,16 @@ import numpy as np
 import pytest
 
 from compiler.compile import compile_scenario
-from solvers.backends import BACKENDS, SolveOptions, UnknownBackend, backend, solve
+from solvers.backends import (
+    BACKENDS,
+    Ipopt,
+    SolveOptions,
+    SolverCache,
+    UnknownBackend,
+    backend,
+    solve,
+    structure_key,
+)
 from solvers.solution import invert
 
 
@@ -31,3 +40,62 @@ def test_blocksqp_reaches_the_optimum_ipopt_finds_on_case1_at_degree_4(load_case
     ours, theirs = invert(nlp, raw).fields["r"], invert(nlp, reference).fields["r"]
     assert np.abs(ours - theirs).max() < 1e-4
     assert "qpOASES" not in capfd.readouterr().out
+
+
+def _numbers_changed(scenario):
+    """Case 1 with other numbers only: bounds and the sphere."""
+    sphere = scenario.obstacles[0]
+    return scenario.model_copy(update={
+        "bounds": scenario.bounds.model_copy(update={"speed": 0.33, "strain": (0.72, 2.2)}),
+        "obstacles": (sphere.model_copy(update={"sphere": sphere.shape.model_copy(
+            update={"radius": 0.032, "center": (0.115, 0.05, 0.16)})}),),
+    })
+
+
+def test_scenarios_that_differ_only_in_numbers_share_one_solver(load_case):
+    base = load_case("paper_case1_ellipse", degree=(4, 4))
+    other = _numbers_changed(base)
+    first, second = compile_scenario(base), compile_scenario(other)
+    assert structure_key(first) == structure_key(second)
+    assert not np.array_equal(first.p0, second.p0)
+    cache = SolverCache()
+    shared = [Ipopt().solve(nlp, SolveOptions(), cache) for nlp in (first, second)]
+    assert (cache.misses, cache.hits) == (1, 1)
+    assert shared[1].setup_seconds < shared[0].setup_seconds
+    for nlp, result in zip((first, second), shared, strict=True):
+        cold = Ipopt().solve(nlp, SolveOptions(), SolverCache())
+        assert result.status == cold.status == "solved"
+        assert result.iterations == cold.iterations
+        np.testing.assert_array_equal(result.x, cold.x)
+    assert shared[0].objective != pytest.approx(shared[1].objective)
+
+
+def test_a_change_of_structure_builds_another_solver(load_case):
+    base = load_case("paper_case1_ellipse", degree=(4, 4))
+    accelerated = base.model_copy(update={"bounds": base.bounds.model_copy(
+        update={"acceleration": 2.0})})
+    assert structure_key(compile_scenario(base)) != structure_key(
+        compile_scenario(accelerated))
+    assert structure_key(compile_scenario(base)) != structure_key(
+        compile_scenario(load_case("paper_case1_ellipse", degree=(4, 4), split=(2, 1))))
+
+
+def test_iteration_and_time_limits_do_not_split_the_cache(load_case):
+    nlp = compile_scenario(load_case("paper_case1_ellipse", degree=(4, 4)))
+    cache = SolverCache()
+    short = Ipopt().solve(nlp, SolveOptions(max_iter=5), cache)
+    assert (short.status, short.return_status, short.iterations) == (
+        "not_converged", "Maximum_Iterations_Exceeded", 5)
+    timed = Ipopt().solve(nlp, SolveOptions(max_time=1e-9), cache)
+    assert (timed.status, timed.return_status) == ("not_converged", "Maximum_WallTime_Exceeded")
+    full = Ipopt().solve(nlp, SolveOptions(), cache)
+    assert full.status == "solved"
+    assert (cache.misses, cache.hits) == (1, 2)
+
+
+def test_the_cache_keeps_only_its_size():
+    cache = SolverCache(size=2)
+    for key in ("a", "b", "a", "c"):
+        cache.get((key,), lambda key=key: key.upper())
+    assert list(cache.entries) == [("a",), ("c",)]
+    assert (cache.hits, cache.misses) == (1, 3)
