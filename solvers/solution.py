@@ -74,12 +74,59 @@ def _violations(nlp: CompiledNLP, g: np.ndarray) -> np.ndarray:
     return np.maximum.reduce([nlp.lbg - g, g - nlp.ubg, np.zeros_like(g)])
 
 
+ADVICE: tuple[tuple[str, str], ...] = (
+    ("bounds.speed", "a longer time.horizon or a larger bounds.speed"),
+    ("bounds.acceleration", "a longer time.horizon or a larger bounds.acceleration"),
+    ("bounds.angular_rate", "a longer time.horizon, a larger bounds.angular_rate or a smaller "
+                            "bounds.pitch"),
+    ("bounds.bending", "a larger bounds.bending or a smaller bounds.pitch"),
+    ("bounds.strain", "wider bounds.strain"),
+    ("bounds.pitch", "a larger bounds.pitch"),
+    ("obstacles", "a smaller margin, or the obstacle moved"),
+    ("formations", "another target formation, fit: soft, or a higher degree"),
+)
+"""What relaxes a constraint family, by the scenario key it starts with."""
+
+HULL_ADVICE = ("its rows bound control points: more patches there (a larger "
+               "discretization.split), a higher discretization.degree or discretization.elevate "
+               "tighten the hull")
+
+
+def advice(key: str, refinable: bool) -> str:
+    """What would relax the family of ``key``; for rows on patches, the hull too."""
+    relax = next((text for prefix, text in ADVICE if key.startswith(prefix)), "")
+    parts = [HULL_ADVICE] if refinable else []
+    if relax:
+        parts.append(relax)
+    return "; or ".join(parts)
+
+
+def _entry(nlp: CompiledNLP, block, k: int, horizon: float, **extra) -> dict[str, Any]:
+    s_unit, t_unit = block.points[k]
+    return {
+        "key": block.origin.key,
+        "constraint": block.origin.label,
+        "position": block.origin.position,
+        **extra,
+        "s": None if np.isnan(s_unit) else float(s_unit * nlp.length),
+        "t": None if np.isnan(t_unit) else float(t_unit * horizon),
+        "advice": advice(block.origin.key, bool(block.patches[k] >= 0)),
+    }
+
+
 def diagnose(nlp: CompiledNLP, x: np.ndarray, g: np.ndarray, horizon: float,
-             worst: int = 5, tolerance: float = SolveOptions.tol) -> tuple[dict[str, Any], ...]:
-    """The most violated constraint blocks: scenario key, amount, and (s, t) where.
+             worst: int = 5, tolerance: float = SolveOptions.tol,
+             lam_g: np.ndarray | None = None) -> tuple[dict[str, Any], ...]:
+    """The most violated constraint blocks, then the tightest: key, amount, (s, t), advice.
 
     Rows are scaled to order one, so violations below ``tolerance`` (the
-    solver's default) are left out as noise.
+    solver's default) are left out as noise.  The violated rows of a failed
+    solve are often the equalities the solver gave up (the formations), not
+    the cause; the cause is where the multipliers ``lam_g`` are largest (the
+    constraints that push back hardest), so up to three blocks of inequality
+    rows at their bound with the largest multipliers follow (one per scenario
+    key, three keys at most), as ``tight`` with their ``multiplier``.  Each
+    entry says what would relax it.
     """
     violation = _violations(nlp, g)
     found = []
@@ -88,17 +135,28 @@ def diagnose(nlp: CompiledNLP, x: np.ndarray, g: np.ndarray, horizon: float,
         if part.size == 0 or part.max() <= tolerance:
             continue
         k = int(part.argmax())
-        s_unit, t_unit = block.points[k]
-        found.append({
-            "key": block.origin.key,
-            "constraint": block.origin.label,
-            "position": block.origin.position,
-            "violation": float(part[k]),
-            "s": None if np.isnan(s_unit) else float(s_unit * nlp.length),
-            "t": None if np.isnan(t_unit) else float(t_unit * horizon),
-        })
+        found.append(_entry(nlp, block, k, horizon, violation=float(part[k])))
     found.sort(key=lambda item: -item["violation"])
-    return tuple(found[:worst])
+    out = found[:worst]
+    if lam_g is not None:
+        tight = []
+        for block in nlp.blocks:
+            rows = slice(block.start, block.stop)
+            inequality = nlp.lbg[rows] != nlp.ubg[rows]
+            active = np.minimum(np.abs(g[rows] - nlp.lbg[rows]),
+                                np.abs(g[rows] - nlp.ubg[rows])) <= 1e3 * tolerance
+            weight = np.where(inequality & active, np.abs(lam_g[rows]), 0.0)
+            if weight.size and weight.max() > tolerance:
+                k = int(weight.argmax())
+                tight.append(_entry(nlp, block, k, horizon, violation=float(violation[rows][k]),
+                                    tight=True, multiplier=float(weight[k])))
+        tight.sort(key=lambda item: -item["multiplier"])
+        keys: set[str] = set()
+        for item in tight:  # the strongest block of each scenario key
+            if item["key"] not in keys and len(keys) < 3:
+                keys.add(item["key"])
+                out.append(item)
+    return tuple(out)
 
 
 def invert(nlp: CompiledNLP, raw: RawResult, build_seconds: float = 0.0) -> Solution:
@@ -107,7 +165,7 @@ def invert(nlp: CompiledNLP, raw: RawResult, build_seconds: float = 0.0) -> Solu
     horizon = float(values["horizon"][0]) if "horizon" in values else float(nlp.horizon)
     g = nlp.g_at(raw.x)
     status = raw.status
-    diagnosis = diagnose(nlp, raw.x, g, horizon) if status != "solved" else ()
+    diagnosis = diagnose(nlp, raw.x, g, horizon, lam_g=raw.lam_g) if status != "solved" else ()
     return Solution(
         fields=nlp.field_values(raw.x),
         length=nlp.length,

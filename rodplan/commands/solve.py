@@ -178,16 +178,27 @@ def summary_lines(solution: Solution, margins: list[Margin]) -> list[str]:
         "margins of the motion (dense check on a 201 x 201 grid of (s, t)):",
         *(_margin_line(margin) for margin in margins),
     ]
-    if solution.diagnosis:
-        lines.append("most violated constraints:")
-        for item in solution.diagnosis:
-            where = ", ".join(f"{axis}={item[axis]:.4g}" for axis in ("s", "t")
-                              if item.get(axis) is not None)
-            amount = "" if item.get("violation") is None else \
-                f" violated by {item['violation']:.3g}"
-            lines.append(f"  {item.get('position') or '-'}: {item['key']}: "
-                         f"{item['constraint']}{amount}{' at ' + where if where else ''}")
+    violated = [item for item in solution.diagnosis if not item.get("tight")]
+    tight = [item for item in solution.diagnosis if item.get("tight")]
+    for title, items in (("most violated constraints:", violated),
+                         ("tightest constraints (largest multipliers: what holds the plan "
+                          "back):", tight)):
+        if items:
+            lines.append(title)
+            lines.extend(_diagnosis_line(item) for item in items)
     return lines
+
+
+def _diagnosis_line(item: dict) -> str:
+    where = ", ".join(f"{axis}={item[axis]:.4g}" for axis in ("s", "t")
+                      if item.get(axis) is not None)
+    if item.get("tight"):
+        amount = f" tight (multiplier {item['multiplier']:.3g})"
+    else:
+        amount = "" if item.get("violation") is None else f" violated by {item['violation']:.3g}"
+    relax = f"\n      to relax: {item['advice']}" if item.get("advice") else ""
+    return (f"  {item.get('position') or '-'}: {item['key']}: "
+            f"{item['constraint']}{amount}{' at ' + where if where else ''}{relax}")
 
 
 def solve_command(

@@ -151,6 +151,12 @@ def test_an_infeasible_scenario_exits_3_with_a_diagnosis(tmp_path):
     assert document["diagnosis"]
     assert document["diagnosis"][0]["key"].startswith("formations.")
     assert "most violated constraints:" in result.output
+    # the cause, not the residual: the angular-rate rows push back hardest
+    tight = [item for item in document["diagnosis"] if item.get("tight")]
+    assert tight[0]["key"] == "bounds.angular_rate"
+    assert "a longer time.horizon" in tight[0]["advice"]
+    assert "tightest constraints (largest multipliers" in result.output
+    assert "to relax: its rows bound control points" in result.output
 
 
 def test_ctrl_c_during_the_solve_exits_130_and_writes_nothing(tmp_path, monkeypatch):

@@ -91,7 +91,13 @@ def test_case2_at_the_papers_degree_is_infeasible_and_the_diagnosis_says_why(loa
     assert solution.status == "infeasible"
     assert solution.diagnosis[0]["key"] == "formations.final"
     assert solution.diagnosis[0]["s"] is not None
-    assert all(item["violation"] > 1e-6 for item in solution.diagnosis)  # no solver noise
+    violated = [item for item in solution.diagnosis if not item.get("tight")]
+    assert all(item["violation"] > 1e-6 for item in violated)  # no solver noise
+    # the strain rows, whose edge control points the projection fixes, push back hardest
+    tight = [item for item in solution.diagnosis if item.get("tight")]
+    assert tight[0]["key"] == "bounds.strain"
+    assert tight[0]["constraint"].endswith("upper")
+    assert all(item["multiplier"] > 1e-6 for item in tight)
 
 
 @pytest.mark.slow
