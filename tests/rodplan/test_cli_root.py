@@ -31,3 +31,18 @@ def test_the_module_runs_as_a_program():
     )
     assert completed.returncode == 0, completed.stderr
     assert completed.stdout.strip() == f"rodplan {__version__}"
+
+
+def test_the_console_script_imports_only_the_command_it_runs():
+    import subprocess
+    import sys
+
+    probe = ("import sys; sys.argv = ['rodplan', 'check', '--help']\n"
+             "from rodplan import cli\n"
+             "try:\n    cli.main()\nexcept SystemExit:\n    pass\n"
+             "loaded = [name for name in cli.COMMANDS\n"
+             "          if cli.COMMANDS[name].split(':')[0] in sys.modules]\n"
+             "print(','.join(loaded))")
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                            check=True)
+    assert result.stdout.strip().splitlines()[-1] == "check"
