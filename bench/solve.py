@@ -56,6 +56,12 @@ EXTRA = {
     "case2-10x 6x6": ("paper_case2_helix_10x.yaml", {"degree": (6, 6)}),
     "obstacle course": ("obstacle_course.yaml", {}),
     "case2 6x6 (infeasible)": ("paper_case2_helix.yaml", {"degree": (6, 6)}),
+    # the brittle kinds of issue 13, each solved by default (split: auto) in the new tree
+    "arc past a ball": ("arc_past_ball.yaml", {}),
+    "gate between boxes": ("gate_between_boxes.yaml", {}),
+    "baton turn": ("baton_turn.yaml", {}),
+    "tight curl": ("tight_curl.yaml", {}),
+    "strain without a lower limit": ("strain_no_lower_limit.yaml", {}),
 }
 SLOW = {
     # the paper-scale helix is only representable from degree 12, with 3 pieces along s
@@ -71,8 +77,9 @@ TIMES = ("build", "setup", "solve", "total")
 def measure(scenario_path: str, update: dict[str, Any], max_time: float) -> dict[str, Any]:
     """One build and solve with whatever ``compiler``, ``dsl``, ``solvers`` import here.
 
-    Uses only what both trees offer: ``compile_scenario(scenario)`` and
-    ``solve(nlp, "ipopt", SolveOptions(max_time=...))``.
+    Where the tree has adaptive refinement (``solvers.refine``), the plan as
+    ``rodplan solve`` makes it: every round, summed.  Otherwise what both trees
+    offer: ``compile_scenario(scenario)`` and ``solve(nlp, "ipopt", ...)``.
     """
     import compiler
     import dsl
@@ -81,16 +88,27 @@ def measure(scenario_path: str, update: dict[str, Any], max_time: float) -> dict
     from dsl import load_scenario
     from solvers.backends import SolveOptions, solve
 
+    try:
+        from solvers.refine import solve_refined
+    except ImportError:
+        solve_refined = None
+
     scenario = load_scenario(Path(scenario_path))
     if update:
         update = {key: tuple(value) if isinstance(value, list) else value
                   for key, value in update.items()}
         scenario = scenario.model_copy(update={
             "discretization": scenario.discretization.model_copy(update=update)})
-    start = time.perf_counter()
-    nlp = compile_scenario(scenario)
-    build = time.perf_counter() - start
-    raw = solve(nlp, "ipopt", SolveOptions(max_time=max_time))
+    rounds = 1
+    if solve_refined is not None:
+        refined = solve_refined(scenario, SolveOptions(max_time=max_time))
+        nlp, raw, build, rounds = (refined.nlp, refined.raw, refined.build_seconds,
+                                   len(refined.rounds))
+    else:
+        start = time.perf_counter()
+        nlp = compile_scenario(scenario)
+        build = time.perf_counter() - start
+        raw = solve(nlp, "ipopt", SolveOptions(max_time=max_time))
     horizon = raw.x[nlp.layout.block("horizon").slice][0] if "horizon" in nlp.layout else None
     return {
         "build": build,
@@ -104,14 +122,54 @@ def measure(scenario_path: str, update: dict[str, Any], max_time: float) -> dict
         "horizon": None if horizon is None else float(horizon),
         "variables": nlp.variables,
         "constraints": nlp.constraints,
+        "rounds": rounds,
         "modules": {module.__name__: str(Path(module.__file__).resolve().parent)
                     for module in (compiler, dsl, solvers)},
     }
 
 
+def measure_resolve(root: Path, repeat: int) -> dict[str, Any]:
+    """Case 1 (6, 6) solved, then a variant with other numbers only (bounds, the sphere):
+    built, and solved with the solver of the first (no derivative setup), cold and from
+    the first's solution.  New tree only (the old one has no parameters)."""
+    import dataclasses
+
+    from compiler.compile import compile_scenario
+    from dsl import load_scenario
+    from solvers.backends import Ipopt, SolveOptions, SolverCache
+
+    base = load_scenario(root / "scenarios" / CASE1)
+    sphere = base.obstacles[0]
+    variant = base.model_copy(update={
+        "bounds": base.bounds.model_copy(update={"speed": 0.33}),
+        "obstacles": (sphere.model_copy(update={"sphere": sphere.shape.model_copy(
+            update={"radius": 0.032, "center": (0.115, 0.05, 0.16)})}),)})
+    out: dict[str, list[float]] = {"cold_first": [], "shared_cold": [], "shared_warm": []}
+    iterations: dict[str, int] = {}
+    for _ in range(repeat):
+        cache = SolverCache()
+        start = time.perf_counter()
+        first = Ipopt().solve(compile_scenario(base), SolveOptions(), cache)
+        out["cold_first"].append(time.perf_counter() - start)
+        for label, x0 in (("shared_cold", None), ("shared_warm", first.x)):
+            start = time.perf_counter()
+            nlp = compile_scenario(variant)
+            nlp = nlp if x0 is None else dataclasses.replace(nlp, x0=x0)
+            raw = Ipopt().solve(nlp, SolveOptions(), cache)
+            out[label].append(time.perf_counter() - start)
+            iterations[label] = raw.iterations
+        iterations["cold_first"] = first.iterations
+    return {label: {"seconds": stats(values), "iterations": iterations[label]}
+            for label, values in out.items()}
+
+
 def worker(spec: str, out: str) -> None:
     """``--worker SPEC OUT``: measure the run SPEC (JSON) and write the result to OUT."""
     request = json.loads(spec)
+    if request.get("resolve"):
+        Path(out).write_text(json.dumps(measure_resolve(Path(request["root"]),
+                                                        request["resolve"])))
+        return
     result = measure(request["scenario"], request["update"], request["max_time"])
     root = Path(request["root"]).resolve()
     for name, folder in result["modules"].items():
@@ -145,6 +203,20 @@ def run_tree(root: Path, scenario: str, update: dict[str, Any], max_time: float)
         return json.loads(Path(out).read_text())
     except subprocess.TimeoutExpired:
         return {"error": ["timed out"]}
+    finally:
+        Path(out).unlink(missing_ok=True)
+
+
+def run_resolve(root: Path, repeat: int) -> dict[str, Any]:
+    """:func:`measure_resolve` in a fresh interpreter importing the project from ``root``."""
+    handle, out = tempfile.mkstemp(prefix="rodplan-bench-", suffix=".json")
+    os.close(handle)
+    try:
+        subprocess.run([sys.executable, str(SCRIPT), "--worker",
+                        json.dumps({"root": str(root), "resolve": repeat}), out],
+                       cwd=root, env={**os.environ, "PYTHONPATH": str(root)}, check=True,
+                       timeout=900)
+        return json.loads(Path(out).read_text())
     finally:
         Path(out).unlink(missing_ok=True)
 
@@ -327,6 +399,7 @@ def main() -> None:
         results = compare(old_root, new_root, cases(args.quick, args.all), repeat,
                           args.max_time)
         cli = time_cli(new_root, repeat)
+        resolve = run_resolve(new_root, max(repeat, 3))
     finally:
         remove_worktree(old_root)
         if args.new:
@@ -348,6 +421,7 @@ def main() -> None:
                   "ratio = old total median / new total median",
         "cases": results,
         "rodplan_solve_case1": cli,
+        "resolve_case1": resolve,
     })
     print()
     print(table(results))
@@ -355,6 +429,9 @@ def main() -> None:
     wall = cli["wall_seconds"]
     print(f"rodplan solve {CASE1} (new): median {wall['median']:.2f} s "
           f"(min {wall['min']:.2f}, max {wall['max']:.2f}), exit codes {cli['exit_codes']}")
+    for label, entry in resolve.items():
+        print(f"Case 1 (6, 6) {label.replace('_', ' ')}: median "
+              f"{entry['seconds']['median']:.3f} s, {entry['iterations']} iterations")
     print(f"written to {path}")
 
 
