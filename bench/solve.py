@@ -131,12 +131,12 @@ def measure(scenario_path: str, update: dict[str, Any], max_time: float) -> dict
 def measure_resolve(root: Path, repeat: int) -> dict[str, Any]:
     """Case 1 (6, 6) solved, then a variant with other numbers only (bounds, the sphere):
     built, and solved with the solver of the first (no derivative setup), cold and from
-    the first's solution.  New tree only (the old one has no parameters)."""
+    the first's primal-dual solution.  New tree only (the old one has no parameters)."""
     import dataclasses
 
     from compiler.compile import compile_scenario
     from dsl import load_scenario
-    from solvers.backends import Ipopt, SolveOptions, SolverCache
+    from solvers.backends import Ipopt, SolveOptions, SolverCache, WarmStart
 
     base = load_scenario(root / "scenarios" / CASE1)
     sphere = base.obstacles[0]
@@ -151,11 +151,11 @@ def measure_resolve(root: Path, repeat: int) -> dict[str, Any]:
         start = time.perf_counter()
         first = Ipopt().solve(compile_scenario(base), SolveOptions(), cache)
         out["cold_first"].append(time.perf_counter() - start)
-        for label, x0 in (("shared_cold", None), ("shared_warm", first.x)):
+        for label, warm in (("shared_cold", None), ("shared_warm", WarmStart.of(first))):
             start = time.perf_counter()
             nlp = compile_scenario(variant)
-            nlp = nlp if x0 is None else dataclasses.replace(nlp, x0=x0)
-            raw = Ipopt().solve(nlp, SolveOptions(), cache)
+            nlp = nlp if warm is None else dataclasses.replace(nlp, x0=first.x)
+            raw = Ipopt().solve(nlp, SolveOptions(warm=warm), cache)
             out[label].append(time.perf_counter() - start)
             iterations[label] = raw.iterations
         iterations["cold_first"] = first.iterations
@@ -290,6 +290,9 @@ def time_cli(root: Path, repeat: int) -> dict[str, Any]:
     command = shutil.which("rodplan") or str(Path(sys.executable).parent / "rodplan")
     env = {**os.environ, "PYTHONPATH": str(root)}
     seconds, codes = [], []
+    with tempfile.TemporaryDirectory(prefix="rodplan-bench-") as out:  # untimed: byte-compiles
+        subprocess.run([command, "solve", f"scenarios/{CASE1}", "--out", out, "--no-record"],
+                       cwd=root, env=env, capture_output=True, check=False)
     for _ in range(repeat):
         with tempfile.TemporaryDirectory(prefix="rodplan-bench-") as out:
             start = time.perf_counter()

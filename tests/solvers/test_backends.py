@@ -99,3 +99,24 @@ def test_the_cache_keeps_only_its_size():
         cache.get((key,), lambda key=key: key.upper())
     assert list(cache.entries) == [("a",), ("c",)]
     assert (cache.hits, cache.misses) == (1, 3)
+
+
+def test_a_primal_dual_warm_start_resolves_other_numbers_in_few_iterations(load_case):
+    import dataclasses
+
+    from solvers.backends import WarmStart
+
+    base = load_case("paper_case1_ellipse", degree=(4, 4))
+    first_nlp, second_nlp = compile_scenario(base), compile_scenario(_numbers_changed(base))
+    cache = SolverCache()
+    first = Ipopt().solve(first_nlp, SolveOptions(), cache)
+    cold = Ipopt().solve(second_nlp, SolveOptions(), cache)
+    warm = Ipopt().solve(dataclasses.replace(second_nlp, x0=first.x),
+                         SolveOptions(warm=WarmStart.of(first)), cache)
+    assert warm.status == cold.status == "solved"
+    assert warm.iterations < cold.iterations / 2
+    assert warm.objective == pytest.approx(cold.objective, rel=1e-5)
+    # multipliers of another structure are not used
+    other = compile_scenario(load_case("paper_case1_ellipse", degree=(4, 4), split=(2, 1)))
+    result = Ipopt().solve(other, SolveOptions(warm=WarmStart.of(first)), cache)
+    assert result.status == "solved"
