@@ -71,7 +71,7 @@ from dsl import load_scenario
 from dsl.models import Scenario
 from rodplan.recording import record
 from solvers import certificate as cert
-from solvers.backends import SolveOptions, solve
+from solvers.backends import SOLVERS, SolveOptions, solve
 from solvers.solution import invert
 
 CASE1 = Path(__file__).resolve().parents[1] / "scenarios" / "paper_case1_ellipse.yaml"
@@ -132,8 +132,15 @@ def case1(agents: int = 10, degree: tuple[int, int] = (6, 6)) -> Scenario:
         "discretization": scenario.discretization.model_copy(update={"degree": degree})})
 
 
+def cold_solve(nlp):
+    """A solve that builds its solver: the process's cache is emptied first (a repeat
+    would otherwise reuse the first's solver and skip the derivative setup)."""
+    SOLVERS.clear()
+    return solve(nlp, "ipopt", SolveOptions())
+
+
 def solve_entry(nlp, repeat: int) -> tuple[dict[str, Any], Any]:
-    timing, raws = measure(lambda: solve(nlp, "ipopt", SolveOptions()), repeat)
+    timing, raws = measure(lambda: cold_solve(nlp), repeat)
     raw = raws[-1]
     return {
         "seconds": timing,
@@ -204,6 +211,7 @@ def per_agent_at(agents: int, separation: float, repeat: int, limit: float) -> d
         start = time.perf_counter()
         nlp = per_agent_nlp(scenario, agents, separation)
         build = time.perf_counter() - start
+        SOLVERS.clear()  # every repeat builds its solver, as for rodplan
         raw = solve(nlp, "ipopt", SolveOptions(max_time=limit))
         return nlp, raw, build
 

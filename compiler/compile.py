@@ -23,6 +23,7 @@ from compiler.lifting import Lifting
 from compiler.nlp import CompiledNLP, assemble
 from compiler.parameters import Parameters
 from compiler.presolve import edge_pieces
+from compiler.rows import Origin, Rows, rows
 from compiler.surfaces import FIELDS, POSE_FIELDS, Surfaces
 from compiler.table import (
     CONSTRAINTS,
@@ -30,6 +31,7 @@ from compiler.table import (
     STRAIN_DIRECTIONS,
     Context,
     direction_block,
+    edge_pins,
     needs_directions,
     needs_planes,
     obstacle_vertices,
@@ -37,6 +39,7 @@ from compiler.table import (
     soft_edge_costs,
 )
 from compiler.terms.bounds import direction_guess, direction_shape
+from compiler.terms.edges import Pin
 from compiler.terms.kinematics import consistent_strains
 from compiler.terms.obstacles import obstacle_frame, plane_guess
 from dsl.errors import Diagnostic, ScenarioError
@@ -201,6 +204,8 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
     cost_terms = [COSTS[name](scenario, ctx, spec) for name, spec in scenario.cost.terms().items()]
     cost_terms.extend(soft_edge_costs(ctx))
 
+    pins, conflicts = _unique_pins(edge_pins(ctx), x)
+    constraints.extend(conflicts)
     lbx, ubx = np.full(layout.size, -np.inf), np.full(layout.size, np.inf)
     horizon_guess = (float(scenario.time.guess) if free else float(scenario.time.horizon))
     if free:
@@ -213,6 +218,10 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
         values["horizon"] = np.clip(values["horizon"], *scenario.time.bounds)
     values.update(_guess_separations(scenario, values["r"], patches, layout))
     x0 = layout.pack({name: values[name] for name in layout.names})
+    for pin in pins:
+        lbx[pin.indices] = ubx[pin.indices] = x0[pin.indices] = pin.values
+    start = layout.unpack(x0)  # the separations again, for the start as pinned
+    x0 = layout.pack({**start, **_guess_separations(scenario, start["r"], patches, layout)})
     p, p0 = parameters.vector(), parameters.numbers()
     if lifting is not None and lifting.size:
         constraints.extend(lifting.rows())
@@ -225,10 +234,32 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
     field_values = ca.vertcat(*[ca.vec(ca.horzcat(*[ca.vec(c.T) for c in fields[name]]).T)
                                 for name in FIELDS])
     return assemble(layout, constraints, cost_terms, x, lbx, ubx, x0, field_values,
-                    p=p, p0=p0, parameters=tuple(parameters.entries),
+                    p=p, p0=p0, parameters=tuple(parameters.entries), pins=tuple(pins),
                     degree=(m, n), length=length,
                     horizon=None if free else float(scenario.time.horizon),
                     formulation=discretization.formulation)
+
+
+def _unique_pins(pins: list[Pin], x: ca.SX) -> tuple[list[Pin], list[Rows]]:
+    """Pins as given, except where a variable is pinned twice to different values
+    (at rest beside an edge at degree n = 1, where the next column is the other edge):
+    those stay equality rows, and the problem says it is infeasible."""
+    seen: dict[int, float] = {}
+    kept, rows_ = [], []
+    for pin in pins:
+        clash = np.array([index in seen and not np.isclose(seen[index], value)
+                          for index, value in zip(pin.indices, pin.values, strict=True)])
+        if clash.any():
+            rows_.append(rows(x[pin.indices[clash].tolist()], pin.values[clash],
+                              pin.values[clash],
+                              Origin(pin.key, f"{pin.label} (pinned twice)", pin.position),
+                              np.full((int(clash.sum()), 2), np.nan)))
+        for index, value in zip(pin.indices[~clash], pin.values[~clash], strict=True):
+            seen[int(index)] = float(value)
+        if (~clash).any():
+            kept.append(Pin(pin.key, pin.label, pin.position, pin.indices[~clash],
+                            pin.values[~clash]))
+    return kept, rows_
 
 
 def _guess_separations(scenario: Scenario, r: np.ndarray, patches: Patches,

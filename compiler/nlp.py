@@ -23,6 +23,7 @@ from compiler.layout import Layout
 from compiler.parameters import Parameter
 from compiler.rows import CostTerm, Origin, Rows
 from compiler.surfaces import FIELDS as FIELD_ORDER
+from compiler.terms.edges import Pin
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,7 @@ class CompiledNLP(NLP):
     layout: Layout
     fields: ca.SX
     parameters: tuple[Parameter, ...]
+    pins: tuple[Pin, ...]
     blocks: tuple[RowBlock, ...]
     costs: tuple[CostTerm, ...]
     degree: tuple[int, int]
@@ -108,6 +110,13 @@ class CompiledNLP(NLP):
             counts[block.origin.key] = counts.get(block.origin.key, 0) + block.count
         return counts
 
+    def pinned_by_key(self) -> dict[str, int]:
+        """Number of variables fixed by the formations, per scenario key."""
+        counts: dict[str, int] = {}
+        for pin in self.pins:
+            counts[pin.key] = counts.get(pin.key, 0) + pin.indices.size
+        return counts
+
     def rows_by_family(self) -> dict[str, int]:
         """Number of constraint rows per family label."""
         counts: dict[str, int] = {}
@@ -124,7 +133,7 @@ class CompiledNLP(NLP):
 
 def assemble(layout: Layout, constraints: Sequence[Rows], costs: Sequence[CostTerm],
              x: ca.SX, lbx: np.ndarray, ubx: np.ndarray, x0: np.ndarray, fields: ca.SX, *,
-             p: ca.SX, p0: np.ndarray, parameters: tuple[Parameter, ...],
+             p: ca.SX, p0: np.ndarray, parameters: tuple[Parameter, ...], pins: tuple[Pin, ...],
              degree: tuple[int, int], length: float, horizon: float | None,
              formulation: str) -> CompiledNLP:
     """Stack the rows and sum the costs into one :class:`CompiledNLP`."""
@@ -150,6 +159,7 @@ def assemble(layout: Layout, constraints: Sequence[Rows], costs: Sequence[CostTe
         layout=layout,
         fields=fields,
         parameters=parameters,
+        pins=pins,
         blocks=tuple(blocks),
         costs=tuple(costs),
         degree=degree,

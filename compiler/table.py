@@ -168,12 +168,23 @@ def obstacle_rows(scenario, ctx: Context) -> list[Rows]:
     return out
 
 
+def edge_pins(ctx: Context) -> list[edges.Pin]:
+    """The decision variables the formations fix (``compiler.terms.edges.Pin``)."""
+    out = []
+    for target in (ctx.initial, ctx.final):
+        path = tuple(target.key.split("."))
+        out.extend(edges.edge_pins(target, ctx.layout, ctx.position(path),
+                                   on_pose="v" not in ctx.layout))
+    return out
+
+
 def edge_rows(scenario, ctx: Context) -> list[Rows]:
+    """What the formations ask beyond their pins (:func:`edge_pins`)."""
     out = []
     for target in (ctx.initial, ctx.final):
         path = tuple(target.key.split("."))
         out.extend(edges.edge_conditions(ctx.surfaces, target, ctx.position(path), ctx.parameter,
-                                         on_pose="v" not in ctx.layout))
+                                         on_pose="v" not in ctx.layout, pinned=True))
     return out
 
 

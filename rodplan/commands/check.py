@@ -33,13 +33,15 @@ def summary(file: str, scenario: Scenario) -> str:
 def problem_size(nlp: CompiledNLP) -> dict[str, Any]:
     """Variables, constraint rows, and rows per scenario key, of a compiled scenario."""
     return {"variables": nlp.variables, "constraints": nlp.constraints,
-            "rows": nlp.rows_by_key()}
+            "rows": nlp.rows_by_key(), "pinned": nlp.pinned_by_key()}
 
 
 def describe_size(size: dict[str, Any]) -> str:
     rows = ", ".join(f"{key} {count}" for key, count in size["rows"].items())
-    return (f"  problem: {size['variables']} variables, {size['constraints']} constraint rows "
-            f"({rows})")
+    pinned = ", ".join(f"{key} {count}" for key, count in size["pinned"].items())
+    fixed = f" ({sum(size['pinned'].values())} fixed: {pinned})" if pinned else ""
+    return (f"  problem: {size['variables']} variables{fixed}, {size['constraints']} constraint "
+            f"rows ({rows})")
 
 
 def check_file(file: str) -> tuple[Scenario | None, list[Diagnostic]]:

@@ -100,8 +100,15 @@ def test_certified_strains_satisfy_the_collocated_kinematics(load_case):
 def test_every_row_names_its_scenario_key_and_source_line(load_case):
     nlp = compile_scenario(load_case("obstacle_course"))
     keys = set(nlp.rows_by_key())
-    assert {"formations.initial", "formations.final", "bounds.strain",
-            "bounds.bending", "bounds.speed", "bounds.angular_rate", "bounds.pitch"} <= keys
+    assert {"bounds.strain", "bounds.bending", "bounds.speed", "bounds.angular_rate",
+            "bounds.pitch"} <= keys
+    # the formations fix their edges (and the columns beside them, at rest) as bounds
+    assert set(nlp.pinned_by_key()) == {"formations.initial", "formations.final"}
+    for pin in nlp.pins:
+        assert pin.position.startswith(str(SCENARIOS / "obstacle_course.yaml"))
+        assert np.array_equal(nlp.lbx[pin.indices], pin.values)
+        assert np.array_equal(nlp.ubx[pin.indices], pin.values)
+        assert np.array_equal(nlp.x0[pin.indices], pin.values)
     assert {f"obstacles[{i}]" for i in range(5)} <= keys
     for block in nlp.blocks:
         assert block.origin.position is not None
@@ -175,7 +182,8 @@ def test_scenario_numbers_are_named_parameters(load_case):
     assert entries["obstacles[0].center"].tolist() == [0.11, 0.05, 0.16]
     np.testing.assert_allclose(entries["obstacles[0] frame"], np.eye(3).reshape(-1) / 0.03)
     assert entries["cost.leader_tracking.weight"].tolist() == [1.0]
-    assert "formations.final position" in entries
+    # the targets are bounds of the pinned variables, numbers too
+    assert set(nlp.pinned_by_key()) == {"formations.initial", "formations.final"}
     assert sum(entry.size for entry in nlp.parameters) == nlp.p.numel() == nlp.p0.size
     fixed = compile_scenario(scenario.model_copy(update={"time": scenario.time.model_copy(
         update={"horizon": 2.0})}))
@@ -188,3 +196,15 @@ def test_scenario_numbers_are_named_parameters(load_case):
     other = compile_scenario(moved)
     assert nlp_fingerprint(other)[:5] == nlp_fingerprint(nlp)[:5]
     assert not np.array_equal(other.p0, nlp.p0)
+
+
+def test_a_variable_pinned_twice_stays_a_row_and_the_problem_cannot_be_solved(load_case):
+    """At degree n = 1 the column beside the initial edge is the final edge: at rest
+    there and a final formation elsewhere clash, which no bound can hold."""
+    from solvers.backends import SolveOptions, solve
+
+    nlp = compile_scenario(load_case("paper_case1_ellipse", degree=(6, 1)))
+    twice = [b for b in nlp.blocks if b.origin.label.endswith("(pinned twice)")]
+    assert twice
+    assert twice[0].origin.key == "formations.final"
+    assert solve(nlp, "ipopt", SolveOptions(max_iter=200)).status != "solved"

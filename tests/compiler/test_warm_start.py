@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from compiler import bernstein as bz
-from compiler.compile import compile_scenario
+from compiler.compile import compile_scenario, warm_start
 from dsl import load_scenario
 from solvers.backends import SolveOptions, solve
 from solvers.solution import invert
@@ -51,12 +51,16 @@ def test_a_warm_start_at_the_same_degree_starts_at_the_solution(load_case, tmp_p
 
 
 def test_a_warm_start_across_degrees_is_resampled(load_case, tmp_path):
-    _, first = solved_file(load_case, tmp_path, degree=(4, 4))
-    nlp = compile_scenario(warm_scenario(tmp_path, (6, 6)))
-    start = nlp.layout.unpack(nlp.x0)
-    assert start["r"].shape == (7, 7, 3)
+    path, first = solved_file(load_case, tmp_path, degree=(4, 4))
+    resampled = warm_start(path, (6, 6))
+    assert resampled["r"].shape == (7, 7, 3)
     # a degree-4 surface is exactly representable at degree 6: the resampling is exact
     grid = np.linspace(0, 1, 9)
-    assert np.allclose(bz.evaluate_surface(start["r"], grid, grid),
+    assert np.allclose(bz.evaluate_surface(resampled["r"], grid, grid),
                        bz.evaluate_surface(first.fields["r"], grid, grid), atol=1e-9)
+    # the start is the resampled surface, but where the formations pin the control points
+    # (the edges, projected at degree 6, and the columns beside them, at rest)
+    nlp = compile_scenario(warm_scenario(tmp_path, (6, 6)))
+    start = nlp.layout.unpack(nlp.x0)
+    assert np.allclose(start["r"][:, 2:-2], resampled["r"][:, 2:-2], atol=1e-12)
     assert solve(nlp, "ipopt", SolveOptions()).status == "solved"

@@ -124,7 +124,8 @@ def test_check_prints_the_problem_size_by_scenario_key(monkeypatch):
     result = invoke("check", "scenarios/paper_case1_ellipse.yaml")
     assert result.exit_code == 0
     (line,) = [text for text in result.output.splitlines() if "problem:" in text]
-    assert line.startswith("  problem: 319 variables, 450 constraint rows (formations.initial 84,")
+    assert line.startswith("  problem: 319 variables (105 fixed: formations.initial 84, "
+                           "formations.final 21), 345 constraint rows (bounds.strain 102,")
     assert "bounds.speed 42" in line
     # 8 x 8 control points of the sphere's direction product, 4 unit directions
     assert "obstacles[0] 68" in line

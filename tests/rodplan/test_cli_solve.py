@@ -149,7 +149,8 @@ def test_an_infeasible_scenario_exits_3_with_a_diagnosis(tmp_path):
     document = json.loads((out / "solution.json").read_text())
     assert document["status"] != "solved"
     assert document["diagnosis"]
-    assert document["diagnosis"][0]["key"].startswith("formations.")
+    # the formations are pinned (bounds): what the solver cannot meet is the rate bound
+    assert document["diagnosis"][0]["key"] == "bounds.angular_rate"
     assert "most violated constraints:" in result.output
     # the cause, not the residual: the angular-rate rows push back hardest
     tight = [item for item in document["diagnosis"] if item.get("tight")]

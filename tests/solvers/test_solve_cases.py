@@ -78,9 +78,11 @@ def test_case1_paper_formulation_solves_and_its_motion_is_measured(load_case):
     v = next(e for e in certificate.entries if e.quantity.startswith("norm(v)"))
     assert v.upper <= scenario.bounds.speed * (1 + 1e-6)
     motion = next(e for e in certificate.entries if e.quantity.startswith("norm(r_t)"))
-    # the dense sample is a value the motion attains: inside the certified interval, which
-    # is at most tol (1e-6) of the bound wide
-    assert motion.lower - 1e-6 * motion.bound <= speed.value <= motion.upper + 1e-12
+    # the dense sample is a value the motion attains: at most the certified upper end,
+    # and the certified interval is at most tol (1e-6) of the bound wide
+    assert speed.value <= motion.upper + 1e-12
+    assert motion.upper - motion.lower <= 1e-6 * motion.bound
+    assert motion.lower > motion.bound
     assert judge(solution, certificate, scenario).status == (
         "solved" if certificate.passed else "failed")
 
@@ -89,15 +91,13 @@ def test_case2_at_the_papers_degree_is_infeasible_and_the_diagnosis_says_why(loa
     """The degree-6 projection of the 2.7-turn helix has a strain of 3.75 > nu_max itself."""
     _, _, solution = solved(load_case("paper_case2_helix"))
     assert solution.status == "infeasible"
-    assert solution.diagnosis[0]["key"] == "formations.final"
-    assert solution.diagnosis[0]["s"] is not None
+    # the formations fix their edges (bounds, not rows): what breaks is the strain there
     violated = [item for item in solution.diagnosis if not item.get("tight")]
+    assert "bounds.strain" in {item["key"] for item in violated}
+    assert all(item["s"] is not None for item in violated)
     assert all(item["violation"] > 1e-6 for item in violated)  # no solver noise
-    # the strain rows, whose edge control points the projection fixes, push back hardest
     tight = [item for item in solution.diagnosis if item.get("tight")]
-    assert tight[0]["key"] == "bounds.strain"
-    assert tight[0]["constraint"].endswith("upper")
-    assert all(item["multiplier"] > 1e-6 for item in tight)
+    assert all(item["multiplier"] > 1e-6 and item["advice"] for item in tight)
 
 
 @pytest.mark.slow
@@ -173,7 +173,7 @@ def test_the_papers_static_initial_guess_also_converges(load_case):
     assert solution.status == "solved"
     # the static start is the initial line held still: far from the target
     start = nlp.layout.unpack(nlp.x0)["r"]
-    assert np.allclose(start[:, -1], start[:, 0])
+    assert np.allclose(start[:, 1:-1], start[:, :1])  # (the final edge is pinned to its target)
     _, _, interpolated = solved(scenario)
     assert np.isclose(solution.objective, interpolated.objective, rtol=1e-4)
 
