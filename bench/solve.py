@@ -100,6 +100,17 @@ def measure(scenario_path: str, update: dict[str, Any], max_time: float) -> dict
         scenario = scenario.model_copy(update={
             "discretization": scenario.discretization.model_copy(update=update)})
     rounds = 1
+    start = time.perf_counter()
+    from compiler.presolve import edge_diagnostics
+
+    if any(d.is_error for d in edge_diagnostics(scenario)):  # as rodplan solve: exit 2
+        seconds = time.perf_counter() - start
+        return {"build": seconds, "setup": 0.0, "solve": 0.0, "total": seconds,
+                "status": "infeasible", "return_status": "proved before the solve",
+                "iterations": 0, "objective": None, "horizon": None, "variables": None,
+                "constraints": None, "rounds": 0,
+                "modules": {module.__name__: str(Path(module.__file__).resolve().parent)
+                            for module in (compiler, dsl, solvers)}}
     if solve_refined is not None:
         refined = solve_refined(scenario, SolveOptions(max_time=max_time))
         nlp, raw, build, rounds = (refined.nlp, refined.raw, refined.build_seconds,
