@@ -141,8 +141,10 @@ def measure(scenario_path: str, update: dict[str, Any], max_time: float) -> dict
 
 def measure_resolve(root: Path, repeat: int) -> dict[str, Any]:
     """Case 1 (6, 6) solved, then a variant with other numbers only (bounds, the sphere):
-    built, and solved with the solver of the first (no derivative setup), cold and from
-    the first's primal-dual solution.  New tree only (the old one has no parameters)."""
+    built, and solved with the solver of the first (no derivative setup) cold; then from
+    the first's primal-dual solution, once building the warm-start solver (its IPOPT
+    options differ) and once more reusing it, as a sweep or a replanning loop does.
+    New tree only (the old one has no parameters)."""
     import dataclasses
 
     from compiler.compile import compile_scenario
@@ -155,14 +157,17 @@ def measure_resolve(root: Path, repeat: int) -> dict[str, Any]:
         "bounds": base.bounds.model_copy(update={"speed": 0.33}),
         "obstacles": (sphere.model_copy(update={"sphere": sphere.shape.model_copy(
             update={"radius": 0.032, "center": (0.115, 0.05, 0.16)})}),)})
-    out: dict[str, list[float]] = {"cold_first": [], "shared_cold": [], "shared_warm": []}
+    out: dict[str, list[float]] = {"cold_first": [], "shared_cold": [], "warm_first": [],
+                                   "shared_warm": []}
     iterations: dict[str, int] = {}
     for _ in range(repeat):
         cache = SolverCache()
         start = time.perf_counter()
         first = Ipopt().solve(compile_scenario(base), SolveOptions(), cache)
         out["cold_first"].append(time.perf_counter() - start)
-        for label, warm in (("shared_cold", None), ("shared_warm", WarmStart.of(first))):
+        # warm_first builds the solver with IPOPT's warm-start options, shared_warm reuses it
+        for label, warm in (("shared_cold", None), ("warm_first", WarmStart.of(first)),
+                            ("shared_warm", WarmStart.of(first))):
             start = time.perf_counter()
             nlp = compile_scenario(variant)
             nlp = nlp if warm is None else dataclasses.replace(nlp, x0=first.x)
@@ -198,8 +203,15 @@ def git(*args: str) -> str:
 
 
 def run_tree(root: Path, scenario: str, update: dict[str, Any], max_time: float) -> dict[str, Any]:
-    """One run in a fresh interpreter importing the project from ``root``."""
-    spec = json.dumps({"root": str(root), "scenario": str(root / "scenarios" / scenario),
+    """One run in a fresh interpreter importing the project from ``root``.
+
+    A scenario the tree does not ship (the old tree and the scenarios added since) is
+    read from this checkout: the file is data, the same for both trees.
+    """
+    path = root / "scenarios" / scenario
+    if not path.is_file():
+        path = ROOT / "scenarios" / scenario
+    spec = json.dumps({"root": str(root), "scenario": str(path),
                        "update": update, "max_time": max_time})
     handle, out = tempfile.mkstemp(prefix="rodplan-bench-", suffix=".json")
     os.close(handle)
@@ -354,7 +366,8 @@ def compare(old_root: Path, new_root: Path, chosen: dict[str, tuple[str, dict[st
                           f"total {run['total']:7.2f} s  {run['status']:13s} "
                           f"iter {run['iterations']:4d}")
                 print(f"{label:24s} {index + 1}/{repeat} {tree}  {detail}", flush=True)
-        same_input = (old_root / "scenarios" / scenario).read_bytes() == \
+        old_file = old_root / "scenarios" / scenario
+        same_input = not old_file.is_file() or old_file.read_bytes() == \
             (new_root / "scenarios" / scenario).read_bytes()
         old, new = summary(runs["old"]), summary(runs["new"])
         ratio = (old["total_seconds"]["median"] / new["total_seconds"]["median"]
@@ -382,6 +395,9 @@ def main() -> None:
                         help="also the paper-scale helix at (12, 6) split 3 x 1 (slow)")
     parser.add_argument("--quick", action="store_true",
                         help="check the script: 1 repeat, Case 1 at 4x4 and 6x6")
+    parser.add_argument("--resolve-only", action="store_true",
+                        help="only the re-solve of Case 1 with other numbers, into the saved "
+                             "results")
     parser.add_argument("--worker", nargs=2, metavar=("SPEC", "OUT"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
@@ -389,7 +405,18 @@ def main() -> None:
         return
 
     sys.path.insert(0, str(SCRIPT.parent))
-    from harness import machine, write_results
+    from harness import RESULTS, machine, write_results
+
+    if args.resolve_only:
+        saved = json.loads((RESULTS / "solve.json").read_text())
+        saved.pop("machine", None)
+        saved["resolve_case1"] = resolve = run_resolve(ROOT, max(args.repeat, 3))
+        saved["resolve_commit"] = git("rev-parse", "HEAD")
+        print(f"written to {write_results('solve', saved)}")
+        for label, entry in resolve.items():
+            print(f"Case 1 (6, 6) {label.replace('_', ' ')}: median "
+                  f"{entry['seconds']['median']:.3f} s, {entry['iterations']} iterations")
+        return
 
     repeat = 1 if args.quick else args.repeat
     old_commit = git("rev-parse", "--verify", f"{args.against}^{{commit}}")
