@@ -257,7 +257,7 @@ def summary(runs: list[dict[str, Any]]) -> dict[str, Any]:
                              for name in TIMES}
     last = good[-1] if good else {}
     for key in ("status", "return_status", "iterations", "objective", "horizon",
-                "variables", "constraints"):
+                "variables", "constraints", "rounds"):
         entry[key] = last.get(key)
     statuses = sorted({run["status"] for run in good})
     iterations = sorted({run["iterations"] for run in good})
