@@ -159,15 +159,17 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
                      patches: Patches | None = None) -> CompiledNLP:
     """Transcribe a scenario into a :class:`CompiledNLP` (the scenario is not changed).
 
-    ``lift`` (default) makes the elevated and split control points
-    auxiliary variables, which keeps the Jacobian sparse; ``lift=False``
-    bounds them as direct expressions (the same feasible set).  ``patches``
+    ``lift`` (default) makes the control points of split patches auxiliary
+    variables, which keeps the Jacobian sparse; ``lift=False`` bounds them as
+    direct expressions (the same feasible set).  ``patches``
     replaces the uniform grid of ``discretization.split`` (adaptive
     refinement passes the partition it grew).
 
     In the ``certified`` formulation only r, theta (and T) are fields of the
     decision vector: l, h, v, w follow from the pose (``consistent_strains``,
-    for the cost and the outputs) and no kinematic rows are needed.
+    for the cost and the outputs) and no kinematic rows are needed.  The
+    scenario's numbers are parameters (``compiler.parameters``), and the
+    control points the formations fix are variable bounds (``pins``).
 
     Raises
     ------

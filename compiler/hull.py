@@ -15,6 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from compiler import bernstein as bz
@@ -165,8 +166,6 @@ def refine_components(components: list[Any], refinement: Refinement) -> list[lis
 
 def stacked(pieces: list[Piece]) -> tuple[Any, np.ndarray, np.ndarray]:
     """All patches' control points as one column (CasADi), their points and patch indices."""
-    import casadi as ca
-
     return (ca.vertcat(*[ca.vec(piece.block) for piece in pieces]),
             np.concatenate([piece.points for piece in pieces]),
             np.concatenate([np.full(len(piece.points), k) for k, piece in enumerate(pieces)]))

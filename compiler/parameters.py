@@ -67,9 +67,3 @@ class Parameters:
     def numbers(self) -> np.ndarray:
         return np.concatenate(self.values) if self.values else np.zeros(0)
 
-
-def constant(value) -> ca.SX:
-    """A number or array as a CasADi constant (a stand-in for :class:`Parameters`
-    where a caller wants no parameters)."""
-    array = np.asarray(value, dtype=float)
-    return ca.SX(ca.DM(array if array.ndim else float(array)))
