@@ -213,6 +213,7 @@ def solution_from(document: dict[str, Any], path: str) -> Solution:
             solve_seconds=number(solver["solve_seconds"]),
             setup_seconds=number(solver.get("setup_seconds", 0.0)),
             diagnosis=tuple(document.get("diagnosis", ())),
+            refinement=_refinement(document.get("refinement")),
         )
     except KeyError as error:
         raise SolutionFileError(f"{path}: missing key {error.args[0]!r}") from None
@@ -220,6 +221,16 @@ def solution_from(document: dict[str, Any], path: str) -> Solution:
         if isinstance(error, SolutionFileError):
             raise
         raise SolutionFileError(f"{path}: malformed value: {error}") from None
+
+
+def _refinement(value: Any) -> dict[str, Any] | None:
+    """The ``refinement`` entry as written (the patches and rounds of ``split: auto``)."""
+    if value is None:
+        return None
+    if not isinstance(value, dict) or not isinstance(value.get("patches"), list) or \
+            not isinstance(value.get("rounds"), list):
+        raise ValueError("refinement must hold lists 'patches' and 'rounds'")
+    return value
 
 
 def read_certificate(document: dict[str, Any], path: str = "") -> Certificate | None:

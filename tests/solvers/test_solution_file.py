@@ -167,3 +167,20 @@ def test_atomic_folder_replaces_a_whole_folder(tmp_path):
         atomic_write_folder(target, failing)
     assert [p.name for p in target.iterdir()] == ["c"]
     assert [p.name for p in tmp_path.iterdir()] == ["curves"]
+
+
+def test_the_refinement_is_written_read_back_and_checked(tmp_path):
+    solution, scenario = solved_case1()
+    refinement = {"split": "auto", "patches": [[0.0, 1.0, 0.0, 1.0]],
+                  "rounds": [{"patches": 1, "status": "solved", "return_status": "x",
+                              "iterations": 3, "build_seconds": 0.1, "setup_seconds": 0.1,
+                              "solve_seconds": 0.1}]}
+    refined = dataclasses.replace(solution, refinement=refinement)
+    path = write_solution(tmp_path / "solution.json", solution_document(refined, scenario, None))
+    again, _ = read_solution(path)
+    assert again.refinement == refinement
+    document = json.loads(path.read_text())
+    document["refinement"] = {"patches": "everything"}
+    path.write_text(json.dumps(document))
+    with pytest.raises(SolutionFileError, match="refinement must hold lists"):
+        read_solution(path)
