@@ -172,7 +172,9 @@ def solve_refined(scenario: Scenario, options: SolveOptions,
         capped = adaptive and len(rounds) + 1 < MAX_ROUNDS and options.max_iter > ROUND_ITERATIONS
         raw = run(nlp, ROUND_ITERATIONS if capped else options.max_iter, build)
         now = time.perf_counter()
-        if not capped or raw.status == "solved" or (deadline is not None and now >= deadline):
+        interrupted = raw.return_status == "User_Requested_Stop"  # Ctrl-C, not a limit
+        if (not capped or raw.status == "solved" or interrupted
+                or (deadline is not None and now >= deadline)):
             break
         first = rounds[0].build_seconds + rounds[0].setup_seconds + rounds[0].solve_seconds
         within_budget = now - began_all < max(TIME_BUDGET[0], TIME_BUDGET[1] * first)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -111,3 +113,20 @@ def test_brittle_scenarios_solve_by_default_and_are_certified(load_case, name):
     planned = plan(scenario)
     assert planned.solution.status == "solved", planned.solution.diagnosis
     assert certify(planned.solution, scenario).passed
+
+
+def test_an_interrupted_round_ends_the_refinement(load_case, monkeypatch):
+    """Ctrl-C reaches IPOPT as User_Requested_Stop: no further round is started."""
+    real = refine.solve
+    calls = []
+
+    def interrupted(nlp, name, options):
+        calls.append(nlp)
+        raw = real(nlp, name, options)
+        return dataclasses.replace(raw, status="not_converged",
+                                   return_status="User_Requested_Stop")
+
+    monkeypatch.setattr(refine, "solve", interrupted)
+    result = solve_refined(load_case("paper_case1_ellipse", degree=(4, 4)), SolveOptions())
+    assert len(calls) == 1
+    assert len(result.rounds) == 1
