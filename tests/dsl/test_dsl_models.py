@@ -8,7 +8,7 @@ import math
 import pytest
 import yaml
 
-from dsl import loads_scenario
+from dsl import ScenarioError, loads_scenario
 from dsl.models import (
     HORIZON_GUESS_FACTOR,
     Bounds,
@@ -307,3 +307,37 @@ def test_scenario_is_frozen_and_keeps_its_source():
     assert s.position(("formations", "final", "bezier", "points", 1)).line == 7
     built = Scenario.model_validate(s.model_dump(mode="json"))
     assert built.position(("bounds",)) is None
+
+
+SPLIT_TEXT = """
+formations:
+  initial: {line: {start: [0, 0, 0], end: [0, 0, 1]}}
+  final: {line: {start: [1, 0, 0], end: [1, 0, 1]}}
+""" + BOUNDS + """
+discretization:
+  split: SPLIT
+"""
+
+
+@pytest.mark.parametrize(("value", "expected"), [
+    ("aut", "split.yaml:13:10: discretization.split: not an accepted split (found 'aut', "
+            "expected 'auto' or a list of 2 integers >= 1: [p, q]; did you mean 'auto'?)"),
+    ("[2]", "split.yaml:13:10: discretization.split: wrong number of items (found a list of "
+            "1 item, expected 'auto' or a list of 2 integers >= 1: [p, q])"),
+    ("[0, 1]", "split.yaml:13:10: discretization.split: each piece count must be >= 1 (found "
+               "a list of 2 items, expected 'auto' or a list of 2 integers >= 1: [p, q])"),
+    ("3", "split.yaml:13:10: discretization.split: not a list (found 3, expected 'auto' or a "
+          "list of 2 integers >= 1: [p, q])"),
+])
+def test_a_bad_split_gives_one_message(value, expected):
+    with pytest.raises(ScenarioError) as caught:
+        loads_scenario(SPLIT_TEXT.replace("SPLIT", value), filename="split.yaml")
+    assert [d.render() for d in caught.value.diagnostics] == [expected]
+
+
+@pytest.mark.parametrize(("value", "split"), [("auto", "auto"), ("[2, 3]", (2, 3)),
+                                              ("['2', 1]", (2, 1))])
+def test_split_is_auto_or_a_pair(value, split):
+    scenario = loads_scenario(SPLIT_TEXT.replace("SPLIT", value), filename="split.yaml")
+    assert scenario.discretization.split == split
+    assert scenario.discretization.grid == ((1, 1) if split == "auto" else split)
