@@ -70,17 +70,18 @@ def _targets(scenario: Scenario, m: int) -> tuple[EdgeTarget, EdgeTarget]:
     return out[0], out[1]
 
 
-def patches_of(scenario: Scenario) -> Patches:
+def patches_of(scenario: Scenario, edges=None) -> Patches:
     """The patches a compilation starts from.
 
     ``split: [p, q]``: the uniform grid.  ``split: auto``: the fewest pieces
     along s that the fixed edges need (``compiler.presolve.edge_pieces``), one
     along t; adaptive refinement (``solvers.refine``) splits further where
-    the solve needs it.
+    the solve needs it.  ``edges``: ``(name, formation, EdgeTarget)`` of both
+    formations when the caller has them.
     """
     discretization = scenario.discretization
     if discretization.adaptive:
-        return Patches.grid(edge_pieces(scenario), 1)
+        return Patches.grid(edge_pieces(scenario, edges), 1)
     return Patches.grid(*discretization.grid)
 
 
@@ -180,7 +181,9 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
     m, n = scenario.discretization.degree
     length = scenario.length
     initial, final = _targets(scenario, m)
-    patches = patches or patches_of(scenario)
+    patches = patches or patches_of(scenario, [
+        ("initial", scenario.formations.initial, initial),
+        ("final", scenario.formations.final, final)])
     layout = layout_of(scenario, patches)
     x = ca.SX.sym("x", layout.size)
     parameters = Parameters()
@@ -218,11 +221,11 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
     if free:
         values.setdefault("horizon", np.array([horizon_guess]))
         values["horizon"] = np.clip(values["horizon"], *scenario.time.bounds)
-    values.update(_guess_separations(scenario, values["r"], patches, layout))
-    x0 = layout.pack({name: values[name] for name in layout.names})
+    # the fields as guessed, then pinned; the separations guessed from the pinned start
+    x0 = layout.pack({name: values.get(name, 0.0) for name in layout.names})
     for pin in pins:
         lbx[pin.indices] = ubx[pin.indices] = x0[pin.indices] = pin.values
-    start = layout.unpack(x0)  # the separations again, for the start as pinned
+    start = layout.unpack(x0)
     x0 = layout.pack({**start, **_guess_separations(scenario, start["r"], patches, layout)})
     p, p0 = parameters.vector(), parameters.numbers()
     if lifting is not None and lifting.size:

@@ -65,31 +65,46 @@ def _edges(scenario: Scenario):
         yield name, formation, edge
 
 
-def edge_pieces(scenario: Scenario) -> int:
-    """The pieces along s whose rows the fixed edges are judged by.
+def edge_pieces(scenario: Scenario, edges=None) -> int:
+    """The pieces along s the first patches have (and the fixed edges are judged by).
 
     ``split: [p, q]``: p.  ``split: auto``: the fewest pieces (up to
     ``MAX_SPLIT``) with which every fixed edge fits the certified strain and
-    bending rows, where adaptive refinement starts (1 where none suffices:
-    then the diagnostics say why).
+    bending rows, where adaptive refinement starts; 1 where none suffices
+    (the diagnostics then say why).  ``edges``: ``_edges(scenario)`` when the
+    caller has it.
     """
+    if not scenario.discretization.adaptive:
+        return scenario.discretization.grid[0]
+    return _fitting_pieces(scenario, edges) or 1
+
+
+def _judged_pieces(scenario: Scenario, edges) -> int:
+    """The pieces the diagnostics judge by: the split's, or for ``split: auto`` the
+    fewest that fit, else the most it tries (``MAX_SPLIT``)."""
+    if not scenario.discretization.adaptive:
+        return scenario.discretization.grid[0]
+    return _fitting_pieces(scenario, edges) or MAX_SPLIT
+
+
+def _fitting_pieces(scenario: Scenario, edges=None) -> int | None:
+    """The fewest pieces along s (up to ``MAX_SPLIT``) with which every fixed edge fits."""
     discretization = scenario.discretization
-    if not discretization.adaptive:
-        return discretization.grid[0]
     if discretization.formulation != "certified" or discretization.degree[0] < 1:
         return 1
-    edges = [edge for _, formation, edge in _edges(scenario) if formation.fit != "soft"]
-    attitudes = [edge for _, _, edge in _edges(scenario) if edge.attitude is not None]
+    edges = list(_edges(scenario)) if edges is None else edges
+    positions = [edge for _, formation, edge in edges if formation.fit != "soft"]
+    attitudes = [edge for _, _, edge in edges if edge.attitude is not None]
     nu = tuple(scenario.bounds.strain)
     radius = scenario.bounds.bending / rate_gain(scenario.bounds.pitch)
     elevate = discretization.elevate[0]
     for pieces in range(1, MAX_SPLIT + 1):
         if all(_fits(_edge_strain_hull(edge, scenario.length, elevate, pieces), nu)
-               for edge in edges) and all(
+               for edge in positions) and all(
                 _attitude_hull(edge, scenario.length, elevate, pieces) <= radius * (1 + 1e-9)
                 for edge in attitudes):
             return pieces
-    return 1
+    return None
 
 
 def _attitude_hull(edge: EdgeTarget, length: float, elevate: int, pieces: int) -> float:
@@ -119,11 +134,12 @@ def attitude_diagnostics(scenario: Scenario, edges=None) -> list[Diagnostic]:
     if scenario.discretization.formulation != "certified":
         return []
     m = scenario.discretization.degree[0]
-    elevate, pieces = scenario.discretization.elevate[0], edge_pieces(scenario)
+    edges = list(_edges(scenario)) if edges is None else edges
+    elevate, pieces = scenario.discretization.elevate[0], _judged_pieces(scenario, edges)
     gain = rate_gain(scenario.bounds.pitch)
     radius = scenario.bounds.bending / gain
     out = []
-    for name, _, edge in edges if edges is not None else _edges(scenario):
+    for name, _, edge in edges:
         if edge.attitude is None or m < 1:
             continue
         largest = _attitude_hull(edge, scenario.length, elevate, pieces)
@@ -154,11 +170,11 @@ def edge_diagnostics(scenario: Scenario) -> list[Diagnostic]:
     if scenario.discretization.formulation != "certified":
         return []
     m = scenario.discretization.degree[0]
-    elevate, pieces = scenario.discretization.elevate[0], edge_pieces(scenario)
+    edges = list(_edges(scenario))
+    elevate, pieces = scenario.discretization.elevate[0], _judged_pieces(scenario, edges)
     nu = tuple(scenario.bounds.strain)
     length = scenario.length
     out = []
-    edges = list(_edges(scenario))
     for name, formation, edge in edges:
         if formation.fit == "soft" or m < 1:
             continue

@@ -12,6 +12,8 @@ def test_the_paper_scale_helix_cannot_be_held_at_degree_6(load_case):
     assert (error.line, error.column) == (27, 7)
     assert "paper_case2_helix.yaml:27:7: formations.final.helix: with fit: project" in text
     assert "its own strain spans [0.7096, 3.752], so no split helps" in text
+    # split: auto (the shipped default) is judged by the most pieces it would try
+    assert "(elevate 0, split 32 along s, the most split: auto tries)" in text
 
 
 def test_the_degree_12_helix_needs_three_pieces_along_s(load_case):
