@@ -219,8 +219,9 @@ def solve_command(
     elevate: Annotated[str | None, typer.Option(
         "--elevate", help="Degree elevation before bounding (K, or KS,KT).", metavar="K")] = None,
     split: Annotated[str | None, typer.Option(
-        "--split", help="De Casteljau splits along s and t before bounding.",
-        metavar="P,Q")] = None,
+        "--split", help="De Casteljau splits along s and t before bounding: P,Q, or auto "
+                        "(adaptive refinement).",
+        metavar="P,Q|auto")] = None,
     solver: Annotated[str | None, typer.Option("--solver", help="NLP backend.",
                                                metavar="NAME")] = None,
     max_time: Annotated[float | None, typer.Option(
@@ -241,7 +242,8 @@ def solve_command(
     overrides = {
         "degree": _pair(degree, "--degree", 1),
         "elevate": _pair(elevate, "--elevate", 0),
-        "split": _pair(split, "--split", 1),
+        "split": "auto" if split is not None and split.strip() == "auto" else _pair(
+            split, "--split", 1),
         "solver": solver,
         "max_time": max_time,
     }

@@ -317,3 +317,15 @@ def test_a_plan_with_non_finite_values_is_written_but_not_recorded(case1_solved,
     assert ("no recording: cannot draw the solution: fields.r is not finite"
             in capsys.readouterr().err)
     assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(("value", "code"), [("auto", 0), ("1,1", 0), ("aut", 2), ("0,1", 2)])
+def test_split_on_the_command_line(tmp_path, value, code):
+    result = invoke("solve", CASE1, "--degree", "4,4", "--split", value, "--out",
+                    str(tmp_path / "out"), "--no-record", "--quiet")
+    assert result.exit_code == code, result.output
+    if code == 0:
+        document = json.loads((tmp_path / "out" / "solution.json").read_text())
+        assert document["refinement"]["split"] == ("auto" if value == "auto" else "fixed")
+    else:
+        assert "--split" in result.output
