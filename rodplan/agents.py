@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from dsl.limits import MAX_AGENTS, MAX_HORIZON, MAX_RATE, MAX_SAMPLES
 from solvers.solution import Solution
 
 AGENT_COLUMNS = ("agent", "s", "t", "x", "y", "z", "qx", "qy", "qz", "qw",
@@ -14,10 +15,31 @@ RATE = 20.0
 """Samples per second of ``agents.csv``."""
 
 
+class TableTooLarge(ValueError):
+    """A table (or recording) of more samples than :data:`dsl.limits.MAX_SAMPLES`."""
+
+
+def check_table(agents: int, samples: int) -> None:
+    """Refuse a table of ``agents`` x ``samples`` rows beyond the limits, before building it."""
+    if not 2 <= agents <= MAX_AGENTS:
+        raise TableTooLarge(f"{agents} agents: expected 2 to {MAX_AGENTS}")
+    if agents * samples > MAX_SAMPLES:
+        raise TableTooLarge(f"{agents} agents x {samples} times = {agents * samples} samples, "
+                            f"more than the limit of {MAX_SAMPLES}: ask for fewer agents or a "
+                            "lower rate")
+
+
+def sample_count(horizon: float, rate: float) -> int:
+    """How many times :func:`sample_times` gives, computed without building them."""
+    if not (0.0 <= horizon <= MAX_HORIZON and 0.0 < rate <= MAX_RATE):
+        raise TableTooLarge(f"horizon {horizon:g} s at {rate:g} samples per second: expected a "
+                            f"horizon in [0, {MAX_HORIZON:g}] s and a rate in (0, {MAX_RATE:g}]")
+    return max(1, math.ceil(horizon * rate - 1e-6)) + 1
+
+
 def sample_times(horizon: float, rate: float) -> np.ndarray:
     """Times ``0, 1/rate, 2/rate, ...`` over ``[0, horizon]``, the last one exactly ``horizon``."""
-    count = max(1, math.ceil(horizon * rate - 1e-6))
-    times = np.arange(count + 1) / rate
+    times = np.arange(sample_count(horizon, rate)) / rate
     times[-1] = horizon
     return times
 
