@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import importlib
+import os
+import signal
 import sys
-
-import typer
+from typing import TYPE_CHECKING
 
 from rodplan._version import __version__
+
+if TYPE_CHECKING:
+    import typer
 
 COMMANDS: dict[str, str] = {
     "check": "rodplan.commands.check:check_command",
@@ -23,21 +27,30 @@ COMMANDS: dict[str, str] = {
 
 
 def _print_version(value: bool) -> None:
+    import typer
+
     if value:
         typer.echo(f"rodplan {__version__}")
         raise typer.Exit()
 
 
-def _root(
-    version: bool = typer.Option(
-        False,
-        "--version",
-        callback=_print_version,
-        is_eager=True,
-        help="Print the version and exit.",
-    ),
-) -> None:
-    """Plan certified-safe motion for large formations modelled as one Cosserat rod."""
+def _root_callback():
+    """The app's root callback (made on first use: ``main`` installs its signal handlers
+    before anything as heavy as typer is imported)."""
+    import typer
+
+    def _root(
+        version: bool = typer.Option(
+            False,
+            "--version",
+            callback=_print_version,
+            is_eager=True,
+            help="Print the version and exit.",
+        ),
+    ) -> None:
+        """Plan certified-safe motion for large formations modelled as one Cosserat rod."""
+
+    return _root
 
 
 def build_app(names: tuple[str, ...] = tuple(COMMANDS)) -> typer.Typer:
@@ -47,6 +60,8 @@ def build_app(names: tuple[str, ...] = tuple(COMMANDS)) -> typer.Typer:
     does not import what ``sweep`` or ``export`` need; ``rodplan --help`` and
     ``rodplan.cli.app`` have them all.
     """
+    import typer
+
     app = typer.Typer(
         name="rodplan",
         help=(
@@ -58,7 +73,7 @@ def build_app(names: tuple[str, ...] = tuple(COMMANDS)) -> typer.Typer:
         add_completion=False,
         pretty_exceptions_enable=False,
     )
-    app.callback()(_root)
+    app.callback()(_root_callback())
     for name in names:
         module, function = COMMANDS[name].split(":")
         app.command(name)(getattr(importlib.import_module(module), function))
@@ -73,7 +88,72 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
+class Interrupted(BaseException):
+    """SIGINT or SIGTERM outside a solve: unwinds (temporary files are removed) past
+    click, which would turn a KeyboardInterrupt into "Aborted!" and exit 1."""
+
+    def __init__(self, number: int) -> None:
+        super().__init__(number)
+        self.number = number
+
+
+def _interrupted(number: int, frame: object) -> None:
+    raise Interrupted(number)
+
+
+class QuietPipe:
+    """A text stream whose reader may go away: after a broken pipe (``rodplan verify x |
+    head -1``) further output is dropped, so the command ends with its own exit status
+    (click would exit 1, and Python would print an error at exit)."""
+
+    def __init__(self, stream) -> None:
+        self._stream = stream
+        self.broken = False
+
+    def _drop(self) -> None:
+        self.broken = True
+        try:  # the interpreter's last flush at exit must not fail either
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, self._stream.fileno())
+            os.close(devnull)
+        except (OSError, ValueError, AttributeError):
+            pass
+
+    def write(self, text: str) -> int:
+        if not self.broken:
+            try:
+                return self._stream.write(text)
+            except BrokenPipeError:
+                self._drop()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.broken:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self._drop()
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
 def main() -> None:
-    """Entry point of the ``rodplan`` console script."""
-    command = sys.argv[1] if len(sys.argv) > 1 else None
-    build_app((command,) if command in COMMANDS else tuple(COMMANDS))()
+    """Entry point of the ``rodplan`` console script.
+
+    SIGINT and SIGTERM end any command with one line and the shell's status for
+    the signal (130, 143), never a traceback, from start-up on; ``solve``
+    handles them itself while it solves (its earlier files stay as they were).
+    """
+    for number in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(number, _interrupted)
+    sys.stdout = QuietPipe(sys.stdout)
+    sys.stderr = QuietPipe(sys.stderr)
+    try:
+        command = sys.argv[1] if len(sys.argv) > 1 else None
+        build_app((command,) if command in COMMANDS else tuple(COMMANDS))()
+    except (Interrupted, KeyboardInterrupt) as error:
+        number = error.number if isinstance(error, Interrupted) else signal.SIGINT
+        sys.stderr.write("\ninterrupted\n")
+        sys.stderr.flush()
+        raise SystemExit(128 + number) from None

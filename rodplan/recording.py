@@ -63,7 +63,7 @@ from dsl import Scenario, geometry
 from rodplan.agents import RATE, sample_times
 from solvers import margins
 from solvers.certificate import Certificate
-from solvers.files import atomic_path
+from solvers.files import atomic_write_bytes
 from solvers.solution import Solution
 
 APPLICATION_ID = "rodplan"
@@ -532,14 +532,20 @@ def record(
         raise ValueError(f"at least 2 agents, got {count}")
     samples = (sample_times(solution.horizon, rate) if times is None
                else np.atleast_1d(np.asarray(times, dtype=float)))
-    with atomic_path(path) as temporary:
-        rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(solution, scenario))
-        if not rr.is_enabled(rec):
-            raise RecordingError("rerun is turned off (RERUN in the environment): unset it "
-                                 "to write a recording")
-        rec.save(temporary, default_blueprint=blueprint(scenario))
-        try:
-            log_solution(rec, solution, scenario, count, samples, colour, certificate)
-        finally:
-            rec.disconnect()
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(solution, scenario))
+    if not rr.is_enabled(rec):
+        raise RecordingError("rerun is turned off (RERUN in the environment): unset it "
+                             "to write a recording")
+    # rerun's own file sink logs a failed write (a full disk) and carries on, so the
+    # recording is streamed to memory and written here, where every write is checked
+    stream = rec.binary_stream()
+    try:
+        rec.send_blueprint(blueprint(scenario), make_active=False, make_default=True)
+        log_solution(rec, solution, scenario, count, samples, colour, certificate)
+        data = stream.read(flush=True, flush_timeout_sec=60.0) or b""
+    finally:
+        rec.disconnect()
+    if not data:
+        raise RecordingError("rerun produced no data")
+    atomic_write_bytes(path, data)
     return Path(path)

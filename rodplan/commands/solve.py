@@ -22,9 +22,11 @@ import typer
 
 from compiler.presolve import edge_diagnostics
 from dsl import Scenario, ScenarioError, check, load_scenario
-from rodplan.agents import agents_csv, agents_table, sample_times
+from dsl.limits import MAX_AGENTS
+from rodplan.agents import TableTooLarge, agents_csv, agents_table, check_table, sample_times
 from rodplan.commands.record import RECORDING_NAME, check_rate
 from rodplan.commands.verify import certificate_lines
+from rodplan.outputs import FAILED, OutputError, Outputs, read_status
 from rodplan.pipeline import plan
 from solvers.backends import UnknownBackend, backend
 from solvers.certificate import Certificate
@@ -74,27 +76,34 @@ def _fail(lines: list[str], code: int) -> typer.Exit:
     return typer.Exit(code=code)
 
 
+INTERRUPT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
+"""Exit status after an interrupt: 128 + the signal's number, as a shell reports it."""
+
+
 @contextmanager
-def _interrupt_flag() -> Iterator[dict[str, bool]]:
-    """Record a Ctrl-C even when a solver swallows the KeyboardInterrupt it raises.
+def _interrupt_flag() -> Iterator[dict[str, Any]]:
+    """Record a Ctrl-C or SIGTERM even when a solver swallows the KeyboardInterrupt it raises.
 
     CasADi catches the exception inside IPOPT and returns a 'failed' result;
-    the flag lets the caller tell an interrupt from a solver failure.
+    the flag lets the caller tell an interrupt from a solver failure, and
+    which signal it was.
     """
-    flag = {"interrupted": False}
+    flag: dict[str, Any] = {"interrupted": False, "signal": signal.SIGINT}
     if threading.current_thread() is not threading.main_thread():
         yield flag
         return
 
     def handler(number, frame):
         flag["interrupted"] = True
-        signal.default_int_handler(number, frame)
+        flag["signal"] = number
+        raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGINT, handler)
+    previous = {number: signal.signal(number, handler) for number in INTERRUPT_CODES}
     try:
         yield flag
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for number, old in previous.items():
+            signal.signal(number, old)
 
 
 def _progress_printer() -> tuple[Callable[[dict[str, float]], None], Callable[[], None]]:
@@ -127,28 +136,19 @@ def _margin_line(margin: Margin) -> str:
             f"{flag}")
 
 
-def _remove_stale(path: Path) -> None:
-    if path.exists():
-        path.unlink()
-        typer.echo(f"removed {path}: it belonged to an earlier run", err=True)
-
-
-def _record(solution: Solution, scenario: Scenario, folder: Path, agents: int, rate: float,
-            certificate: Certificate | None) -> list[Path]:
-    """Write ``recording.rrd``, solved or not (a failed plan is worth a look): ``[path]``,
-    or ``[]`` when there is nothing to draw (non-finite values: ``RecordingError``)."""
+def _record(solution: Solution, scenario: Scenario, path: Path, agents: int, rate: float,
+            certificate: Certificate | None) -> bool:
+    """Write ``recording.rrd``, solved or not (a failed plan is worth a look): whether it was
+    written (not when there is nothing to draw: non-finite values, ``RecordingError``).
+    A failed write (a full disk) is an ``OSError``: the run's files are then not committed."""
     from rodplan.recording import RecordingError, record
 
     try:
-        return [record(solution, scenario, folder / RECORDING_NAME, agents=agents, rate=rate,
-                       certificate=certificate)]
+        record(solution, scenario, path, agents=agents, rate=rate, certificate=certificate)
     except RecordingError as error:
         typer.echo(f"no recording: {error}", err=True)
-        return []
-    except OSError as error:  # the solution is still worth writing
-        typer.echo(f"no recording: cannot write {folder / RECORDING_NAME}: "
-                   f"{error.strerror or error}", err=True)
-        return []
+        return False
+    return True
 
 
 def _refinement_lines(refinement: dict | None) -> list[str]:
@@ -201,13 +201,47 @@ def _diagnosis_line(item: dict) -> str:
             f"{item['constraint']}{amount}{' at ' + where if where else ''}{relax}")
 
 
+def _write_set(outputs: Outputs, solution: Solution, scenario: Scenario, document: dict,
+               certificate: Certificate | None, agents: int, rate: float,
+               no_record: bool) -> tuple[list[Path], list[str]]:
+    """Stage ``agents.csv`` (when solved), ``recording.rrd`` and ``solution.json`` (last,
+    naming the others with their sizes and hashes), then commit them as one set.
+
+    A run that is not solved, into a folder whose current plan is solved, is
+    committed to its ``failed/`` subfolder, so the good plan is kept.
+    Returns the paths written and notes for the summary.
+    """
+    notes: list[str] = []
+    names: list[str] = []
+    if document["status"] == "solved":
+        times = sample_times(solution.horizon, rate)
+        try:
+            check_table(agents, len(times))
+        except TableTooLarge as error:
+            notes.append(f"no agents.csv: {error}")
+        else:
+            table = agents_table(solution, agents, times)
+            atomic_write_text(outputs.path("agents.csv"), agents_csv(table))
+            names.append("agents.csv")
+    if not no_record and _record(solution, scenario, outputs.path(RECORDING_NAME), agents,
+                                 rate, certificate):
+        names.append(RECORDING_NAME)
+    write_solution(outputs.path("solution.json"), {**document, "files": outputs.manifest(names)})
+    keep = document["status"] != "solved" and read_status(outputs.folder) == "solved"
+    written = outputs.commit(FAILED if keep else None)
+    if keep:
+        notes.append(f"kept the solved plan in {outputs.folder}: this run's files are in "
+                     f"{outputs.folder / FAILED}")
+    return written, notes
+
+
 def solve_command(
     scenario_file: Annotated[str, typer.Argument(help="Scenario file (YAML).",
                                                  metavar="SCENARIO")],
     out: Annotated[str | None, typer.Option("--out", help="Output folder (default runs/<name>).",
                                             metavar="DIR")] = None,
     agents: Annotated[int | None, typer.Option(
-        "--agents", min=2,
+        "--agents", min=2, max=MAX_AGENTS,
         help="Agents in agents.csv and the recording (default formation.agents).")] = None,
     rate: Annotated[float | None, typer.Option(
         "--rate", help="Samples per second of agents.csv and the recording (default 20).",
@@ -266,8 +300,12 @@ def solve_command(
     folder = Path(out) if out is not None else Path("runs") / scenario.name
     count = agents if agents is not None else scenario.formation.agents
     show = not quiet and sys.stderr.isatty()
-    written: list[Path] = []
-    with _interrupt_flag() as flag:
+    try:  # before any solving: a folder that cannot take the outputs would lose the plan
+        outputs = Outputs.open(folder)
+    except OutputError as error:
+        raise _fail([str(error)], 2) from None
+    solution: Solution | None = None
+    with outputs, _interrupt_flag() as flag:
         try:
             report, close = _progress_printer() if show else (None, lambda: None)
             try:
@@ -280,23 +318,22 @@ def solve_command(
                 raise KeyboardInterrupt
             solution, certificate = planned.solution, planned.certificate
             margins, document = planned.margins, planned.document
-            folder.mkdir(parents=True, exist_ok=True)
-            if document["status"] == "solved":
-                times = sample_times(solution.horizon, samples_per_second)
-                table = agents_table(solution, count, times)
-                written.append(atomic_write_text(folder / "agents.csv", agents_csv(table)))
-            else:
-                _remove_stale(folder / "agents.csv")
-            recorded = [] if no_record else _record(solution, scenario, folder,
-                                                    count, samples_per_second, certificate)
-            if not recorded:
-                _remove_stale(folder / RECORDING_NAME)
-            written.extend(recorded)
-            written.append(write_solution(folder / "solution.json", document))
+            written, notes = _write_set(outputs, solution, scenario, document, certificate,
+                                        count, samples_per_second, no_record)
         except KeyboardInterrupt:
-            for path in written:
-                path.unlink(missing_ok=True)
-            raise _fail(["interrupted: stopped the solve; no files written"], 130) from None
+            code = INTERRUPT_CODES.get(flag["signal"], 130)
+            if outputs.committed:
+                raise _fail([f"interrupted: the files of this run were written to {folder}"],
+                            code) from None
+            raise _fail([f"interrupted: stopped the solve; {folder} is as it was"],
+                        code) from None
+        except (OutputError, OSError) as error:
+            reason = str(error) if isinstance(error, OutputError) else \
+                f"{folder}: cannot write: {error.strerror or error}"
+            if solution is not None:  # the plan is shown, though it could not be saved
+                for line in summary_lines(solution, margins):
+                    typer.echo(line)
+            raise _fail([reason, f"no files written: {folder} is as it was"], 2) from None
 
     for line in summary_lines(solution, margins):
         typer.echo(line)
@@ -308,6 +345,8 @@ def solve_command(
                        "(see the FAILS lines)")
     if document["status"] != solution.status:
         typer.echo(f"status set to {document['status']}: the solver returned non-finite values")
+    for note in notes:
+        typer.echo(note)
     typer.echo(f"wrote {', '.join(str(path) for path in written)}")
     if document["status"] != "solved":
         raise typer.Exit(code=3)

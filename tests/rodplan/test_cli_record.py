@@ -117,7 +117,7 @@ def test_no_record_skips_it_and_removes_a_stale_one(tmp_path):
     result = invoke("solve", CASE1, "--degree", "4,4", "--out", str(out), "--quiet",
                     "--no-record")
     assert result.exit_code == 0, result.output
-    assert "removed" in result.output
+    # the earlier run's recording is not left beside this run's plan
     assert sorted(p.name for p in out.iterdir()) == ["agents.csv", "solution.json"]
 
 
@@ -130,7 +130,7 @@ def test_ctrl_c_while_recording_leaves_no_files(tmp_path, monkeypatch):
     result = invoke("solve", CASE1, "--degree", "4,4", "--out", str(out), "--quiet")
     assert result.exit_code == 130
     assert "interrupted" in result.output
-    assert list(out.iterdir()) == []
+    assert not out.exists()  # made by this run, and removed again as it wrote nothing
 
 
 @pytest.fixture

@@ -313,7 +313,7 @@ def test_a_plan_with_non_finite_values_is_written_but_not_recorded(case1_solved,
     solution, scenario = case1_solved
     broken = dataclasses.replace(solution, fields={**solution.fields,
                                                    "r": solution.fields["r"] * np.nan})
-    assert _record(broken, scenario, tmp_path, 3, 20.0, None) == []
+    assert _record(broken, scenario, tmp_path / "recording.rrd", 3, 20.0, None) is False
     assert ("no recording: cannot draw the solution: fields.r is not finite"
             in capsys.readouterr().err)
     assert not any(tmp_path.iterdir())

@@ -1,0 +1,357 @@
+"""The files of one run as one unit: staged, checked, then committed together.
+
+``rodplan solve`` writes ``solution.json``, ``agents.csv`` and ``recording.rrd``;
+they describe one plan, so a reader must never find two of them from different
+runs.  :class:`Outputs` makes them one unit:
+
+1. :meth:`Outputs.open` checks the output folder *before* any solving (it is a
+   folder or can be made one, and can be written), takes an exclusive lock on
+   it (``.rodplan.lock``: a second run into the same folder is refused at
+   once, not interleaved), completes a commit an earlier run was killed in the
+   middle of, and removes the staging folders of runs that never committed.
+2. The run writes its files into a fresh staging folder inside the output
+   folder (same file system, so renames are atomic); every write is checked
+   (a full disk is an ``OSError`` here, not a short file later).
+3. :meth:`Outputs.commit` writes a journal naming the staged files and the
+   set's names the run does not produce, then moves the staged files into
+   place and removes the others, then the journal.  SIGINT and SIGTERM are
+   held back while it runs.  A kill (even SIGKILL) before the journal leaves
+   the earlier set untouched; after it, the next :meth:`Outputs.open` of the
+   folder (or :func:`recover`) rolls the commit forward.  Either way the folder
+   ends with one complete set.
+
+Only the names of :data:`SET` (and the hidden journal and staging folders)
+are ever replaced or removed: a user's own files in the folder are left alone
+(a folder the run made and left empty is removed again).  Each set's
+``solution.json`` names the other files with their sizes and SHA-256
+(``files``), so a reader can tell a consistent set.
+"""
+
+from __future__ import annotations
+
+import errno
+import hashlib
+import json
+import os
+import shutil
+import signal
+import tempfile
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager, suppress
+from pathlib import Path
+from types import TracebackType
+
+SET = ("solution.json", "agents.csv", "recording.rrd")
+"""The names one ``rodplan solve`` run owns in its output folder."""
+
+FAILED = "failed"
+"""The subfolder that takes a failed run's set when the folder holds a solved plan."""
+
+JOURNAL = ".rodplan-commit.json"
+STAGE_PREFIX = ".rodplan-stage-"
+
+
+class OutputError(Exception):
+    """An output folder that cannot be used, or a write that failed (one line)."""
+
+
+def _describe(error: OSError) -> str:
+    return error.strerror or type(error).__name__
+
+
+def check_folder(folder: Path) -> None:
+    """Refuse, before any work, an output folder that cannot hold the outputs.
+
+    It must be a folder or not exist yet (then its nearest existing ancestor
+    must be a folder we can write into); a dangling symbolic link, an existing
+    file, or a read-only folder is an :class:`OutputError`.
+    """
+    if folder.is_symlink() and not folder.exists():
+        raise OutputError(f"{folder}: a symbolic link to nothing; give a folder")
+    if folder.exists():
+        if not folder.is_dir():
+            raise OutputError(f"{folder}: exists and is not a folder; give a folder")
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise OutputError(f"{folder}: permission denied: the folder is not writable")
+        return
+    ancestor = folder.absolute().parent
+    while not ancestor.exists():
+        if ancestor.is_symlink():
+            raise OutputError(f"{ancestor}: a symbolic link to nothing")
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise OutputError(f"{ancestor}: exists and is not a folder, so {folder} cannot be made")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise OutputError(f"{ancestor}: permission denied: cannot make {folder} in it")
+
+
+def _sync(path: Path) -> None:
+    if os.name != "posix":
+        return
+    descriptor = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(descriptor)
+    finally:
+        os.close(descriptor)
+
+
+def file_entry(path: Path) -> dict[str, object]:
+    """``{"bytes": size, "sha256": hex digest}`` of the file ``path``."""
+    digest = hashlib.sha256()
+    size = 0
+    with path.open("rb") as handle:
+        for chunk in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(chunk)
+            size += len(chunk)
+    return {"bytes": size, "sha256": digest.hexdigest()}
+
+
+@contextmanager
+def _signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM wait until the block is done (main thread, POSIX)."""
+    if os.name != "posix" or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def recover(folder: Path) -> bool:
+    """Finish a commit an earlier run was interrupted in, and drop uncommitted stages.
+
+    Call with the folder's lock held.  Returns whether a commit was rolled forward.
+    """
+    journal = folder / JOURNAL
+    rolled = False
+    if journal.is_file():
+        try:
+            plan = json.loads(journal.read_text(encoding="utf-8"))
+            stage = folder / str(plan["stage"])
+            moves = [str(name) for name in plan["files"]]
+            removals = [str(name) for name in plan["remove"]]
+        except (OSError, ValueError, KeyError, TypeError):
+            plan = None
+        if plan is not None and stage.name.startswith(STAGE_PREFIX) and \
+                all(name in SET for name in (*moves, *removals)):
+            _apply(folder, stage, moves, removals)
+            rolled = True
+        journal.unlink(missing_ok=True)
+    for entry in folder.iterdir():
+        if entry.name.startswith(STAGE_PREFIX) and entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry, ignore_errors=True)
+    _sync(folder)
+    return rolled
+
+
+def _apply(folder: Path, stage: Path, moves: list[str], removals: list[str]) -> None:
+    """Move the staged files into place and remove the set's names the run does not have.
+
+    Idempotent: a file already moved is not in the stage any more.
+    """
+    for name in moves:
+        staged = stage / name
+        if staged.exists():
+            os.replace(staged, folder / name)
+    for name in removals:
+        (folder / name).unlink(missing_ok=True)
+    _sync(folder)
+
+
+class Outputs:
+    """The output folder of one run, locked, with a staging folder for its files.
+
+    Use as a context manager: ``with Outputs.open(folder) as outputs: ...
+    outputs.path("agents.csv") ... outputs.commit(...)``.  Leaving the block
+    without a commit (an exception, an interrupt) removes the staging folder
+    and leaves the folder as it was.
+    """
+
+    def __init__(self, folder: Path, lock: int, stage: Path, rolled: bool,
+                 created: bool = False) -> None:
+        self.folder = folder
+        self.created = created
+        self.stage = stage
+        self.rolled_forward = rolled
+        self.committed = False
+        """Whether :meth:`commit` has put the new set in place."""
+        self._lock = lock
+
+    @classmethod
+    def open(cls, folder: str | os.PathLike[str]) -> Outputs:
+        """Check, make and lock ``folder``; recover it; make a fresh staging folder in it."""
+        target = Path(folder)
+        check_folder(target)
+        created = not target.exists()
+        try:
+            target.mkdir(parents=True, exist_ok=True)
+            lock = os.open(target, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+        except OSError as error:
+            raise OutputError(f"{target}: cannot write: {_describe(error)}") from None
+        try:
+            _lock_exclusive(lock, target)
+            rolled = recover(target)
+            if (target / FAILED).is_dir() and not (target / FAILED).is_symlink():
+                recover(target / FAILED)
+            stage = Path(tempfile.mkdtemp(dir=target, prefix=STAGE_PREFIX))
+        except OSError as error:
+            os.close(lock)
+            raise OutputError(f"{target}: cannot write: {_describe(error)}") from None
+        except BaseException:
+            os.close(lock)
+            raise
+        return cls(target, lock, stage, rolled, created)
+
+    def path(self, name: str) -> Path:
+        """Where to write the set's file ``name`` (in the staging folder)."""
+        if name not in SET:
+            raise ValueError(f"{name!r} is not one of the output set {SET}")
+        return self.stage / name
+
+    def manifest(self, names: list[str]) -> dict[str, dict[str, object]]:
+        """Size and SHA-256 of the staged files ``names`` (for ``solution.json``'s ``files``)."""
+        return {name: file_entry(self.stage / name) for name in names}
+
+    def commit(self, subfolder: str | None = None) -> list[Path]:
+        """Make the staged files the folder's set (or ``subfolder``'s): returns their paths.
+
+        The set's names not staged are removed from the target, so no file of
+        an earlier run is left beside the new ones.  ``subfolder`` (a plain
+        name) puts the set one level down, e.g. a failed run beside a good plan.
+        """
+        staged = [name for name in SET if (self.stage / name).is_file()]
+        for name in staged:  # flushed to disk before they can be seen
+            with (self.stage / name).open("rb") as handle:
+                os.fsync(handle.fileno())
+        target = self.folder
+        if subfolder is not None:
+            if Path(subfolder).name != subfolder or subfolder.startswith("."):
+                raise ValueError(f"not a plain folder name: {subfolder!r}")
+            target = self.folder / subfolder
+        removals = [name for name in SET if name not in staged]
+        try:
+            with _signals_held():
+                if subfolder is not None:
+                    target.mkdir(exist_ok=True)
+                    if target.is_symlink() or not target.is_dir():
+                        raise OutputError(f"{target}: exists and is not a folder")
+                    inner = Path(tempfile.mkdtemp(dir=target, prefix=STAGE_PREFIX))
+                    for name in staged:
+                        os.replace(self.stage / name, inner / name)
+                    stage = inner
+                else:
+                    stage = self.stage
+                journal = {"stage": stage.name, "files": staged, "remove": removals}
+                _write_journal(target / JOURNAL, journal)
+                _apply(target, stage, staged, removals)
+                self.committed = True  # before a held signal can arrive
+                (target / JOURNAL).unlink()
+                _sync(target)
+                if stage != self.stage:
+                    stage.rmdir()
+        except OSError as error:
+            if self.committed:  # the set is in place; only the tidying failed
+                return [target / name for name in staged]
+            raise OutputError(f"{target}: cannot write: {_describe(error)}") from None
+        return [target / name for name in staged]
+
+    def close(self) -> None:
+        """Remove the staging folder (and the folder, if this run made it and wrote nothing),
+        and release the lock."""
+        shutil.rmtree(self.stage, ignore_errors=True)
+        if self.created and not self.committed:
+            with suppress(OSError):
+                self.folder.rmdir()
+        os.close(self._lock)
+
+    def __enter__(self) -> Outputs:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
+                 traceback: TracebackType | None) -> None:
+        self.close()
+
+
+def _write_journal(path: Path, content: dict[str, object]) -> None:
+    descriptor, name = tempfile.mkstemp(dir=path.parent, prefix=".rodplan-journal-")
+    try:
+        with os.fdopen(descriptor, "w", encoding="utf-8") as handle:
+            json.dump(content, handle)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(name, path)
+    except BaseException:
+        Path(name).unlink(missing_ok=True)
+        raise
+    _sync(path.parent)
+
+
+def _lock_exclusive(descriptor: int, folder: Path) -> None:
+    """Take the folder's lock, or refuse at once when another run holds it."""
+    try:
+        import fcntl
+    except ImportError:  # Windows: no advisory locks here; the stage still isolates runs
+        return
+    try:
+        fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError as error:
+        if error.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+            raise OutputError(f"{folder}: another rodplan run is writing this folder; wait for "
+                              "it to finish or give another --out") from None
+        raise
+
+
+def set_problems(folder: Path) -> list[str]:
+    """What makes the folder's set inconsistent (empty when it is one complete set).
+
+    The set is ``solution.json`` and the files its ``files`` entry names, each
+    with the size and SHA-256 it names; no other name of :data:`SET` may be
+    there (it would belong to another run).  A folder with none of the set is
+    consistent (nothing written yet).
+    """
+    from dsl.untrusted import MAX_SOLUTION_BYTES, UntrustedFileError, read_json
+
+    present = [name for name in SET if (folder / name).exists()]
+    if not present:
+        return []
+    if "solution.json" not in present:
+        return [f"{', '.join(present)} without solution.json"]
+    try:
+        document = read_json(folder / "solution.json", MAX_SOLUTION_BYTES)
+    except UntrustedFileError as error:
+        return [f"solution.json: {error}"]
+    files = document.get("files") if isinstance(document, dict) else None
+    if not isinstance(files, dict):
+        return ["solution.json: no 'files' entry naming the set"]
+    problems = []
+    for name in present:
+        if name != "solution.json" and name not in files:
+            problems.append(f"{name}: not named by solution.json (another run's)")
+    for name, expected in files.items():
+        if name not in SET or name == "solution.json":
+            problems.append(f"files: {name!r} is not a file of the set")
+        elif not (folder / name).is_file():
+            problems.append(f"{name}: named by solution.json but missing")
+        elif file_entry(folder / name) != expected:
+            problems.append(f"{name}: its size or SHA-256 differs from what solution.json says")
+    return problems
+
+
+def read_status(folder: Path) -> str | None:
+    """The ``status`` of the folder's current ``solution.json``, or ``None`` if unreadable."""
+    from dsl.untrusted import MAX_SOLUTION_BYTES, UntrustedFileError, read_json
+
+    try:
+        document = read_json(folder / "solution.json", MAX_SOLUTION_BYTES)
+    except UntrustedFileError:
+        return None
+    status = document.get("status") if isinstance(document, dict) else None
+    return status if isinstance(status, str) else None
+
+
+__all__ = ["FAILED", "JOURNAL", "SET", "OutputError", "Outputs", "check_folder",
+           "file_entry", "read_status", "recover", "set_problems"]
