@@ -216,11 +216,13 @@ class Outputs:
         """Size and SHA-256 of the staged files ``names`` (for ``solution.json``'s ``files``)."""
         return {name: file_entry(self.stage / name) for name in names}
 
-    def commit(self, subfolder: str | None = None) -> list[Path]:
+    def commit(self, subfolder: str | None = None, keep: tuple[str, ...] = ()) -> list[Path]:
         """Make the staged files the folder's set (or ``subfolder``'s): returns their paths.
 
         The set's names not staged are removed from the target, so no file of
-        an earlier run is left beside the new ones.  ``subfolder`` (a plain
+        an earlier run is left beside the new ones, except those in ``keep``
+        (``rodplan record`` replaces the recording and ``solution.json``'s
+        ``files`` entry, and keeps ``agents.csv``).  ``subfolder`` (a plain
         name) puts the set one level down, e.g. a failed run beside a good plan.
         """
         staged = [name for name in SET if (self.stage / name).is_file()]
@@ -232,7 +234,7 @@ class Outputs:
             if Path(subfolder).name != subfolder or subfolder.startswith("."):
                 raise ValueError(f"not a plain folder name: {subfolder!r}")
             target = self.folder / subfolder
-        removals = [name for name in SET if name not in staged]
+        removals = [name for name in SET if name not in staged and name not in keep]
         try:
             with _signals_held():
                 if subfolder is not None:

@@ -1,22 +1,28 @@
 """``rodplan record SOLUTION``: a rerun recording (``.rrd``) of a saved solution, no solve.
 
 What the recording holds is described in :mod:`rodplan.recording`.  The file
-is written atomically (default ``recording.rrd`` next to SOLUTION).
+is written atomically (default ``recording.rrd`` next to SOLUTION).  The
+solution is untrusted: it is re-certified first (:func:`rodplan.trusted.load_plan`)
+and refused (exit 3) when its certificate fails, unless ``--unverified``; the
+recording marks the recomputed certificate, never the one stored in the file.
 """
 
 from __future__ import annotations
 
+import math
 from enum import Enum
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from pydantic import ValidationError
 
-from rodplan.agents import RATE
+from dsl.limits import MAX_RATE
+from rodplan.agents import RATE, TableTooLarge, check_table, sample_count
+from rodplan.preflight import bad_option, check_file_target
+from rodplan.trusted import Plan, load_plan, read_plan
 from solvers.certificate import Certificate
 from solvers.solution import Solution
-from solvers.solution_file import SolutionFileError, load_document, read_certificate, solution_from
+from solvers.solution_file import SolutionFileError, read_certificate, write_solution
 
 RECORDING_NAME = "recording.rrd"
 """The recording's file name next to ``solution.json``."""
@@ -28,33 +34,47 @@ class Colour(str, Enum):
 
 
 def check_rate(rate: float | None) -> float:
-    """``--rate`` as samples per second (default :data:`rodplan.agents.RATE`)."""
+    """``--rate`` as samples per second (default :data:`rodplan.agents.RATE`): a finite
+    number in ``(0, MAX_RATE]``, else one line on stderr and exit 2."""
     if rate is None:
         return RATE
-    if not rate > 0:
-        raise typer.BadParameter(f"expected samples per second > 0, found {rate:g}",
-                                 param_hint="--rate")
+    if not (math.isfinite(rate) and 0 < rate <= MAX_RATE):
+        raise bad_option("--rate", f"expected samples per second in (0, {MAX_RATE:g}], "
+                                   f"found {rate:g}")
     return rate
+
+
+def check_agents(agents: int | None) -> None:
+    """``--agents`` within :data:`dsl.limits.MAX_AGENTS` (else one line and exit 2)."""
+    if agents is None:
+        return
+    try:
+        check_table(agents, 1)
+    except TableTooLarge as error:
+        raise bad_option("--agents", str(error)) from None
+
+
+def check_samples(agents: int, samples: int, source: str) -> None:
+    """Exit 2 with one line when ``agents`` x ``samples`` exceeds the limits; ``source`` names
+    where the agents come from (``--agents`` or ``FILE: formation.agents``)."""
+    try:
+        check_table(agents, samples)
+    except TableTooLarge as error:
+        typer.echo(f"{source}: {error}", err=True)
+        raise typer.Exit(code=2) from None
 
 
 def load(solution_file: str) -> tuple[Solution, Any, Certificate | None]:
     """The solution, its scenario model and its stored certificate, from one reading of
-    the file; a bad file exits 2 with a one-line message."""
-    from rodplan.recording import as_scenario
-
+    the file, validated but not re-certified (:func:`rodplan.trusted.load_plan` is what
+    uses a plan); a bad file exits 2 with a one-line message."""
     try:
-        document = load_document(solution_file)
-        solution = solution_from(document, solution_file)
-        certificate = read_certificate(document, solution_file)
+        plan = read_plan(solution_file)
+        certificate = read_certificate(plan.document, solution_file)
     except SolutionFileError as error:
         typer.echo(str(error), err=True)
         raise typer.Exit(code=2) from None
-    try:
-        return solution, as_scenario(document.get("scenario", {})), certificate
-    except ValidationError as error:
-        typer.echo(f"{solution_file}: scenario: not a valid scenario "
-                   f"({error.error_count()} errors, first: {error.errors()[0]['msg']})", err=True)
-        raise typer.Exit(code=2) from None
+    return plan.solution, plan.scenario, certificate
 
 
 def write_recording(solution: Solution, scenario: Any, target: Path, agents: int | None,
@@ -87,16 +107,61 @@ def record_command(
     out: Annotated[str | None, typer.Option(
         "-o", "--out", help="Output file (default recording.rrd next to SOLUTION).",
         metavar="FILE")] = None,
+    unverified: Annotated[bool, typer.Option(
+        "--unverified", help="Record the plan even when its recomputed certificate fails "
+                             "(with a warning).")] = False,
 ) -> None:
     """Record a saved solution as a rerun recording (.rrd), without solving.
 
-    Exits with 0 on success, 2 for a bad file or option, 3 when the solution
-    cannot be drawn (no finite horizon).
+    The solution is re-certified first. Exits with 0 on success, 2 for a bad
+    file or option, 3 when its certificate fails (unless --unverified) or the
+    solution cannot be drawn (no finite horizon).
     """
     samples = check_rate(rate)
-    solution, scenario, certificate = load(solution_file)
+    check_agents(agents)
     target = Path(out) if out else Path(solution_file).parent / RECORDING_NAME
-    written = write_recording(solution, scenario, target, agents, samples, colour.value,
-                              certificate)
+    check_file_target(target, "--out", source=solution_file)
+    plan = load_plan(solution_file, unverified=unverified, use="record")
+    solution, scenario = plan.solution, plan.scenario
     count = agents if agents is not None else scenario.formation.agents
+    if math.isfinite(solution.horizon):  # else write_recording says it cannot be drawn
+        check_samples(count, sample_count(solution.horizon, samples),
+                      "--agents" if agents is not None else f"{solution_file}: formation.agents")
+    if _in_its_set(Path(solution_file), target):
+        written = _record_into_set(plan, Path(solution_file).parent, agents, samples,
+                                   colour.value)
+    else:
+        written = write_recording(solution, scenario, target, agents, samples, colour.value,
+                                  plan.certificate)
     typer.echo(f"wrote {written} ({count} agents, {samples:g} Hz)")
+
+
+def _in_its_set(solution_file: Path, target: Path) -> bool:
+    """Whether ``target`` is the recording of the output set ``solution_file`` heads
+    (``rodplan solve``'s folder: ``solution.json`` names its files)."""
+    return (solution_file.name == "solution.json" and target.name == RECORDING_NAME
+            and target.parent.absolute() == solution_file.parent.absolute())
+
+
+def _record_into_set(plan: Plan, folder: Path, agents: int | None, rate: float,
+                     colour: str) -> Path:
+    """Replace the set's recording as one unit with ``solution.json``'s ``files`` entry,
+    so the set stays consistent (:mod:`rodplan.outputs`); ``agents.csv`` is kept."""
+    from rodplan.outputs import OutputError, Outputs, file_entry
+
+    try:
+        with Outputs.open(folder) as outputs:
+            write_recording(plan.solution, plan.scenario, outputs.path(RECORDING_NAME), agents,
+                            rate, colour, plan.certificate)
+            files = {name: entry for name, entry in (plan.document.get("files") or {}).items()
+                     if name == "agents.csv" and (folder / name).is_file()
+                     and isinstance(entry, dict) and file_entry(folder / name) == entry}
+            files[RECORDING_NAME] = file_entry(outputs.path(RECORDING_NAME))
+            write_solution(outputs.path("solution.json"), {**plan.document, "files": files})
+            outputs.commit(keep=("agents.csv",) if "agents.csv" in files else ())
+    except (OutputError, OSError) as error:
+        message = str(error) if isinstance(error, OutputError) else \
+            f"{folder / RECORDING_NAME}: cannot write: {error.strerror or error}"
+        typer.echo(message, err=True)
+        raise typer.Exit(code=2) from None
+    return folder / RECORDING_NAME

@@ -1,26 +1,45 @@
 """``rodplan replay FILE``: open a recording in the rerun viewer shipped with rerun-sdk.
 
-FILE is an ``.rrd`` or a ``solution.json``; a solution is recorded first, into
-a temporary folder removed when the viewer exits.  ``--web`` serves the web
-viewer over HTTP instead (no display needed) and prints its address.
+FILE is an ``.rrd`` or a ``solution.json``; a solution is re-certified and
+recorded first (refused, exit 3, when its certificate fails, unless
+``--unverified``), into a temporary folder removed when the viewer exits.
+``--web`` serves the web viewer over HTTP instead (no display needed) and
+prints its address.
+
+The viewer (``python -m rerun``, which runs rerun's own binary as its child)
+is started in a process group of its own.  SIGINT, SIGTERM and SIGHUP are
+handled alike: the whole group is stopped (SIGTERM, then SIGKILL after
+:data:`STOP_SECONDS`) before the command exits with 128 + the signal's number,
+so no web server is left holding its ports.
 """
 
 from __future__ import annotations
 
+import contextlib
+import math
 import os
+import signal
 import subprocess
 import sys
 import tempfile
+import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated
 from urllib.parse import quote
 
 import typer
 
-from rodplan.agents import RATE
-from rodplan.commands.record import RECORDING_NAME, load, write_recording
+from rodplan.agents import RATE, sample_count
+from rodplan.commands.record import RECORDING_NAME, check_samples, write_recording
+from rodplan.trusted import load_plan
 
 LOCAL = "127.0.0.1"
+STOP_SECONDS = 5.0
+"""How long the viewer is given to exit after SIGTERM before it is killed."""
+STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP")
+                     if hasattr(signal, name))
+"""The signals that stop the viewer and then the command."""
 
 
 def has_display() -> bool:
@@ -51,15 +70,101 @@ def web_address(web_port: int, grpc_port: int, bind: str = LOCAL) -> str:
     return f"http://{host}:{web_port}/?url={proxy}"
 
 
-def run_viewer(command: list[str]) -> int:
-    """Run the viewer until it exits (or Ctrl-C); its exit status (130 when interrupted)."""
-    process = subprocess.Popen(command)
+class Stopped(BaseException):
+    """A stop signal (:data:`STOP_SIGNALS`) received while the viewer runs.
+
+    A ``BaseException``, like ``KeyboardInterrupt``, so that no ``except
+    Exception`` swallows it and every ``with`` block (the temporary folder
+    of a recorded solution) unwinds.
+    """
+
+    def __init__(self, number: int) -> None:
+        super().__init__(number)
+        self.number = number
+
+
+@contextlib.contextmanager
+def stop_signals() -> Iterator[None]:
+    """While the block runs, SIGINT, SIGTERM and SIGHUP raise :class:`Stopped`.
+
+    The previous handlers are restored afterwards.  Outside the main thread
+    (where handlers cannot be set) the block runs unchanged.
+    """
+    def handler(number: int, frame: object) -> None:
+        raise Stopped(number)
+
+    previous = {}
     try:
-        return process.wait()
-    except KeyboardInterrupt:
-        process.terminate()
-        process.wait()
-        return 130
+        for number in STOP_SIGNALS:
+            previous[number] = signal.signal(number, handler)
+    except ValueError:  # not the main thread
+        pass
+    try:
+        yield
+    finally:
+        for number, old in previous.items():
+            signal.signal(number, old)
+
+
+def stop_viewer(process: subprocess.Popen, seconds: float = STOP_SECONDS) -> None:
+    """Stop the viewer and whatever it started: its process group gets SIGTERM, and SIGKILL
+    what is still running after ``seconds``.  Further stop signals are ignored meanwhile."""
+    def send(number: int) -> bool:
+        """Signal the group (0: only whether it still has a process)."""
+        try:
+            if os.name == "posix":
+                os.killpg(process.pid, number)
+            elif number == signal.SIGTERM:
+                process.terminate()
+            elif number:
+                process.kill()
+        except OSError:  # no such group (any more)
+            return False
+        return True
+
+    ignored = {}
+    with contextlib.suppress(ValueError):  # not the main thread
+        for number in STOP_SIGNALS:
+            ignored[number] = signal.signal(number, signal.SIG_IGN)
+    try:
+        deadline = time.monotonic() + seconds
+        send(signal.SIGTERM)
+        try:
+            process.wait(timeout=seconds)
+        except subprocess.TimeoutExpired:
+            send(getattr(signal, "SIGKILL", signal.SIGTERM))
+            process.wait()
+        if os.name == "posix":  # the group outlives its leader while rerun's binary runs
+            while send(0) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            send(signal.SIGKILL)
+    finally:
+        for number, old in ignored.items():
+            signal.signal(number, old)
+
+
+def run_viewer(command: list[str]) -> int:
+    """Run the viewer until it exits or a stop signal comes; its exit status, or 128 + the
+    signal's number (130 for Ctrl-C, 143 for SIGTERM) once the viewer is stopped.
+
+    The viewer runs in a process group of its own, so that stopping it stops
+    rerun's binary too (``python -m rerun`` runs it as a child, which a
+    SIGTERM to the wrapper alone leaves running, web server and ports included).
+    """
+    with stop_signals():
+        try:
+            process = subprocess.Popen(command, start_new_session=os.name == "posix")
+        except (Stopped, KeyboardInterrupt) as error:  # before it started
+            return 128 + getattr(error, "number", signal.SIGINT)
+        try:
+            return process.wait()
+        except (Stopped, KeyboardInterrupt) as error:
+            stop_viewer(process)
+            typer.echo("\ninterrupted: the viewer is stopped", err=True)
+            return 128 + getattr(error, "number", signal.SIGINT)
+        except BaseException:
+            stop_viewer(process)
+            raise
 
 
 def _view(path: Path, web: bool, web_port: int, grpc_port: int, bind: str) -> int:
@@ -82,11 +187,17 @@ def replay_command(
     bind: Annotated[str, typer.Option(
         "--bind", help="Address the web viewer listens on (0.0.0.0: every interface).")
     ] = LOCAL,
+    unverified: Annotated[bool, typer.Option(
+        "--unverified", help="Record a solution.json even when its recomputed certificate "
+                             "fails (with a warning).")] = False,
 ) -> None:
-    """Open a recording (or a solution.json, recorded first) in the rerun viewer.
+    """Open a recording (or a solution.json, re-certified and recorded first) in the rerun
+    viewer.
 
     Exits with the viewer's status; 1 when there is no display and no --web,
-    2 for a file that is neither a recording nor a solution.
+    2 for a file that is neither a recording nor a solution, 3 for a solution
+    whose certificate fails (unless --unverified), 128 + the signal's number
+    when stopped by SIGINT, SIGTERM or SIGHUP (the viewer is stopped first).
     """
     if not web and not has_display():
         typer.echo("no display to open the viewer on: use `rodplan replay --web FILE` and open "
@@ -99,10 +210,14 @@ def replay_command(
             raise typer.Exit(code=2)
         code = _view(path, web, web_port, grpc_port, bind)
     else:
-        solution, scenario, certificate = load(file)
+        plan = load_plan(file, unverified=unverified, use="replay")
+        solution, scenario = plan.solution, plan.scenario
+        if math.isfinite(solution.horizon):  # else write_recording says it cannot be drawn
+            check_samples(scenario.formation.agents, sample_count(solution.horizon, RATE),
+                          f"{file}: formation.agents")
         with tempfile.TemporaryDirectory(prefix="rodplan-replay-") as folder:
             recorded = write_recording(solution, scenario, Path(folder) / RECORDING_NAME,
-                                       None, RATE, certificate=certificate)
+                                       None, RATE, certificate=plan.certificate)
             code = _view(recorded, web, web_port, grpc_port, bind)
     if code:
         raise typer.Exit(code=code)

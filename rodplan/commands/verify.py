@@ -2,16 +2,19 @@
 
 Prints the certificate as a table (:func:`certificate_lines`) and exits 0 when
 every constraint holds, 3 when one does not, 2 for a file that is not a
-readable solution (wrong shapes, NaN, a scenario that does not validate).
+readable solution (wrong shapes, NaN, a scenario that does not validate) or an
+option beyond :mod:`dsl.limits` (``--agents`` at most ``MAX_AGENTS``).
 """
 
 from __future__ import annotations
 
 from typing import Annotated
 
+import numpy as np
 import typer
 
-from rodplan.commands.record import load
+from rodplan.commands.record import check_agents, check_samples, load
+from rodplan.preflight import bad_option
 from solvers.certificate import TOL, Certificate, Entry, certify
 
 MIN_TOL = 1e-12
@@ -61,12 +64,15 @@ def verify_command(
     be decided to the tolerance), 2 for a bad file or option.
     """
     if not MIN_TOL <= tol <= 1.0:
-        raise typer.BadParameter(f"expected a tolerance in [{MIN_TOL:g}, 1], found {tol:g}",
-                                 param_hint="--tol")
+        raise bad_option("--tol", f"expected a tolerance in [{MIN_TOL:g}, 1], found {tol:g}")
+    check_agents(agents)
     solution, scenario, _ = load(solution_file)
+    if agents is None:  # the file's own count, within the same limits as --agents
+        check_samples(scenario.formation.agents, 1, f"{solution_file}: formation.agents")
     try:
-        certificate = certify(solution, scenario, agents=agents, tol=tol)
-    except ValueError as error:
+        with np.errstate(all="ignore"):  # huge control points overflow to inf: then they fail
+            certificate = certify(solution, scenario, agents=agents, tol=tol)
+    except (ValueError, ArithmeticError) as error:
         typer.echo(f"{solution_file}: cannot certify: {error}", err=True)
         raise typer.Exit(code=2) from None
     except RuntimeError as error:  # the branch and bound ran out of patches

@@ -210,3 +210,17 @@ def test_the_viewer_command_runs_the_shipped_rerun_cli(tmp_path):
                                check=False)
     assert completed.returncode == 0, completed.stderr
     assert rr.__version__ in completed.stdout
+
+
+def test_recording_again_into_a_run_folder_keeps_its_set_consistent(tmp_path):
+    from rodplan.outputs import set_problems
+
+    out = tmp_path / "out"
+    assert invoke("solve", CASE1, "--degree", "4,4", "--out", str(out), "--quiet").exit_code == 0
+    before = (out / "agents.csv").read_bytes()
+    result = invoke("record", str(out / "solution.json"), "--agents", "3", "--rate", "5")
+    assert result.exit_code == 0, result.output
+    assert set_problems(out) == []  # solution.json names the new recording
+    assert (out / "agents.csv").read_bytes() == before
+    assert sorted(p.name for p in out.iterdir()) == ["agents.csv", "recording.rrd",
+                                                      "solution.json"]

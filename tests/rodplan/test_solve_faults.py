@@ -86,7 +86,9 @@ def test_a_signal_leaves_the_earlier_set_or_a_complete_new_one(earlier, tmp_path
         recover(folder)  # what the next run into the folder does first
     else:
         assert "Traceback" not in stderr
-        assert process.returncode in (0, 128 + number), stderr  # 0: it had finished
+        # 0: it had finished; -number: it was exiting (Python's finalization restores the
+        # default handlers after the files were committed)
+        assert process.returncode in (0, 128 + number, -number), stderr
         assert len(stderr.strip().splitlines()) <= 3, stderr
     degree = assert_one_set(folder, ([4, 4], [5, 5]))
     if process.returncode == 128 + number and number != signal.SIGKILL:

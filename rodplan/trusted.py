@@ -1,0 +1,212 @@
+"""Solution files are untrusted: a plan is used only once its certificate is recomputed.
+
+A ``solution.json`` travels between people (a colleague's study folder, a
+paper's supplement, a plan handed to a flight team), and anyone can edit it:
+its ``status`` and its stored ``certificate`` are claims, not proofs.  So
+everything that reads a solution to use its plan (``rodplan export``,
+``record``, ``replay``, and ``sweep --resume``) goes through
+:func:`recertify`:
+
+1. the document is validated (:func:`solvers.solution_file.solution_from`:
+   shapes, finite numbers, degree and horizon within :mod:`dsl.limits`) and
+   its scenario is validated as a scenario model;
+2. the certificate is recomputed from the control points against the
+   document's own scenario (:func:`solvers.certificate.certify`; Case 1 takes
+   a few hundredths of a second), and a plan whose certificate fails, or
+   cannot be computed, is refused with the failing keys.
+
+:func:`load_plan` is the commands' form: one line on stderr and exit 2 for a
+malformed file, 3 for a refused plan, unless ``--unverified`` (then one
+warning line and the plan is used as it is).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from dsl import Scenario
+from solvers.certificate import TOL, Certificate, Entry, certify
+from solvers.solution import Solution
+from solvers.solution_file import SolutionFileError, load_document, solution_from
+
+RECERTIFY_AGENTS = 2
+"""Agents of the recomputed certificate.  The distances between agents are
+reported, never judged (the language has no separation bound), so the verdict
+does not depend on the count; two keep the all-pairs check from costing
+seconds for a large ``formation.agents``.  Should a separation bound ever be
+judged, this must become the number of agents actually used."""
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A validated solution file: its plan, its scenario and the recomputed certificate.
+
+    ``certificate`` is ``None`` only for a plan used ``--unverified`` whose
+    certificate could not be computed (or before :func:`recertify`).
+    """
+
+    solution: Solution
+    scenario: Scenario
+    document: dict[str, Any]
+    certificate: Certificate | None
+
+
+class PlanRefused(Exception):
+    """A solution whose plan must not be used (exit 3): its recomputed certificate fails,
+    cannot be computed or decided, or (for :func:`load_plan`'s ``require_solved``) it is
+    not solved.
+
+    ``plan`` is the validated plan (its certificate when one was computed), so a
+    caller that was told ``--unverified`` may still use it; ``keys`` the
+    scenario keys of the failing entries.
+    """
+
+    def __init__(self, path: str, detail: str, plan: Plan | None = None,
+                 keys: tuple[str, ...] = ()) -> None:
+        super().__init__(f"{path}: {detail}")
+        self.path = path
+        self.detail = detail
+        self.plan = plan
+        self.keys = keys
+
+
+def scenario_from(document: dict[str, Any], path: str) -> Scenario:
+    """The document's ``scenario`` as a validated model (a :class:`SolutionFileError` if not)."""
+    if "scenario" not in document:
+        raise SolutionFileError(f"{path}: scenario: missing key")
+    stored = document["scenario"]
+    if not isinstance(stored, dict):
+        raise SolutionFileError(f"{path}: scenario: not an object")
+    try:
+        return Scenario.model_validate(stored)
+    except ValueError as error:  # pydantic's ValidationError is a ValueError
+        errors = getattr(error, "errors", None)
+        if callable(errors) and errors():
+            first = errors()[0]
+            where = ".".join(str(part) for part in first.get("loc", ()))
+            count = len(errors())
+            more = f" (and {count - 1} more)" if count > 1 else ""
+            raise SolutionFileError(f"{path}: scenario{'.' if where else ''}{where}: "
+                                    f"{_printable(first.get('msg', ''))}{more}") from None
+        raise SolutionFileError(f"{path}: scenario: not a valid scenario "
+                                f"({_printable(str(error))})") from None
+    except (TypeError, RecursionError) as error:
+        raise SolutionFileError(f"{path}: scenario: not a valid scenario "
+                                f"({type(error).__name__})") from None
+
+
+def _printable(text: str, limit: int = 160) -> str:
+    """``text`` on one line, control characters escaped, at most ``limit`` characters."""
+    escaped = "".join(ch if ch.isprintable() else ch.encode("unicode_escape").decode("ascii")
+                      for ch in text)
+    return escaped if len(escaped) <= limit else escaped[:limit - 3] + "..."
+
+
+def read_plan(path: str | os.PathLike[str]) -> Plan:
+    """The validated plan at ``path``, not yet certified (``certificate`` is ``None``).
+
+    Raises :class:`SolutionFileError` for a file that is not a valid solution.
+    """
+    document = load_document(path)
+    return _validated(document, str(path))
+
+
+def _validated(document: dict[str, Any], path: str) -> Plan:
+    solution = solution_from(document, path)
+    return Plan(solution, scenario_from(document, path), document, None)
+
+
+def _where(entry: Entry) -> str:
+    parts = [f"{axis}={value:.4g}" for axis, value in (("s", entry.s), ("t", entry.t))
+             if value is not None]
+    return f" at {', '.join(parts)}" if parts else ""
+
+
+def failure_summary(certificate: Certificate) -> tuple[tuple[str, ...], str]:
+    """The failing keys of a certificate and one line: ``KEYS: the recomputed certificate
+    fails (the worst entry, by how much and where)``."""
+    failures = sorted(certificate.failures,
+                      key=lambda entry: entry.margin if entry.margin is not None else 0.0)
+    keys = tuple(dict.fromkeys(entry.key for entry in failures))
+    worst = failures[0]
+    relation = "<=" if worst.kind == "max" else ">="
+    bound = "" if worst.bound is None else f" {relation} {worst.bound:.6g}"
+    margin = "" if worst.margin is None else f", margin {worst.margin:+.3g}"
+    more = f"; {len(failures) - 1} more failing" if len(failures) > 1 else ""
+    return keys, (f"{', '.join(keys)}: the recomputed certificate fails ({worst.quantity}"
+                  f"{bound}: certified {worst.worst:.6g}{margin}{_where(worst)}{more})")
+
+
+def recertify(document: dict[str, Any], path: str, *, tol: float = TOL,
+              agents: int = RECERTIFY_AGENTS) -> Plan:
+    """Validate a solution document and recompute its certificate against its own scenario.
+
+    ``document`` is what :func:`solvers.solution_file.load_document` read from
+    ``path`` (which only names it in messages).  Returns the :class:`Plan`
+    with the recomputed certificate, which passes.
+
+    Raises :class:`SolutionFileError` for a malformed document (exit 2) and
+    :class:`PlanRefused` (exit 3) when the certificate fails, cannot be
+    computed (a plan that is not solved may have a ``null`` horizon) or is not
+    decided to ``tol``; its message is ``FILE: KEYS: ...`` and its ``plan``
+    the validated plan.  The ``status`` is not looked at: a plan that is not
+    ``solved`` but certifies is returned (callers that need ``solved`` check it).
+    """
+    return _certified(_validated(document, path), path, tol, agents)
+
+
+def _certified(plan: Plan, path: str, tol: float = TOL, agents: int = RECERTIFY_AGENTS) -> Plan:
+    """:func:`recertify` of a plan already validated."""
+    try:
+        with np.errstate(all="ignore"):  # huge control points overflow to inf: then they fail
+            certificate = certify(plan.solution, plan.scenario, agents=agents, tol=tol)
+    except RuntimeError as error:  # the branch and bound ran out of patches
+        raise PlanRefused(path, f"certificate: not decided to tol {tol:g} "
+                          f"({_printable(str(error))})", plan, ("certificate",)) from None
+    except (ValueError, ArithmeticError) as error:
+        raise PlanRefused(path, f"certificate: cannot be computed ({_printable(str(error))})",
+                          plan, ("certificate",)) from None
+    plan = Plan(plan.solution, plan.scenario, plan.document, certificate)
+    if not certificate.passed:
+        keys, summary = failure_summary(certificate)
+        raise PlanRefused(path, summary, plan, keys)
+    return plan
+
+
+def load_plan(path: str, *, unverified: bool = False, require_solved: bool = False,
+              use: str = "use") -> Plan:
+    """For the commands: read, validate and re-certify the solution file ``path``.
+
+    A malformed file exits 2 and a refused plan 3, each with one line on
+    stderr; ``require_solved`` refuses (3) a plan whose status is not
+    ``solved`` even when ``unverified`` (it holds no plan to ``use``).  With
+    ``unverified``, a plan whose certificate fails is used all the same after
+    one warning line on stderr.
+    """
+    import typer
+
+    try:
+        plan = _validated(load_document(path), path)
+        if require_solved and plan.solution.status != "solved":
+            typer.echo(f"{path}: status: {plan.solution.status}, not solved: no plan to {use}",
+                       err=True)
+            raise typer.Exit(code=3)
+        return _certified(plan, path)
+    except SolutionFileError as error:
+        typer.echo(str(error), err=True)
+        raise typer.Exit(code=2) from None
+    except PlanRefused as error:
+        if unverified and error.plan is not None:
+            typer.echo(f"{error.path}: warning: {error.detail}; used anyway (--unverified)",
+                       err=True)
+            return error.plan
+        typer.echo(f"{error}: not used (--unverified to {use} it anyway)", err=True)
+        raise typer.Exit(code=3) from None
+
+
+__all__ = ["RECERTIFY_AGENTS", "Plan", "PlanRefused", "failure_summary", "load_plan",
+           "read_plan", "recertify", "scenario_from"]
