@@ -30,6 +30,11 @@ MAX_JSON_DEPTH = 64
 """The deepest nesting of arrays and objects in a JSON document (solution files use 5)."""
 
 
+MAX_INTEGER_DIGITS = 40
+"""The longest integer literal in a JSON document (Python refuses over 4300 digits with a
+plain ``ValueError``; no number of a solution file needs more than 20)."""
+
+
 class UntrustedFileError(ValueError):
     """A file refused before or while reading it; the message does not name the file."""
 
@@ -116,7 +121,8 @@ def _reject_constant(name: str) -> float:
 
 def loads_json(text: str) -> Any:
     """The JSON document ``text``: no ``NaN``/``Infinity``, no number that overflows to
-    infinity (``1e999``), nesting at most :data:`MAX_JSON_DEPTH`."""
+    infinity (``1e999``), no integer of more than :data:`MAX_INTEGER_DIGITS` digits,
+    nesting at most :data:`MAX_JSON_DEPTH`."""
     depth = json_depth(text)
     if depth > MAX_JSON_DEPTH:
         raise UntrustedFileError(f"nested {depth} levels deep, more than the limit of "
@@ -128,8 +134,15 @@ def loads_json(text: str) -> Any:
             raise UntrustedFileError(f"number {literal} overflows to infinity")
         return value
 
+    def bounded_int(literal: str) -> int:
+        if len(literal) > MAX_INTEGER_DIGITS:
+            raise UntrustedFileError(f"an integer of {len(literal)} digits, more than the "
+                                     f"limit of {MAX_INTEGER_DIGITS}")
+        return int(literal)
+
     try:
-        return json.loads(text, parse_constant=_reject_constant, parse_float=finite_float)
+        return json.loads(text, parse_constant=_reject_constant, parse_float=finite_float,
+                          parse_int=bounded_int)
     except json.JSONDecodeError as error:
         raise UntrustedFileError(f"{error.lineno}:{error.colno}: not JSON: {error.msg}") from None
     except RecursionError:  # not reached below MAX_JSON_DEPTH; kept as a last guard
@@ -144,5 +157,6 @@ def read_json(path: str | os.PathLike[str], limit: int = MAX_SOLUTION_BYTES) -> 
     return loads_json(decode_utf8(read_bytes(path, limit)))
 
 
-__all__ = ["MAX_JSON_DEPTH", "MAX_SCENARIO_BYTES", "MAX_SOLUTION_BYTES", "UntrustedFileError",
-           "decode_utf8", "json_depth", "line_column", "loads_json", "read_bytes", "read_json"]
+__all__ = ["MAX_INTEGER_DIGITS", "MAX_JSON_DEPTH", "MAX_SCENARIO_BYTES", "MAX_SOLUTION_BYTES",
+           "UntrustedFileError", "decode_utf8", "json_depth", "line_column", "loads_json",
+           "read_bytes", "read_json"]
