@@ -8,7 +8,6 @@ certified rows.  The number of agents appears nowhere.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import casadi as ca
@@ -43,6 +42,7 @@ from compiler.terms.edges import Pin
 from compiler.terms.kinematics import consistent_strains
 from compiler.terms.obstacles import obstacle_frame, plane_guess
 from dsl.errors import Diagnostic, ScenarioError
+from dsl.initial_guess import GuessError, locate, read_guess
 from dsl.models import Scenario
 
 
@@ -127,33 +127,58 @@ def _guess_fields(scenario: Scenario, initial: EdgeTarget, final: EdgeTarget,
 
 
 def resolve(path: str, base: Path | None) -> Path:
-    """A path of the scenario, relative to the scenario file's folder."""
-    candidate = Path(path)
-    if not candidate.is_absolute() and base is not None:
-        candidate = base / candidate
-    return candidate
+    """A path of the scenario, relative to the scenario file's folder ``base``, and
+    (with a ``base``) inside it after symbolic links are resolved
+    (:func:`dsl.initial_guess.locate`); ``base=None``: a scenario without a source
+    file, not confined.
+
+    Raises
+    ------
+    ScenarioError
+        At ``solver.initial_guess``: a path that leads outside ``base``.
+    """
+    try:
+        return locate(path, base)
+    except GuessError as error:
+        raise _guess_error(error, None) from None
 
 
 def warm_start(path: Path, degree: tuple[int, int]) -> dict[str, np.ndarray]:
     """Fields (and horizon) of a solution file, resampled to ``degree`` if it differs.
 
-    Resampling evaluates each field on a grid and projects it, by least
-    squares, onto the new basis in s and then in t.
+    The file is read as untrusted and must be a solution document
+    (:func:`dsl.initial_guess.read_guess`).  Resampling evaluates each field on a
+    grid and projects it, by least squares, onto the new basis in s and then in t.
+
+    Raises
+    ------
+    ScenarioError
+        At ``solver.initial_guess``, naming the file: it cannot be read, is not
+        JSON, or is not a solution document (missing keys, wrong shapes, values
+        that are not finite numbers, an unusable horizon).
     """
-    document = json.loads(path.read_text(encoding="utf-8"))
+    try:
+        document = read_guess(Path(path))
+    except GuessError as error:
+        raise _guess_error(error, str(path)) from None
     m, n = degree
     grid_s = np.linspace(0.0, 1.0, 4 * (m + 1) + 1)
     grid_t = np.linspace(0.0, 1.0, 4 * (n + 1) + 1)
     out = {}
     for name in FIELDS:
-        field = np.asarray(document["fields"][name], dtype=float)
+        field = document.fields[name]
         if field.shape[:2] != (m + 1, n + 1):
             values = bz.evaluate_surface(field, grid_s, grid_t)
             rows = bz.project_curve(grid_s, values, m)
             field = np.moveaxis(bz.project_curve(grid_t, np.moveaxis(rows, 1, 0), n), 0, 1)
         out[name] = field
-    out["horizon"] = np.array([float(document["horizon"])])
+    out["horizon"] = np.array([document.horizon])
     return out
+
+
+def _guess_error(error: GuessError, file: str | None) -> ScenarioError:
+    return ScenarioError([Diagnostic("error", error.message, ("solver", "initial_guess"),
+                                     file=file, found=error.found, expected=error.expected)])
 
 
 def compile_scenario(scenario: Scenario, *, lift: bool = True,

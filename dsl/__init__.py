@@ -13,7 +13,7 @@ items rendered ``FILE:LINE:COLUMN: key.path: message (found ..., expected ...)``
 
 from dsl import geometry
 from dsl.check import check, check_or_raise
-from dsl.errors import Diagnostic, ScenarioError, format_path
+from dsl.errors import Diagnostic, ScenarioError, format_path, safe_text
 from dsl.expressions import ExpressionError, evaluate
 from dsl.loader import load_scenario, loads_scenario
 from dsl.models import (
@@ -91,6 +91,7 @@ __all__ = [
     "geometry",
     "load_scenario",
     "loads_scenario",
+    "safe_text",
     "scenario_json_schema",
     "travel_distance",
 ]

@@ -15,7 +15,14 @@ they concern.  Errors:
 * a fixed horizon (or ``time.bounds``' t_max) shorter than the largest distance
   a point must travel divided by ``bounds.speed``;
 * nu_min > nu_max;
-* a warm-start file that does not exist.
+* a backend that is not known, an option it is not allowed (for the backend named
+  now: ``rodplan solve --solver`` may change it);
+* a warm-start file outside the scenario's folder, or that is not a readable
+  solution file (:mod:`dsl.initial_guess`);
+
+Warnings: an ``agents.csv`` that ``rodplan solve`` will not write, beyond
+:data:`~dsl.limits.MAX_SAMPLES` samples (``formation.agents`` x the horizon at
+:data:`TABLE_RATE` per second, for a fixed horizon or the shortest free one).
 
 Notes: ellipse axes that were orthogonalized; an empty cost.  Formations are
 sampled at :data:`SAMPLES` points of s (obstacle distances are exact at those
@@ -24,19 +31,26 @@ points).
 
 from __future__ import annotations
 
-from pathlib import Path
+import math
 from typing import Any
 
 import numpy as np
 
 from dsl import geometry
 from dsl.errors import Diagnostic, KeyPath, ScenarioError, Severity
+from dsl.initial_guess import GuessError, folder_of, locate, read_guess
+from dsl.limits import MAX_SAMPLES
 from dsl.models import Ellipse, EulerAttitude, Formation, Scenario, travel_distance
+from dsl.solver_options import BACKENDS, InvalidOptions, validate_options
+from dsl.types import closest
 
 SAMPLES = 2001
 """Samples along s used by the checks."""
-KNOWN_SOLVERS = ("ipopt",)
-"""Backends the solvers package is known to provide; others get a warning."""
+KNOWN_SOLVERS = BACKENDS
+"""Backends the solvers package provides (``solvers.backends.BACKENDS``); a scenario
+naming another is refused (``rodplan solve --solver`` can set any name)."""
+TABLE_RATE = 20.0
+"""Samples per second of ``agents.csv`` by default (``rodplan.agents.RATE``)."""
 
 
 def check(scenario: Scenario) -> list[Diagnostic]:
@@ -62,6 +76,7 @@ def check(scenario: Scenario) -> list[Diagnostic]:
         _check_formation(scenario, key, formation, s, report)
     _check_obstacles(scenario, s, report)
     _check_solver(scenario, report)
+    _check_outputs(scenario, report)
     if not scenario.cost.terms():
         report("note", ("cost",), "no cost term: the problem is a feasibility problem")
     order = {"error": 0, "warning": 1, "note": 2}
@@ -373,29 +388,55 @@ def _check_obstacles(scenario: Scenario, s: np.ndarray, report: _Reporter) -> No
 
 
 def _check_solver(scenario: Scenario, report: _Reporter) -> None:
+    """The backend, its options (for the name as it is now: the command line may have
+    changed it) and a warm-start file: where it is and what it holds."""
     solver = scenario.solver
     if solver.name not in KNOWN_SOLVERS:
         report(
-            "warning",
+            "error",
             ("solver", "name"),
             "not a known backend",
             found=repr(solver.name),
             expected=", ".join(f"'{n}'" for n in KNOWN_SOLVERS),
+            suggestion=closest(str(solver.name), KNOWN_SOLVERS),
         )
+    else:
+        try:
+            validate_options(solver.name, solver.options)
+        except InvalidOptions as error:
+            for name, item in error.errors.items():
+                report("error", ("solver", "options", name), item.message, found=item.found,
+                       expected=item.expected, suggestion=item.suggestion)
     warm = solver.warm_start_path
     if warm is not None:
-        base = scenario.source_file
-        path = Path(warm)
-        if base is not None and not base.startswith("<") and not path.is_absolute():
-            path = Path(base).parent / path
-        if not path.is_file():
-            report(
-                "error",
-                ("solver", "initial_guess"),
-                "the solution file does not exist",
-                found=repr(warm),
-                expected="'interpolate', 'static' or an existing solution file",
-            )
+        try:
+            read_guess(locate(warm, folder_of(scenario.source_file)), shown=warm)
+        except GuessError as error:
+            report("error", ("solver", "initial_guess"), error.message, found=error.found,
+                   expected=error.expected)
 
 
-__all__ = ["KNOWN_SOLVERS", "SAMPLES", "check", "check_or_raise"]
+def _check_outputs(scenario: Scenario, report: _Reporter) -> None:
+    """A warning where ``rodplan solve`` will not write ``agents.csv``: ``formation.agents``
+    x the samples of the horizon at :data:`TABLE_RATE` beyond
+    :data:`~dsl.limits.MAX_SAMPLES` (certain for a fixed horizon, or when even
+    ``time.bounds``' t_min gives too many).  The plan is still solved and written."""
+    time = scenario.time
+    horizon = float(time.horizon) if not time.is_free else float(time.bounds[0])
+    agents = scenario.formation.agents
+    samples = max(1, math.ceil(horizon * TABLE_RATE - 1e-6)) + 1
+    if agents * samples > MAX_SAMPLES:
+        which = "the horizon" if not time.is_free else "the shortest horizon (time.bounds)"
+        report(
+            "warning",
+            ("formation", "agents"),
+            f"rodplan solve will not write agents.csv: {agents} agents x {samples} times = "
+            f"{agents * samples} samples ({which} at {TABLE_RATE:g} per second), more than "
+            f"the limit of {MAX_SAMPLES}",
+            found=str(agents),
+            expected=f"at most {max(2, MAX_SAMPLES // samples)} agents for agents.csv "
+                     "(rodplan export gives any number from the solution)",
+        )
+
+
+__all__ = ["KNOWN_SOLVERS", "SAMPLES", "TABLE_RATE", "check", "check_or_raise"]

@@ -23,6 +23,15 @@ from typing import Any, Literal
 Severity = Literal["error", "warning", "note"]
 KeyPath = tuple[str | int, ...]
 
+def safe_text(text: str) -> str:
+    """``text`` with every control, formatting or separator character (all that
+    :meth:`str.isprintable` refuses but the space) escaped as Python writes it
+    (``\\x1b``, ``\\n``, ``\\u202e``), so that nothing read from a file can move the
+    cursor, set the terminal's title, break the line or reorder what is shown."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
 
 def format_path(path: Sequence[str | int]) -> str:
     """Render a key path: ``('obstacles', 1, 'sphere')`` -> ``obstacles[1].sphere``."""
@@ -71,7 +80,7 @@ class Diagnostic:
 
     def location(self) -> str:
         """``FILE:LINE:COLUMN`` (or as much of it as is known)."""
-        text = self.file if self.file is not None else "<scenario>"
+        text = safe_text(self.file) if self.file is not None else "<scenario>"
         if self.line is not None:
             text += f":{self.line}"
             if self.column is not None:
@@ -79,23 +88,29 @@ class Diagnostic:
         return text
 
     def render(self) -> str:
-        """The one-line text shown to the user."""
+        """The one-line text shown to the user.
+
+        Every part that may hold text from a file (the file name, the key path, the
+        message, found, expected, the suggestion) is passed through :func:`safe_text`
+        here, the one place every diagnostic is rendered: a key such as
+        ``"\\e]0;title\\a"`` is shown escaped, never sent to the terminal.
+        """
         parts = [self.location()]
         if self.severity != "error":
             parts.append(self.severity)
         if self.path:
-            parts.append(format_path(self.path))
-        text = ": ".join(parts) + ": " + self.message
+            parts.append(safe_text(format_path(self.path)))
+        text = ": ".join(parts) + ": " + safe_text(self.message)
         details = ", ".join(
             item
             for item in (
-                f"found {self.found}" if self.found is not None else None,
-                f"expected {self.expected}" if self.expected is not None else None,
+                f"found {safe_text(self.found)}" if self.found is not None else None,
+                f"expected {safe_text(self.expected)}" if self.expected is not None else None,
             )
             if item is not None
         )
         if self.suggestion is not None:
-            hint = f"did you mean '{self.suggestion}'?"
+            hint = f"did you mean '{safe_text(self.suggestion)}'?"
             details = f"{details}; {hint}" if details else hint
         if details:
             text += f" ({details})"

@@ -1,7 +1,7 @@
 """Number expressions: ``pi/2``, ``0.02*pi``, ``-3*pi/4``, ``90deg``, ``-45 deg``.
 
 The text is parsed with :mod:`ast` and walked, never evaluated as code.  Only
-numeric literals, the name ``pi``, the binary operators ``+ - * /``, unary
+decimal numeric literals, the name ``pi``, the binary operators ``+ - * /``, unary
 ``-`` and ``+`` and parentheses are accepted.  A trailing ``deg`` multiplies the
 whole expression by pi/180.  Anything else (other names, calls, ``**``,
 attribute access, subscripts, comparisons, strings, complex numbers) is an
@@ -20,6 +20,9 @@ MAX_LENGTH = 256
 """Longest expression accepted (characters); longer texts are refused."""
 
 _DEG_SUFFIX = re.compile(r"^(?P<body>.*?)\s*deg\s*$", re.DOTALL)
+_NON_DECIMAL = re.compile(r"^0[xXoObB]")
+"""A literal Python reads as hexadecimal, octal or binary (``0x10`` is 16): refused, so
+that a number is only ever read as the decimal number it shows."""
 
 _BINARY: dict[type[ast.operator], Callable[[float, float], float]] = {
     ast.Add: operator.add,
@@ -116,6 +119,11 @@ def _walk(node: ast.expr, lead: int, text: str) -> float:
         value = node.value
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ExpressionError(f"{_kind(value)} is not a number", offset)
+        literal = ast.get_source_segment(text[lead:], node) or ""
+        if _NON_DECIMAL.match(literal):
+            raise ExpressionError(
+                f"{literal} is not a decimal number (hexadecimal, octal and binary numbers "
+                f"are not accepted): write {int(value)}", offset)
         try:
             return float(value)
         except OverflowError:

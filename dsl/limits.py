@@ -25,9 +25,39 @@ MAX_SPLIT = 32
 MAX_PATCHES = 256
 """``discretization.split``: p x q at most 256 patches."""
 
-MAX_BOUNDED_POINTS = 400_000
+MAX_BOUNDED_POINTS = 20_000
 """Control points bounded per certified family: patches x (m + ks + 1) x (n + kt + 1)
-at most this (degree (24, 24) elevated by 24 on 64 patches is below it)."""
+at most this (``split: auto`` counts :data:`ADAPTIVE_PATCHES`).  At the limit
+(degree (24, 24) on 8 x 4 patches) ``rodplan check`` builds the NLP in about 7 s
+and 1.3 GB; 400 000 (the first value) let 64 patches of degree 48 through, which
+took 90 s and 9 GB before the check could answer."""
+
+ADAPTIVE_PATCHES = 16
+"""The most patches ``split: auto`` refines to (``solvers.refine.MAX_PATCHES``): what
+the size limits count for it."""
+
+MAX_PROBLEM_POINTS = 100_000
+"""Control points bounded by the whole problem: :data:`MAX_BOUNDED_POINTS`' count times
+the bounded families (the four bounds, ``acceleration`` when given, one per obstacle).
+At the limit ``rodplan check`` builds the NLP in 13 to 16 s and up to 1.6 GB (degree
+(24, 24) on 8 x 4 patches with a sphere; degree (12, 12) elevated by 2 on 4 x 4
+patches with 23 spheres); 126 000 took 18 s."""
+
+MAX_OBSTACLES = 1000
+"""``obstacles``: at most 1000 (each is checked against both formations, and each adds
+a family of rows)."""
+
+MAX_POLYTOPE_VERTICES = 32
+"""A polytope's ``vertices``: at most 32 (its facets are found by trying every triple;
+50 vertices take 3 s, 500 more than 100 s)."""
+
+MAX_BEZIER_POINTS = 100
+"""A Bezier curve's control points: at most 100 (degree 99; the binomial coefficients of
+a degree near 1000 overflow)."""
+
+MIN_SIZE = 1e-6
+"""Obstacle radii, semi-axes and box edges: at least 10^-6 m (the obstacle's frame scales
+by their inverse; 10^-300 overflows it)."""
 
 MAX_HORIZON = 1e6
 """Horizons, time bounds and guesses: at most 10^6 s (11.6 days)."""
@@ -39,7 +69,8 @@ MAX_SAMPLES = 50_000_000
 """Agents x sample times of one table (``agents.csv``, exports, recordings): at most 5 x 10^7."""
 
 MAX_NAME_LENGTH = 100
-"""``name`` (an output folder's name) and obstacle names: at most 100 characters."""
+"""``name`` (an output folder's name) and obstacle names: at most 100 characters (a
+default name, from the file's stem, is cut to it)."""
 
 MAX_SWEEP_VARIANTS = 10_000
 """A sweep's variants: at most 10 000."""
@@ -48,6 +79,8 @@ MAX_WORKERS = 256
 """A sweep's local workers: at most 256."""
 
 
-__all__ = ["MAX_AGENTS", "MAX_BOUNDED_POINTS", "MAX_DEGREE", "MAX_ELEVATED_DEGREE",
-           "MAX_HORIZON", "MAX_NAME_LENGTH", "MAX_PATCHES", "MAX_RATE", "MAX_SAMPLES",
-           "MAX_SPLIT", "MAX_SWEEP_VARIANTS", "MAX_WORKERS"]
+__all__ = ["ADAPTIVE_PATCHES", "MAX_AGENTS", "MAX_BEZIER_POINTS", "MAX_BOUNDED_POINTS",
+           "MAX_DEGREE", "MAX_ELEVATED_DEGREE", "MAX_HORIZON", "MAX_NAME_LENGTH",
+           "MAX_OBSTACLES", "MAX_PATCHES", "MAX_POLYTOPE_VERTICES", "MAX_PROBLEM_POINTS",
+           "MAX_RATE", "MAX_SAMPLES", "MAX_SPLIT", "MAX_SWEEP_VARIANTS", "MAX_WORKERS",
+           "MIN_SIZE"]

@@ -21,9 +21,11 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from dsl.errors import Diagnostic, KeyPath, ScenarioError, sort_diagnostics
+from dsl.limits import MAX_NAME_LENGTH
 from dsl.models import UNION_TAGS, Scenario
 from dsl.types import closest, describe
-from dsl.yaml_source import LoadedYaml, SourceMap, load_yaml
+from dsl.untrusted import MAX_SCENARIO_BYTES, UntrustedFileError, read_bytes
+from dsl.yaml_source import MAX_DEPTH, DocumentTooLarge, LoadedYaml, SourceMap, load_yaml
 
 Translation = Callable[[dict[str, Any]], tuple[str, str | None]]
 """error -> (message, expected)"""
@@ -62,9 +64,14 @@ TRANSLATIONS: dict[str, Translation] = {
     "tuple_type": lambda e: ("not a list", "a list"),
     "list_type": lambda e: ("not a list", "a list"),
     "too_short": lambda e: ("too few items", f"at least {_ctx(e, 'min_length')}"),
-    "too_long": lambda e: ("too many items", f"at most {_ctx(e, 'max_length')}"),
+    "too_long": lambda e: (
+        ("too long", f"at most {_ctx(e, 'max_length')} characters")
+        if isinstance(e.get("input"), str)
+        else ("too many items", f"at most {_ctx(e, 'max_length')}")
+    ),
     "string_type": lambda e: ("not a string", "a string (quote it)"),
     "string_too_short": lambda e: ("empty string", "a non-empty string"),
+    "string_too_long": lambda e: ("too long", f"at most {_ctx(e, 'max_length')} characters"),
     "string_pattern_mismatch": lambda e: (
         "not an accepted name",
         "letters, digits, '_', '.', '-' (starting with a letter or digit)",
@@ -99,6 +106,10 @@ def load_scenario(path: str | Path) -> Scenario:
 def read_text(path: str | Path) -> str:
     """The UTF-8 text of a file, named in messages exactly as given.
 
+    The file is read as untrusted (:func:`dsl.untrusted.read_bytes`): it must be
+    a regular file (not ``/dev/zero``, a FIFO or a folder) of at most
+    :data:`~dsl.untrusted.MAX_SCENARIO_BYTES` bytes, checked before it is read.
+
     Raises
     ------
     ScenarioError
@@ -106,19 +117,13 @@ def read_text(path: str | Path) -> str:
         first byte that is not UTF-8.
     """
     name = str(path)
-    file = Path(path)
     try:
-        raw = file.read_bytes()
-    except FileNotFoundError:
-        raise _file_error(name, "no such file") from None
-    except IsADirectoryError:
-        raise _file_error(name, "is a directory, not a scenario file") from None
-    except PermissionError:
-        raise _file_error(name, "permission denied") from None
-    except OSError as error:
-        raise _file_error(
-            name, f"cannot be read ({error.strerror or type(error).__name__})"
-        ) from None
+        raw = read_bytes(path, MAX_SCENARIO_BYTES)
+    except UntrustedFileError as error:
+        message = str(error)
+        if message.startswith("is a folder"):
+            message = "is a directory, not a scenario file"
+        raise _file_error(name, message) from None
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as error:
@@ -174,6 +179,14 @@ def read_mapping(text: str, filename: str, expected: str) -> LoadedYaml:
     """
     try:
         loaded = load_yaml(text, filename)
+    except DocumentTooLarge as error:
+        mark = error.mark
+        raise ScenarioError([Diagnostic(
+            "error", error.message, (), filename,
+            mark.line + 1 if mark is not None else None,
+            mark.column + 1 if mark is not None else None,
+            expected=f"at most {MAX_DEPTH} levels" if "levels" in error.message else None,
+        )]) from None
     except yaml.MarkedYAMLError as error:
         raise ScenarioError([yaml_error(filename, error)]) from None
     except yaml.YAMLError as error:
@@ -219,10 +232,11 @@ def validate_data(data: dict[str, Any], source: SourceMap,
 
 
 def default_name(filename: str) -> str:
-    """The file stem made into a valid ``name`` (other characters become '_')."""
+    """The file stem made into a valid ``name`` (other characters become '_'; at most
+    :data:`~dsl.limits.MAX_NAME_LENGTH` characters)."""
     stem = Path(filename).stem if filename and not filename.startswith("<") else "scenario"
     cleaned = re.sub(r"[^A-Za-z0-9_.-]", "_", stem).lstrip("_.-")
-    return cleaned or "scenario"
+    return cleaned[:MAX_NAME_LENGTH] or "scenario"
 
 
 def _under(path: KeyPath, invalid: set[KeyPath]) -> bool:
@@ -281,6 +295,8 @@ def translate(error: dict[str, Any], source: SourceMap, data: Any) -> Diagnostic
     else:
         message, expected = str(error["msg"]), None
     found = _ctx(error, "found")
+    if kind in ("too_long", "string_too_long") and isinstance(error.get("input"), str):
+        found = f"{len(error['input'])} characters"
     if found is None and kind not in ("missing", "extra_forbidden"):
         found = describe(error.get("input"))
     suggestion = _ctx(error, "suggestion")
@@ -291,7 +307,8 @@ def translate(error: dict[str, Any], source: SourceMap, data: Any) -> Diagnostic
     if kind == "missing":
         position = source.position(path[:-1], key=True)
     else:
-        position = source.position(path, key=kind == "extra_forbidden")
+        at_key = kind == "extra_forbidden" or bool(_ctx(error, "at_key"))
+        position = source.position(path, key=at_key)
     column = position.column
     offset = _ctx(error, "offset")
     entry = source.entry(path)

@@ -15,6 +15,7 @@ from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import (
+    AfterValidator,
     BaseModel,
     ConfigDict,
     Discriminator,
@@ -27,10 +28,27 @@ from pydantic import (
     model_validator,
 )
 from pydantic.json_schema import GetJsonSchemaHandler, JsonSchemaValue
-from pydantic_core import CoreSchema, PydanticCustomError
+from pydantic_core import CoreSchema, InitErrorDetails, PydanticCustomError, ValidationError
 
 from dsl import geometry
 from dsl.errors import KeyPath
+from dsl.limits import (
+    ADAPTIVE_PATCHES,
+    MAX_AGENTS,
+    MAX_BEZIER_POINTS,
+    MAX_BOUNDED_POINTS,
+    MAX_DEGREE,
+    MAX_ELEVATED_DEGREE,
+    MAX_HORIZON,
+    MAX_NAME_LENGTH,
+    MAX_OBSTACLES,
+    MAX_PATCHES,
+    MAX_POLYTOPE_VERTICES,
+    MAX_PROBLEM_POINTS,
+    MAX_SPLIT,
+    MIN_SIZE,
+)
+from dsl.solver_options import BACKENDS, InvalidOptions, json_schema, validate_options
 from dsl.types import (
     INTEGER_SCHEMA,
     NUMBER_SCHEMA,
@@ -44,7 +62,6 @@ from dsl.types import (
     Parameterization,
     PositiveNumber,
     PositivePair,
-    PositiveTriple,
     Text,
     Vector,
     choice_validator,
@@ -65,6 +82,21 @@ CONSISTENCY_TOLERANCE = 1e-3
 
 TwoOrMorePoints = point_list(2)
 FourOrMorePoints = point_list(4)
+
+
+def _at_least_min_size(value: float) -> float:
+    if value < MIN_SIZE:
+        raise rule(f"smaller than the limit of {MIN_SIZE:g} m", found=repr(value),
+                   expected=f"at least {MIN_SIZE:g} m")
+    return value
+
+
+Size = Annotated[PositiveNumber, AfterValidator(_at_least_min_size)]
+"""An obstacle's radius, semi-axis or edge (m): > 0 and at least
+:data:`~dsl.limits.MIN_SIZE`."""
+SizeTriple = Annotated[tuple[Size, Size, Size], shaped(3, what="numbers")]
+Seconds = Annotated[PositiveNumber, Field(le=MAX_HORIZON)]
+"""A time (s) > 0 and at most :data:`~dsl.limits.MAX_HORIZON`."""
 
 UNION_TAGS = frozenset({"~name", "~euler"})
 """Tags of the tagged unions: pydantic puts them in error locations; they are not keys."""
@@ -333,6 +365,11 @@ class Bezier(PointList):
     @field_validator("points")
     @classmethod
     def _not_a_point(cls, points: tuple[Any, ...]) -> tuple[Any, ...]:
+        if len(points) > MAX_BEZIER_POINTS:
+            raise rule(f"more control points than the limit of {MAX_BEZIER_POINTS}",
+                       found=f"{len(points)} points",
+                       expected=f"at most {MAX_BEZIER_POINTS} (a curve of degree "
+                                f"{MAX_BEZIER_POINTS - 1}), or a 'points' polyline")
         if all(point == points[0] for point in points):
             raise rule("the control points must not all coincide")
         return points
@@ -445,7 +482,7 @@ class Rod(Model):
     """``formation``: the rod's reference length s_f and the agents extracted from it."""
 
     length: PositiveNumber | None = None
-    agents: Annotated[Integer, Field(ge=2)] = 10
+    agents: Annotated[Integer, Field(ge=2, le=MAX_AGENTS)] = 10
 
     def agent_positions(self) -> np.ndarray:
         """s_i = i s_f / (agents - 1), i = 0 .. agents - 1 (needs ``length``)."""
@@ -462,7 +499,7 @@ class Sphere(Model):
 
     kind: ClassVar[str] = "sphere"
     center: Vector
-    radius: PositiveNumber
+    radius: Size
 
 
 class Ellipsoid(Model):
@@ -470,7 +507,7 @@ class Ellipsoid(Model):
 
     kind: ClassVar[str] = "ellipsoid"
     center: Vector
-    semi_axes: PositiveTriple
+    semi_axes: SizeTriple
     euler: Vector = (0.0, 0.0, 0.0)
 
 
@@ -479,7 +516,7 @@ class Box(Model):
 
     kind: ClassVar[str] = "box"
     center: Vector
-    size: PositiveTriple
+    size: SizeTriple
     euler: Vector = (0.0, 0.0, 0.0)
 
 
@@ -492,6 +529,10 @@ class Polytope(Model):
     @field_validator("vertices")
     @classmethod
     def _solid(cls, vertices: tuple[Any, ...]) -> tuple[Any, ...]:
+        if len(vertices) > MAX_POLYTOPE_VERTICES:
+            raise rule(f"more vertices than the limit of {MAX_POLYTOPE_VERTICES}",
+                       found=f"{len(vertices)} vertices",
+                       expected=f"at most {MAX_POLYTOPE_VERTICES} (or several polytopes)")
         if geometry.is_coplanar(vertices):
             raise rule("the vertices are coplanar", expected="a solid (not flat) hull")
         return vertices
@@ -519,7 +560,7 @@ class Obstacle(OneOf):
     polytope: Polytope = None  # type: ignore[assignment]
     halfspace: Halfspace = None  # type: ignore[assignment]
     margin: NonNegativeNumber | None = None
-    name: Text | None = None
+    name: Annotated[Text, Field(max_length=MAX_NAME_LENGTH)] | None = None
 
     one_of: ClassVar[tuple[str, ...]] = SHAPE_KEYS
     one_of_message: ClassVar[str] = "an obstacle needs exactly one shape"
@@ -566,6 +607,9 @@ def _free_or_number(value: Any) -> Any:
         raise PydanticCustomError(
             "number_range", "the horizon must be positive", {"found": describe(value)}
         )
+    if number > MAX_HORIZON:
+        raise rule(f"the horizon is more than the limit of {MAX_HORIZON:g} s",
+                   found=describe(value), expected=f"'free' or at most {MAX_HORIZON:g} s")
     return number
 
 
@@ -573,8 +617,8 @@ class Time(Model):
     """The time horizon t_f: fixed, or free within ``bounds``."""
 
     horizon: Horizon = "free"
-    bounds: PositivePair = (0.01, 1000.0)
-    guess: PositiveNumber | None = None
+    bounds: Annotated[tuple[Seconds, Seconds], shaped(2, what="numbers")] = (0.01, 1000.0)
+    guess: Seconds | None = None
 
     _horizon = field_validator("horizon", mode="before")(
         classmethod(lambda cls, v: _free_or_number(v))
@@ -682,6 +726,13 @@ def _auto_or_pair(value: Any) -> Any:
     pair = tuple(to_integer(item) for item in value)
     if min(pair) < 1:
         raise PydanticCustomError("shape", "each piece count must be >= 1", ctx)
+    if max(pair) > MAX_SPLIT:
+        raise rule(f"more pieces than the limit of {MAX_SPLIT}", found=str(list(pair)),
+                   expected=f"each of p and q at most {MAX_SPLIT}")
+    if pair[0] * pair[1] > MAX_PATCHES:
+        raise rule(f"more patches than the limit of {MAX_PATCHES}",
+                   found=f"{pair[0]} x {pair[1]} = {pair[0] * pair[1]} patches",
+                   expected=f"p x q at most {MAX_PATCHES}")
     return pair
 
 
@@ -689,11 +740,13 @@ class Discretization(Model):
     """Bernstein orders [m, n] along s and t, elevation, splitting and formulation."""
 
     degree: Annotated[
-        tuple[Annotated[Integer, Field(ge=1)], Annotated[Integer, Field(ge=1)]],
+        tuple[Annotated[Integer, Field(ge=1, le=MAX_DEGREE)],
+              Annotated[Integer, Field(ge=1, le=MAX_DEGREE)]],
         shaped(2, what="integers: [m, n]"),
     ] = (6, 6)
     elevate: Annotated[
-        tuple[Annotated[Integer, Field(ge=0)], Annotated[Integer, Field(ge=0)]],
+        tuple[Annotated[Integer, Field(ge=0, le=MAX_ELEVATED_DEGREE - 1)],
+              Annotated[Integer, Field(ge=0, le=MAX_ELEVATED_DEGREE - 1)]],
         shaped(2, what="integers: [ks, kt]"),
     ] = (0, 0)
     split: Annotated[
@@ -708,6 +761,39 @@ class Discretization(Model):
     _split_choice = field_validator("split", mode="before")(
         classmethod(lambda cls, v: _auto_or_pair(v))
     )
+
+    @model_validator(mode="after")
+    def _within_limits(self) -> Discretization:
+        for axis, (degree, elevation) in enumerate(zip(self.degree, self.elevate, strict=True)):
+            if degree + elevation > MAX_ELEVATED_DEGREE:
+                raise rule(
+                    f"the elevated degree is more than the limit of {MAX_ELEVATED_DEGREE}",
+                    path=("elevate", axis) if "elevate" in self.model_fields_set
+                    else ("degree", axis),
+                    found=f"degree {degree} + elevation {elevation} = {degree + elevation}",
+                    expected=f"degree + elevation at most {MAX_ELEVATED_DEGREE}")
+        points = self.bounded_points
+        if points > MAX_BOUNDED_POINTS:
+            raise rule(
+                f"each bounded family would have {points} control points, more than the limit "
+                f"of {MAX_BOUNDED_POINTS}",
+                found=f"{self.patch_count} patches x {self.degree[0] + self.elevate[0] + 1} x "
+                      f"{self.degree[1] + self.elevate[1] + 1} control points",
+                expected="a lower degree, elevation or split")
+        return self
+
+    @property
+    def patch_count(self) -> int:
+        """The most patches a solve bounds: p x q, or for ``split: auto`` the most adaptive
+        refinement makes (:data:`~dsl.limits.ADAPTIVE_PATCHES`)."""
+        return ADAPTIVE_PATCHES if self.adaptive else self.split[0] * self.split[1]
+
+    @property
+    def bounded_points(self) -> int:
+        """Control points each certified family bounds (at most): patches x (m + ks + 1) x
+        (n + kt + 1)."""
+        (m, n), (ks, kt) = self.degree, self.elevate
+        return self.patch_count * (m + ks + 1) * (n + kt + 1)
 
     @property
     def adaptive(self) -> bool:
@@ -735,15 +821,54 @@ class Discretization(Model):
         return schema
 
 
-class Solver(Model):
-    """The NLP backend and its options (passed to the backend unchanged)."""
+SolverName = Annotated[Literal[BACKENDS], choice_validator(BACKENDS)]  # type: ignore[valid-type]
 
-    name: Annotated[Text, Field(pattern=r"^[A-Za-z][A-Za-z0-9_.-]*$")] = "ipopt"
+
+class Solver(Model):
+    """The NLP backend and its options: an allow-list of numeric and algorithmic options
+    per backend, each of its type; names are kept without the backend's prefix."""
+
+    name: SolverName = "ipopt"
     max_iter: Annotated[Integer, Field(ge=1)] = 3000
     max_time: PositiveNumber | None = None
     tol: PositiveNumber = 1e-6
-    initial_guess: Annotated[Text, Field(min_length=1)] = "interpolate"
+    initial_guess: Annotated[Text, Field(min_length=1, max_length=4096)] = "interpolate"
     options: dict[str, Any] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _allowed_options(self) -> Solver:
+        try:
+            self._set("options", validate_options(self.name, self.options))
+        except InvalidOptions as error:
+            raise ValidationError.from_exception_data("Solver", [
+                InitErrorDetails(
+                    type=PydanticCustomError("rule", "{message}", {
+                        "message": item.message, "found": item.found, "expected": item.expected,
+                        "suggestion": item.suggestion, "at_key": item.at_name,
+                        "path": (name,)}),
+                    loc=("options",), input=self.options.get(name))
+                for name, item in error.errors.items()
+            ]) from None
+        return self
+
+    @classmethod
+    def __get_pydantic_json_schema__(
+        cls, core_schema: CoreSchema, handler: GetJsonSchemaHandler
+    ) -> JsonSchemaValue:
+        schema = handler(core_schema)
+        target = handler.resolve_ref_schema(schema)
+        target["properties"]["options"] = {
+            "description": "numeric and algorithmic options of the backend (an allow-list; "
+                           "see the language reference)",
+            "default": {}, "type": "object"}
+        target["allOf"] = [
+            {"if": {"properties": {"name": {"const": name}}, "required": ["name"]},
+             "then": {"properties": {"options": json_schema(name)}}}
+            for name in BACKENDS if name != "ipopt"
+        ] + [{"if": {"anyOf": [{"not": {"required": ["name"]}},
+                               {"properties": {"name": {"const": "ipopt"}}}]},
+              "then": {"properties": {"options": json_schema("ipopt")}}}]
+        return schema
 
     @property
     def warm_start_path(self) -> str | None:
@@ -766,11 +891,12 @@ class Scenario(Model):
     formation's end points and attitude) and ``time.guess``.
     """
 
-    name: Annotated[Text, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")] = "scenario"
+    name: Annotated[Text, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$",
+                                max_length=MAX_NAME_LENGTH)] = "scenario"
     description: Text = ""
     formation: Rod = Rod()
     formations: Formations
-    obstacles: tuple[Obstacle, ...] = ()
+    obstacles: Annotated[tuple[Obstacle, ...], Field(max_length=MAX_OBSTACLES)] = ()
     margin: NonNegativeNumber = 0.0
     bounds: Bounds
     time: Time = Time()
@@ -782,6 +908,26 @@ class Scenario(Model):
     def model_post_init(self, context: Any, /) -> None:
         if isinstance(context, dict) and isinstance(context.get("source"), SourceMap):
             self._source = context["source"]
+
+    @model_validator(mode="after")
+    def _within_limits(self) -> Scenario:
+        families = self.bounded_families
+        points = self.discretization.bounded_points * families
+        if points > MAX_PROBLEM_POINTS:
+            raise rule(
+                f"the problem would bound {points} control points, more than the limit of "
+                f"{MAX_PROBLEM_POINTS}",
+                path=("discretization",),
+                found=f"{families} bounded families (the bounds and the obstacles) x "
+                      f"{self.discretization.bounded_points} control points each",
+                expected="a lower degree, elevation or split, or fewer obstacles")
+        return self
+
+    @property
+    def bounded_families(self) -> int:
+        """How many families of rows bound control points: strain, bending, speed and
+        angular rate, acceleration when given, and one per obstacle."""
+        return 4 + (self.bounds.acceleration is not None) + len(self.obstacles)
 
     @model_validator(mode="after")
     def _fill_defaults(self) -> Scenario:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 from collections.abc import Sequence
 from typing import Annotated, Any, Literal
 
@@ -71,10 +72,33 @@ def _found(value: Any) -> dict[str, Any]:
     return {"found": describe(value)}
 
 
+DATE = re.compile(r"^\s*[0-9]{4}-[0-9]{1,2}-[0-9]{1,2}([Tt ]|\s*$)")
+"""Text that YAML 1.1 reads as a date (a timestamp): never a number, though
+``2001-12-14`` is also arithmetic (1975)."""
+YAML11_WORDS = frozenset({"yes", "no", "on", "off", "y", "n"})
+"""Words YAML 1.1 reads as booleans; rodplan reads them as text (YAML 1.2)."""
+
+
 def to_number(value: Any) -> float:
-    """Validate a number: a literal, an expression or ``...deg`` (finite, |x| <= 1e12)."""
+    """Validate a number: a literal, an expression or ``...deg`` (finite, |x| <= 1e12).
+
+    Text that YAML 1.1 reads as a date (``2001-12-14``) or as a boolean
+    (``yes``, ``off``) is refused with what it would have been taken for.
+    """
     if isinstance(value, bool) or not isinstance(value, int | float | str):
         raise PydanticCustomError("number_type", "expected a number", _found(value))
+    if isinstance(value, str) and DATE.match(value):
+        raise PydanticCustomError(
+            "rule", "{message}",
+            {"message": "a date, not a number (YAML 1.1 reads it as a timestamp)",
+             "found": describe(value),
+             "expected": "a number; for arithmetic, put spaces around '-': "
+                         f"{' - '.join(value.strip().split('-'))!r}"})
+    if isinstance(value, str) and value.strip().lower() in YAML11_WORDS:
+        raise PydanticCustomError(
+            "rule", "{message}",
+            {"message": "not a number (YAML 1.1 would read it as a boolean)",
+             "found": describe(value), "expected": "a number"})
     if isinstance(value, str):
         try:
             number = evaluate(value)

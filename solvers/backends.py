@@ -2,8 +2,10 @@
 
 A backend knows nothing of scenarios: it takes an :class:`~compiler.nlp.NLP`, solves
 it, and maps its own return status onto four canonical ones.  Backends import
-CasADi's plugins lazily (at solve time), and pass ``options`` through
-unchanged.
+CasADi's plugins lazily (at solve time), and pass on only the ``options`` of
+their allow-list (:mod:`dsl.solver_options`: numeric and algorithmic options,
+each of its type; nothing that names a file or a library), refusing any other
+with :class:`~dsl.solver_options.InvalidOptions` before CasADi sees it.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import casadi as ca
 import numpy as np
 
 from compiler.nlp import NLP
+from dsl.solver_options import validate_options
 
 Status = Literal["solved", "infeasible", "not_converged", "failed"]
 STATUSES: tuple[Status, ...] = ("solved", "infeasible", "not_converged", "failed")
@@ -36,6 +39,7 @@ class SolveOptions:
     max_time: float | None = None
     tol: float = 1e-6
     options: dict[str, Any] = field(default_factory=dict)
+    """Backend options, checked against the backend's allow-list when it solves."""
     progress: Callable[[dict[str, float]], None] | None = None
     warm: WarmStart | None = None
 
@@ -298,6 +302,7 @@ class Ipopt:
 
     def solve(self, nlp: NLP, options: SolveOptions,
               cache: SolverCache | None = None) -> RawResult:
+        allowed = validate_options(self.name, options.options)
         ipopt = {
             **IPOPT_DEFAULTS,
             "max_iter": 10**9,  # the monitor stops at options.max_iter
@@ -311,7 +316,7 @@ class Ipopt:
             warm = None  # multipliers of another structure: start cold
         if warm is not None:
             ipopt.update(IPOPT_WARM)
-        ipopt.update(options.options)
+        ipopt.update(allowed)
         start = time.perf_counter()
         key = (self.name, structure_key(nlp), json.dumps(ipopt, sort_keys=True, default=str))
 
@@ -350,6 +355,7 @@ class Blocksqp:
         return bool(ca.has_nlpsol("blocksqp")) and bool(ca.has_linsol("mumps"))
 
     def solve(self, nlp: NLP, options: SolveOptions) -> RawResult:
+        allowed = validate_options(self.name, options.options)
         settings: dict[str, Any] = {
             "linsol": "mumps",   # the default, ma27, needs HSL, which the wheel lacks
             "schur": False,      # the Schur complement step needs ma27 too
@@ -361,7 +367,7 @@ class Blocksqp:
             "print_iteration": False,
             "print_time": False,
         }
-        settings.update(options.options)
+        settings.update(allowed)
         start = time.perf_counter()
         solver = ca.nlpsol("rodplan", "blocksqp", _nlp_dict(nlp), settings)
         setup = time.perf_counter() - start

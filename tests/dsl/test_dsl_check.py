@@ -150,16 +150,23 @@ def test_euler_pitch_beyond_the_bound():
 
 
 def test_solver_checks(tmp_path):
-    path = tmp_path / "s.yaml"
-    path.write_text(
-        BASE % {"final": LINE, "extra": "solver: {name: ipot, initial_guess: old.json}"}
-    )
+    import json
+
     from dsl import load_scenario
 
+    path = tmp_path / "s.yaml"
+    path.write_text(BASE % {"final": LINE, "extra": "solver: {name: ipot}"})
+    with pytest.raises(ScenarioError, match="did you mean 'ipopt'"):
+        load_scenario(path)
+    path.write_text(BASE % {"final": LINE, "extra": "solver: {initial_guess: old.json}"})
     diagnostics = check(load_scenario(path))
-    assert "the solution file does not exist" in messages(diagnostics)[0]
-    assert "not a known backend" in messages(diagnostics, "warning")[0]
+    assert "solver.initial_guess: the solution file cannot be used: no such file" in \
+        messages(diagnostics)[0]
     (tmp_path / "old.json").write_text("{}")
+    assert "has no 'fields' object" in messages(check(load_scenario(path)))[0]
+    field = [[[0.0, 0.0, 0.0]] * 2] * 2
+    (tmp_path / "old.json").write_text(json.dumps(
+        {"fields": dict.fromkeys(("r", "theta", "l", "h", "v", "w"), field), "horizon": 1.0}))
     assert messages(check(load_scenario(path))) == []
 
 

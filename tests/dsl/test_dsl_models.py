@@ -144,7 +144,7 @@ solver:
   max_time: 30
   tol: 1e-8
   initial_guess: static
-  options: {ipopt.linear_solver: mumps, print_time: false, nested: {a: [1, 2]}}
+  options: {ipopt.linear_solver: mumps, mu_strategy: adaptive, nlp_scaling_max_gradient: 10}
 """,
     """
 formations:
@@ -234,7 +234,8 @@ def test_every_key_is_read_with_its_meaning():
     assert s.discretization.elevate == (1, 2)
     assert s.discretization.split == (3, 2)
     assert s.discretization.formulation == "paper"
-    assert s.solver.options["nested"] == {"a": [1, 2]}
+    assert s.solver.options == {"linear_solver": "mumps", "mu_strategy": "adaptive",
+                                "nlp_scaling_max_gradient": 10.0}
     assert s.solver.max_time == 30
     assert s.solver.tol == 1e-8
     assert s.solver.initial_guess == "static"

@@ -28,9 +28,11 @@ def test_duplicates_and_complex_keys_are_reported_and_skipped():
 
 def test_timestamps_stay_text_and_numbers_are_numbers():
     # YAML 1.1 (PyYAML): "1.5e3" has no sign in its exponent, so it is a string; the
-    # number validator evaluates it later.
-    loaded = load_yaml("d: 2024-01-01\ni: 0x10\nf: 1.5e3\nn: ~\nt: yes\n", "f.yaml")
-    assert loaded.data == {"d": "2024-01-01", "i": 16, "f": "1.5e3", "n": None, "t": True}
+    # number validator evaluates it later.  0x10 is not converted (an error, see
+    # test_hostile_yaml.py), and yes is text: only true and false are booleans.
+    loaded = load_yaml("d: 2024-01-01\ni: 16\nf: 1.5e3\nn: ~\nt: yes\nb: false\n", "f.yaml")
+    assert loaded.data == {"d": "2024-01-01", "i": 16, "f": "1.5e3", "n": None, "t": "yes",
+                           "b": False}
 
 
 def test_huge_integers_are_errors_not_crashes():

@@ -86,11 +86,11 @@ def test_warnings_alone_keep_exit_0(tmp_path):
         "formations:\n  initial: {line: {start: [0, 0, 0], end: [0, 0, 1]}}\n"
         "  final: {line: {start: [1, 0, 0], end: [1, 0, 1]}}\n"
         "bounds: {strain: [0.7, 2.25], bending: 1, speed: 1, angular_rate: 1}\n"
-        "solver: {name: someday}\n"
+        "time: {horizon: 10, guess: 5}\n"
     )
     result = invoke("check", str(path))
     assert result.exit_code == 0
-    assert f"{path}:5:16: warning: solver.name: not a known backend" in result.output
+    assert f"{path}:5:28: warning: time.guess: ignored: the horizon is fixed" in result.output
 
 
 def test_json_output(monkeypatch):

@@ -112,7 +112,9 @@ def test_an_invalid_scenario_exits_2_without_traceback(tmp_path):
 def test_an_unknown_solver_exits_2_listing_the_available_ones(tmp_path):
     result = invoke("solve", CASE1, "--solver", "nope", "--out", str(tmp_path / "out"))
     assert result.exit_code == 2
-    assert "unknown solver 'nope'; available: ipopt, blocksqp" in result.output
+    # the pre-solve check refuses it (as rodplan check does), naming the backends
+    assert "solver.name: not a known backend (found 'nope', expected 'ipopt', 'blocksqp')" \
+        in result.output
     assert not (tmp_path / "out").exists()
 
 

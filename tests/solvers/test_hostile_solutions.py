@@ -131,7 +131,8 @@ def test_non_finite_numbers_are_refused_in_any_key(good, tmp_path, literal):
 
 
 def test_an_integer_beyond_the_digit_limit_is_an_error(tmp_path):
-    refused(written(tmp_path, '{"format": ' + "9" * 5_000 + "}"), "not JSON")
+    refused(written(tmp_path, '{"format": ' + "9" * 5_000 + "}"),
+            "an integer of 5000 digits, more than the limit of 40")
 
 
 @pytest.mark.parametrize("text", ["[]", '"rodplan.solution/1"', "null", "{}",
@@ -174,7 +175,7 @@ HOSTILE_VALUES = [
     (set_in("fields", "r", 1, 2, 0, None), "fields.r[1][2][0]: null"),
     (set_in("fields", "theta", 0, 0, 1, "0.5"), "fields.theta[0][0][1]: '0.5'"),
     (set_in("fields", "v", 0, 0, 2, True), "fields.v[0][0][2]: true"),
-    (set_in("fields", "w", 2, 1, 0, 10**400), "fields.w[2][1][0]: an integer of 401 digits"),
+    (set_in("fields", "w", 2, 1, 0, 10**400), "an integer of 401 digits, more than the limit"),
     (set_in("fields", "r", 0, 0, [0.0, 0.0]), "fields.r[0][0]: 2 numbers"),
     (set_in("fields", "r", 0, 0, [[0.0], [0.0], [0.0]]), "fields.r[0][0][0]: a list"),
     (set_in("fields", "h", 3, [[0.0, 0.0, 0.0]]), "fields.h[3]: shape: 1 points"),
@@ -194,7 +195,7 @@ HOSTILE_VALUES = [
     (lambda d: d.__setitem__("horizon", -d["horizon"]), "horizon: -"),
     (set_in("horizon", 0), "horizon: 0, expected a number in (0, 1e+06] s"),
     (set_in("horizon", MAX_HORIZON * 10), "horizon: 10000000.0, expected"),
-    (set_in("horizon", 10**400), "horizon: an integer of 401 digits is not finite"),
+    (set_in("horizon", 10**400), "an integer of 401 digits, more than the limit"),
     (set_in("horizon", None), "horizon: null in a solved plan (the horizon is nan)"),
     (set_in("horizon", "1.6"), "horizon: '1.6', expected"),
     (set_in("horizon", True), "horizon: true, expected"),

@@ -135,6 +135,9 @@ def test_case2_10x_at_degree_8_from_a_warm_start_at_degree_6(load_case, tmp_path
     assert coarse.status == "solved"
     path = write_solution(tmp_path / "solution.json", solution_document(coarse, scenario, None))
     fine = load_case("paper_case2_helix_10x", degree=(8, 8))
+    # built in Python, without the source file: a warm start from anywhere (a scenario
+    # loaded from a file may only name one inside its own folder, dsl.initial_guess)
+    fine = type(fine).model_validate(fine.model_dump(mode="json"))
     fine = fine.model_copy(update={"solver": fine.solver.model_copy(
         update={"initial_guess": str(path)})})
     _, _, solution = solved(fine)
