@@ -22,12 +22,19 @@ empty assignment).  :func:`load_sweep` reads and validates the file (one
 values put in and then validated and checked like any scenario.  A variant's
 errors point at the sweep file's line that set the offending value and say
 which variant it is; an invalid variant is returned as such, never dropped.
+
+A sweep file is untrusted: its size is bounded before anything is built
+(:data:`~dsl.limits.MAX_SWEEP_VARIANTS`, counted without making a variant),
+and the variants' names, which become folder names, must each be one safe
+path component (:func:`safe_component`); either fault is one error at the
+sweep file's line.
 """
 
 from __future__ import annotations
 
 import copy
 import itertools
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,6 +45,7 @@ from pydantic import Discriminator, Field, Tag, ValidationError, field_validator
 
 from dsl.check import check
 from dsl.errors import Diagnostic, KeyPath, ScenarioError, format_path, sort_diagnostics
+from dsl.limits import MAX_NAME_LENGTH, MAX_SWEEP_VARIANTS
 from dsl.loader import read_mapping, read_scenario_data, read_text, translate, validate_data
 from dsl.models import Model, Scenario
 from dsl.types import Integer, Number, Text, describe, rule
@@ -48,6 +56,21 @@ KEY_PATH = re.compile(rf"^{_NAME}(\[\d+\])*(\.{_NAME}(\[\d+\])*)*$")
 """A key path of the scenario language: names joined by dots, ``[i]`` for list items."""
 RESERVED = ("count", "seed")
 """Keys of ``random`` that are not key paths."""
+SAFE_COMPONENT = re.compile(r"[A-Za-z0-9_.-]+")
+"""The characters of a name that becomes a folder or file name (one path component)."""
+
+
+def component_rule(length: int = MAX_NAME_LENGTH) -> str:
+    """What :func:`safe_component` accepts, as messages say it."""
+    return f"letters, digits, '_', '.' and '-', not starting with '.', at most {length} characters"
+
+
+def safe_component(text: str) -> bool:
+    """Whether ``text`` can name a folder inside an output folder: one path component of
+    ASCII letters, digits, ``_``, ``.`` and ``-``, not starting with a dot (so neither
+    ``..`` nor a hidden name), at most :data:`~dsl.limits.MAX_NAME_LENGTH` characters."""
+    return (isinstance(text, str) and 0 < len(text) <= MAX_NAME_LENGTH
+            and SAFE_COMPONENT.fullmatch(text) is not None and not text.startswith("."))
 
 
 def parse_key_path(text: str) -> KeyPath:
@@ -63,7 +86,7 @@ class Linspace(Model):
 
     start: Number
     stop: Number
-    num: Annotated[Integer, Field(ge=1, le=100_000)]
+    num: Annotated[Integer, Field(ge=1, le=MAX_SWEEP_VARIANTS)]
 
     def values(self) -> list[float]:
         return [float(value) for value in np.linspace(self.start, self.stop, self.num)]
@@ -118,7 +141,7 @@ def _key(path: str) -> None:
 class Random(Model):
     """``count`` reproducible draws (``seed``) of the values under the other keys."""
 
-    count: Annotated[Integer, Field(ge=1, le=1_000_000)]
+    count: Annotated[Integer, Field(ge=1, le=MAX_SWEEP_VARIANTS)]
     seed: Integer = 0
     draws: dict[str, Draw] = Field(default_factory=dict)
 
@@ -169,6 +192,20 @@ class Sweep(Model):
                     raise rule(f"set twice, in {seen[key]} and in {section}", [section, key])
                 seen[key] = section
         return self
+
+    def sizes(self) -> dict[str, int]:
+        """The number of assignments of each set (``product``, ``zip``, ``random``), counted
+        without making them; the sweep has their product of variants."""
+        product = 1
+        for values in self.product.values():
+            product *= values.num if isinstance(values, Linspace) else len(values)
+        return {"product": product,
+                "zip": len(next(iter(self.zip.values()))) if self.zip else 1,
+                "random": self.random.count if self.random is not None else 1}
+
+    def count(self) -> int:
+        """The number of variants (:meth:`sizes` multiplied), without making them."""
+        return math.prod(self.sizes().values())
 
     def axes(self) -> list[list[dict[str, Any]]]:
         """The three sets of assignments (product, zip, random), each a list of
@@ -247,6 +284,7 @@ def load_sweep(path: str | Path) -> LoadedSweep:
         raise ScenarioError(sort_diagnostics(diagnostics)) from None
     if diagnostics:
         raise ScenarioError(sort_diagnostics(diagnostics))
+    _check_size(sweep, loaded.source)
     base = Path(sweep.scenario)
     if not base.is_absolute():
         base = Path(path).parent / base
@@ -262,7 +300,55 @@ def load_sweep(path: str | Path) -> LoadedSweep:
     base_loaded = read_scenario_data(base_text, base_name)
     if base_loaded.errors:  # duplicate keys, unsafe tags: what `rodplan check` reports
         raise ScenarioError(sort_diagnostics(base_loaded.errors))
-    return LoadedSweep(sweep, loaded.source, base_loaded.data, base_loaded.source)
+    result = LoadedSweep(sweep, loaded.source, base_loaded.data, base_loaded.source)
+    _fit_default_name(result)
+    _check_names(result)
+    return result
+
+
+def _fit_default_name(loaded: LoadedSweep) -> None:
+    """A base without ``name`` is named after its file (:func:`dsl.loader.default_name`, a
+    safe name); cut it so that its variants' names fit :data:`~dsl.limits.MAX_NAME_LENGTH`
+    (the index that follows keeps them apart).  A name the file gives is never changed."""
+    name = loaded.base_data.get("name")
+    if loaded.base_source.entry(("name",)) is None and isinstance(name, str):
+        loaded.base_data["name"] = name[:MAX_NAME_LENGTH - len(variant_name("", 0))]
+
+
+def _check_size(sweep: Sweep, source: SourceMap) -> None:
+    """Refuse a sweep of more than :data:`~dsl.limits.MAX_SWEEP_VARIANTS` variants, at the
+    key of its largest set, before a single variant is made."""
+    count = sweep.count()
+    if count <= MAX_SWEEP_VARIANTS:
+        return
+    sizes = sweep.sizes()
+    largest = max((key for key in sizes if getattr(sweep, key)), key=lambda key: sizes[key])
+    where = source.position((largest,), key=True)
+    factors = ", ".join(f"{key} {size}" for key, size in sizes.items())
+    raise ScenarioError([Diagnostic(
+        "error", f"the sweep has {count} variants, more than the limit of "
+                 f"{MAX_SWEEP_VARIANTS}", (largest,), where.file, where.line, where.column,
+        found=factors, expected=f"at most {MAX_SWEEP_VARIANTS} variants in all")])
+
+
+def _check_names(loaded: LoadedSweep) -> None:
+    """Refuse a base scenario whose ``name`` cannot name the variants' folders (``..``, a
+    slash, a hidden name, too long), at the sweep file's ``scenario`` key."""
+    name = loaded.base_data.get("name")
+    if isinstance(name, str) and safe_component(variant_name(name, 0)):
+        return
+    where = loaded.source.position(("scenario",))
+    written = loaded.base_source.entry(("name",))
+    origin = (f"written at {written.value.file}:{written.value.line}:{written.value.column}"
+              if written is not None else "made from the file name")  # kept safe: defensive
+    found = repr(name) if isinstance(name, str) else describe(name)
+    if isinstance(name, str) and len(found) > 60:
+        found = f"{found[:57]}... ({len(name)} characters)"
+    longest = MAX_NAME_LENGTH - len(variant_name("", 0))
+    raise ScenarioError([Diagnostic(
+        "error", f"the base scenario's name ({origin}) cannot name the variants' folders",
+        ("scenario",), where.file, where.line, where.column, found=found,
+        expected=f"{component_rule(longest)}, as each variant adds '-NNNN'")])
 
 
 def _sweep_diagnostic(diagnostic: Diagnostic, item: dict[str, Any], loaded) -> Diagnostic:
@@ -345,7 +431,8 @@ def _values_text(values: dict[str, Any], limit: int = 80) -> str:
 
 
 def variant_name(base: str, index: int) -> str:
-    """The name of variant ``index``: the base scenario's name and a zero-padded number."""
+    """The name of variant ``index``: the base scenario's name and a zero-padded number
+    (four digits: a sweep has at most :data:`~dsl.limits.MAX_SWEEP_VARIANTS` variants)."""
     return f"{base}-{index:04d}"
 
 

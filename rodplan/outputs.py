@@ -292,6 +292,21 @@ def _write_journal(path: Path, content: dict[str, object]) -> None:
     _sync(path.parent)
 
 
+@contextmanager
+def locked(folder: Path) -> Iterator[None]:
+    """Hold the exclusive lock of the existing ``folder`` (as :meth:`Outputs.open` does) for
+    the block: ``rodplan sweep`` into a folder another sweep or solve is writing is refused."""
+    try:
+        descriptor = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    except OSError as error:
+        raise OutputError(f"{folder}: cannot write: {_describe(error)}") from None
+    try:
+        _lock_exclusive(descriptor, folder)
+        yield
+    finally:
+        os.close(descriptor)
+
+
 def _lock_exclusive(descriptor: int, folder: Path) -> None:
     """Take the folder's lock, or refuse at once when another run holds it."""
     try:
@@ -356,4 +371,4 @@ def read_status(folder: Path) -> str | None:
 
 
 __all__ = ["FAILED", "JOURNAL", "SET", "OutputError", "Outputs", "check_folder",
-           "file_entry", "read_status", "recover", "set_problems"]
+           "file_entry", "locked", "read_status", "recover", "set_problems"]

@@ -3,15 +3,20 @@
 Writes ``<out>/<variant>/solution.json`` for each variant that ran and the
 table ``<out>/results.csv`` and ``<out>/results.json`` (rewritten atomically as
 results come in).  Exit status: 0 when every variant is solved, 3 when some
-are not (or are invalid: reported, not run), 2 for a sweep file or scheduler
-error, 130 when interrupted (finished results stay).
+are not (or are invalid: reported, not run), 2 for a sweep file, output folder
+or scheduler error (before anything is solved), 130 on SIGINT and 143 on
+SIGTERM: the workers are stopped, the results so far stay in the table, and
+every variant folder holds a whole solution or nothing this run wrote.
 """
 
 from __future__ import annotations
 
+import os
+import signal
 import sys
 import time
 from contextlib import ExitStack
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -19,16 +24,21 @@ import typer
 
 from dsl import ScenarioError
 from dsl.sweep import load_sweep, variants
+from rodplan.outputs import OutputError, locked
 from rodplan.sweep import (
+    INTERRUPT_CODES,
+    SOLUTION,
+    Interrupts,
     Progress,
     SchedulerError,
+    SweepInterrupted,
     executor,
     failed_row,
-    finished_row,
     parse_scheduler,
     run_sweep,
     task_of,
     throttled,
+    tidy,
     write_table,
 )
 
@@ -51,6 +61,22 @@ def _printer(show: bool):
     return report
 
 
+def _output_folder(folder: Path) -> None:
+    """Make the output folder (and its parents) or exit 2 with one line, before any solve:
+    an existing file, a dangling link or a folder that cannot be written is refused."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        typer.echo(f"{folder}: --out is a file (or a broken link), not a folder", err=True)
+        raise typer.Exit(code=2) from None
+    except OSError as error:
+        typer.echo(f"{folder}: --out cannot be made ({error.strerror})", err=True)
+        raise typer.Exit(code=2) from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        typer.echo(f"{folder}: --out cannot be written (permission denied)", err=True)
+        raise typer.Exit(code=2)
+
+
 def sweep_command(
     sweep_file: Annotated[str, typer.Argument(help="Sweep file (YAML).", metavar="SWEEP")],
     out: Annotated[str | None, typer.Option(
@@ -59,8 +85,8 @@ def sweep_command(
         "--scheduler", help="local (a worker per core), local:N, or tcp://HOST:PORT "
                             "(a running Dask scheduler).")] = "local",
     resume: Annotated[bool, typer.Option(
-        "--resume", help="Skip the variants whose solution is already written and valid.")
-    ] = False,
+        "--resume", help="Keep the variants whose solution is already written and passes its "
+                         "certificate again; run the others.")] = False,
     warm_start: Annotated[bool, typer.Option(
         "--warm-start", help="Start each variant from the solution of its nearest finished "
                              "neighbour.")] = False,
@@ -69,10 +95,11 @@ def sweep_command(
     """Run every variant of a sweep and write one table of results.
 
     Exits with 0 when every variant is solved, 3 when some are not, 2 for a bad
-    sweep file or scheduler, 130 when interrupted.
+    sweep file, output folder or scheduler, 130 on SIGINT and 143 on SIGTERM
+    (the results so far kept).
     """
     try:
-        parse_scheduler(scheduler)
+        kind, _ = parse_scheduler(scheduler)
         loaded = load_sweep(sweep_file)
     except SchedulerError as error:
         raise typer.BadParameter(str(error), param_hint="--scheduler") from None
@@ -80,57 +107,95 @@ def sweep_command(
         typer.echo(str(error), err=True)
         raise typer.Exit(code=2) from None
     folder = Path(out) if out is not None else Path("runs") / Path(sweep_file).stem
-    folder.mkdir(parents=True, exist_ok=True)
+    _output_folder(folder)
+    try:
+        with locked(folder):
+            _sweep(loaded, folder, sweep_file, scheduler, kind, resume, warm_start, quiet)
+    except OutputError as error:  # another sweep or solve is writing the folder
+        typer.echo(str(error), err=True)
+        raise typer.Exit(code=2) from None
+
+
+def _sweep(loaded, folder: Path, sweep_file: str, scheduler: str, kind: str, resume: bool,
+           warm_start: bool, quiet: bool) -> None:
+    """The sweep itself, with the output folder locked."""
     built = variants(loaded)
     rows: list[dict[str, Any]] = []
     tasks = []
-    for variant in built:
-        if not variant.valid:
-            for diagnostic in variant.diagnostics:
-                typer.echo(diagnostic.render(), err=True)
-            rows.append(failed_row(variant.index, variant.name, variant.values, "invalid",
-                                   "; ".join(d.render() for d in variant.diagnostics)))
-            continue
-        task = task_of(variant, folder)
-        done = finished_row(task) if resume else None
-        if done is not None:
-            rows.append(done)
-        else:
-            tasks.append(task)
-    skipped = sum(1 for row in rows if row["status"] != "invalid")
-    written = f"{skipped} already written, " if resume else ""
-    typer.echo(f"{len(built)} variants: {len(tasks)} to run, {written}"
-               f"{len(built) - len(tasks) - skipped} invalid", err=True)
-    write_table(folder, rows, sweep_file)
-    show = not quiet and sys.stderr.isatty()
+    invalid = []
     try:
+        for variant in built:
+            if not variant.valid:
+                invalid.append(variant)
+                continue
+            task = task_of(variant, folder)
+            tasks.append(replace(task, resume=resume and (Path(task.folder) / SOLUTION).exists()))
+    except OutputError as error:  # a link or a file where a variant's folder would be
+        typer.echo(str(error), err=True)
+        raise typer.Exit(code=2) from None
+    for variant in invalid:
+        for diagnostic in variant.diagnostics:
+            typer.echo(diagnostic.render(), err=True)
+        rows.append(failed_row(variant.index, variant.name, variant.values, "invalid",
+                               "; ".join(d.render() for d in variant.diagnostics)))
+    earlier = sum(task.resume for task in tasks)
+    again = f" ({earlier} written earlier: re-certified, run again if that fails)" \
+        if resume else ""
+    typer.echo(f"{len(built)} variants: {len(tasks)} to run{again}, {len(invalid)} invalid",
+               err=True)
+    made = {task.folder for task in tasks if not Path(task.folder).exists()}
+    show = not quiet and sys.stderr.isatty()
+    interrupts = Interrupts()
+    progress = Progress(total=len(built))
+    stopped: SweepInterrupted | None = None
+    try:
+        write_table(folder, rows, sweep_file)
         if tasks:
-            with ExitStack() as stack:
+            with interrupts.installed():
                 try:
-                    pool, workers, kind = stack.enter_context(executor(scheduler))
-                except SchedulerError as error:
-                    typer.echo(f"--scheduler: {error}", err=True)
-                    raise typer.Exit(code=2) from None
-                except OSError as error:
-                    typer.echo(f"--scheduler {scheduler}: cannot connect ({error})", err=True)
-                    raise typer.Exit(code=2) from None
-                typer.echo(f"running on {workers} {kind} worker(s)", err=True)
-                try:
-                    run_sweep(tasks, rows,
-                              throttled(lambda r: write_table(folder, r, sweep_file)), pool,
-                              workers, warm_start=warm_start, report=_printer(show))
-                finally:  # the rows the throttle held back, also when interrupted
+                    _run(tasks, rows, folder, sweep_file, scheduler, warm_start, show,
+                         interrupts, progress)
+                except SweepInterrupted as error:
+                    stopped = error
+                finally:
+                    if kind == "local":  # our workers are gone: what they left is litter
+                        for task in tasks:
+                            tidy(Path(task.folder), made=task.folder in made)
                     write_table(folder, rows, sweep_file)
-    except KeyboardInterrupt:
-        if show:
-            sys.stderr.write("\n")
-        typer.echo(f"interrupted: {len(rows)} results kept in {folder / 'results.csv'}",
-                   err=True)
-        raise typer.Exit(code=130) from None
+    except OSError as error:  # the table cannot be written (a full disk), or comms failed
+        where = error.filename if error.filename else folder
+        typer.echo(f"{where}: the sweep stopped: {error.strerror or error}", err=True)
+        raise typer.Exit(code=2) from None
     if show:
         sys.stderr.write("\n")
+    if stopped is not None:
+        name = signal.Signals(stopped.number).name
+        typer.echo(f"interrupted ({name}): {len(rows)} of {len(built)} results kept in "
+                   f"{folder / 'results.csv'}; --resume runs the rest", err=True)
+        raise typer.Exit(code=INTERRUPT_CODES.get(stopped.number, 130))
     solved = sum(row["status"] == "solved" for row in rows)
-    typer.echo(f"{solved} of {len(rows)} variants solved; wrote {folder / 'results.csv'}, "
-               f"{folder / 'results.json'}")
+    kept_text = f" ({progress.kept} kept from an earlier run)" if resume else ""
+    typer.echo(f"{solved} of {len(rows)} variants solved{kept_text}; wrote "
+               f"{folder / 'results.csv'}, {folder / 'results.json'}")
     if solved != len(rows):
         raise typer.Exit(code=3)
+
+
+def _run(tasks: list, rows: list[dict[str, Any]], folder: Path, sweep_file: str,
+         scheduler: str, warm_start: bool, show: bool, interrupts: Interrupts,
+         progress: Progress) -> None:
+    """Start the executor and run the tasks on it; exits 2 for a scheduler that cannot be
+    used; raises :class:`SweepInterrupted` once the workers are stopped."""
+    with ExitStack() as stack:
+        try:
+            pool, workers, kind = stack.enter_context(executor(scheduler))
+        except SchedulerError as error:
+            typer.echo(f"--scheduler: {error}", err=True)
+            raise typer.Exit(code=2) from None
+        except OSError as error:
+            typer.echo(f"--scheduler {scheduler}: cannot connect ({error})", err=True)
+            raise typer.Exit(code=2) from None
+        typer.echo(f"running on {workers} {kind} worker(s)", err=True)
+        run_sweep(tasks, rows, throttled(lambda r: write_table(folder, r, sweep_file)), pool,
+                  workers, warm_start=warm_start, report=_printer(show),
+                  interrupted=interrupts.received, progress=progress)

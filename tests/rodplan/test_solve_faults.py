@@ -91,8 +91,10 @@ def test_a_signal_leaves_the_earlier_set_or_a_complete_new_one(earlier, tmp_path
         assert process.returncode in (0, 128 + number, -number), stderr
         assert len(stderr.strip().splitlines()) <= 3, stderr
     degree = assert_one_set(folder, ([4, 4], [5, 5]))
-    if process.returncode == 128 + number and number != signal.SIGKILL:
-        assert degree == [4, 4] or "were written" in stderr
+    if "is as it was" in stderr:  # what the run says is what the folder holds
+        assert degree == [4, 4]
+    if "were written" in stderr:
+        assert degree == [5, 5]
     assert ours_left(folder) == []
 
 

@@ -82,14 +82,15 @@ def test_a_12_variant_sweep_on_two_dask_workers_matches_its_solutions(twelve):
         assert float(row["margin obstacles[0] clearance (m) (min)"]) >= 0
 
 
-def test_the_same_sweep_resumed_runs_nothing(twelve):
+def test_the_same_sweep_resumed_solves_nothing_again(twelve):
+    # every stored solution is re-certified on the workers (issue 14), none is re-solved
     path, out, _ = twelve
     stamps = {p: p.stat().st_mtime_ns for p in out.glob("*/solution.json")}
-    result = runner.invoke(app, ["sweep", str(path), "--out", str(out), "--resume"],
-                           catch_exceptions=False)
+    result = runner.invoke(app, ["sweep", str(path), "--out", str(out), "--resume",
+                                 "--scheduler", "local:2"], catch_exceptions=False)
     assert result.exit_code == 0, result.output
-    assert "12 variants: 0 to run, 12 already written" in result.output
-    assert "running on" not in result.output
+    assert "12 variants: 12 to run (12 written earlier: re-certified" in result.output
+    assert "12 of 12 variants solved (12 kept from an earlier run)" in result.output
     assert {p: p.stat().st_mtime_ns for p in out.glob("*/solution.json")} == stamps
     assert len(table(out)) == 12
 
@@ -273,9 +274,9 @@ def test_resume_keeps_warm_started_variants(tmp_path):
     warm = [row for row in table(out) if row["warm_start"]]
     assert warm
     stamps = {p: p.stat().st_mtime_ns for p in out.glob("*/solution.json")}
-    again = runner.invoke(app, ["sweep", str(path), "--out", str(out), "--resume"],
-                          catch_exceptions=False)
-    assert "0 to run, 2 already written" in again.output
+    again = runner.invoke(app, ["sweep", str(path), "--out", str(out), "--resume",
+                                "--scheduler", "local:1"], catch_exceptions=False)
+    assert "(2 kept from an earlier run)" in again.output
     assert {p: p.stat().st_mtime_ns for p in out.glob("*/solution.json")} == stamps
     assert [row["warm_start"] for row in table(out)] == [row["warm_start"]
                                                          for row in table(out)]
