@@ -42,6 +42,8 @@ from contextlib import contextmanager, suppress
 from pathlib import Path
 from types import TracebackType
 
+from solvers.files import sync_folder
+
 SET = ("solution.json", "agents.csv", "recording.rrd")
 """The names one ``rodplan solve`` run owns in its output folder."""
 
@@ -84,16 +86,6 @@ def check_folder(folder: Path) -> None:
         raise OutputError(f"{ancestor}: exists and is not a folder, so {folder} cannot be made")
     if not os.access(ancestor, os.W_OK | os.X_OK):
         raise OutputError(f"{ancestor}: permission denied: cannot make {folder} in it")
-
-
-def _sync(path: Path) -> None:
-    if os.name != "posix":
-        return
-    descriptor = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(descriptor)
-    finally:
-        os.close(descriptor)
 
 
 def file_entry(path: Path) -> dict[str, object]:
@@ -144,7 +136,7 @@ def recover(folder: Path) -> bool:
     for entry in folder.iterdir():
         if entry.name.startswith(STAGE_PREFIX) and entry.is_dir() and not entry.is_symlink():
             shutil.rmtree(entry, ignore_errors=True)
-    _sync(folder)
+    sync_folder(folder)
     return rolled
 
 
@@ -159,7 +151,7 @@ def _apply(folder: Path, stage: Path, moves: list[str], removals: list[str]) -> 
             os.replace(staged, folder / name)
     for name in removals:
         (folder / name).unlink(missing_ok=True)
-    _sync(folder)
+    sync_folder(folder)
 
 
 class Outputs:
@@ -252,7 +244,7 @@ class Outputs:
                 _apply(target, stage, staged, removals)
                 self.committed = True  # before a held signal can arrive
                 (target / JOURNAL).unlink()
-                _sync(target)
+                sync_folder(target)
                 if stage != self.stage:
                     stage.rmdir()
         except OSError as error:
@@ -289,7 +281,7 @@ def _write_journal(path: Path, content: dict[str, object]) -> None:
     except BaseException:
         Path(name).unlink(missing_ok=True)
         raise
-    _sync(path.parent)
+    sync_folder(path.parent)
 
 
 @contextmanager

@@ -10,9 +10,8 @@ included, removes the temporary file before it propagates.
 from __future__ import annotations
 
 import os
-import shutil
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -24,7 +23,7 @@ def _mode(base: int = 0o666) -> int:
     return base & ~umask
 
 
-def _sync_folder(folder: Path) -> None:
+def sync_folder(folder: Path) -> None:
     """Make a rename in ``folder`` durable (POSIX only; Windows has no folder handles)."""
     if os.name != "posix":
         return
@@ -58,7 +57,7 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     except BaseException:
         temporary.unlink(missing_ok=True)
         raise
-    _sync_folder(folder)
+    sync_folder(folder)
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
@@ -71,35 +70,3 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     """Write ``text`` (UTF-8, newlines unchanged) to ``path`` atomically."""
     return atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def atomic_write_folder(path: str | os.PathLike[str], fill: Callable[[Path], None]) -> Path:
-    """Make the folder ``path`` atomically: ``fill(temporary_folder)`` writes its files.
-
-    The files go to a temporary folder next to ``path``, which then takes the
-    place of ``path`` (an existing folder there is replaced as a whole).  The
-    files themselves are not fsynced one by one (a folder may hold 10^5 of
-    them); the renames are.
-    """
-    target = Path(path)
-    parent = target.parent if str(target.parent) else Path(".")
-    temporary = Path(tempfile.mkdtemp(dir=parent, prefix=f".{target.name}.", suffix=".tmp"))
-    old: Path | None = None
-    try:
-        os.chmod(temporary, _mode(0o777))
-        fill(temporary)
-        if target.exists():
-            old = Path(tempfile.mkdtemp(dir=parent, prefix=f".{target.name}.", suffix=".old"))
-            os.replace(target, old / target.name)
-        os.replace(temporary, target)
-    except BaseException:
-        shutil.rmtree(temporary, ignore_errors=True)
-        if old is not None and (old / target.name).exists() and not target.exists():
-            os.replace(old / target.name, target)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-        raise
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-    _sync_folder(parent)
-    return target

@@ -22,12 +22,8 @@ from typer.testing import CliRunner
 from rodplan.cli import app
 
 runner = CliRunner()
-BASE = """\
-formations:
-  initial: {line: {start: [0, 0, 0], end: [0, 0, 0.24]}}
-  final: {line: {start: [1, 0, 0], end: [1, 0, 0.24]}}
-bounds: {strain: [0.7, 2.25], bending: 1.55, speed: 0.35, angular_rate: 2.5}
-"""
+BASE = (Path(__file__).parent / "base_scenario.yaml").read_text(encoding="utf-8")
+"""The smallest valid scenario, which each hostile input is added to."""
 HOSTILE = {
     "agents 1e12": "formation: {agents: 1e12}\n",
     "horizon 1e12": "time: {horizon: 1e12}\n",

@@ -24,13 +24,8 @@ from dsl.initial_guess import FIELDS, GuessError, locate, read_guess
 from rodplan.cli import app
 
 runner = CliRunner()
-BASE = """\
-formations:
-  initial: {line: {start: [0, 0, 0], end: [0, 0, 0.24]}}
-  final: {line: {start: [1, 0, 0], end: [1, 0, 0.24]}}
-bounds: {strain: [0.7, 2.25], bending: 1.55, speed: 0.35, angular_rate: 2.5}
-discretization: {degree: [3, 3]}
-"""
+BASE = ((Path(__file__).parent / "base_scenario.yaml").read_text(encoding="utf-8")
+        + "discretization: {degree: [3, 3]}\n")
 
 
 def document(shape=(4, 4), horizon=2.0, **changes) -> dict:

@@ -40,12 +40,8 @@ from rodplan.cli import app
 
 ROOT = Path(__file__).resolve().parents[2]
 runner = CliRunner()
-BASE = """\
-formations:
-  initial: {line: {start: [0, 0, 0], end: [0, 0, 0.24]}}
-  final: {line: {start: [1, 0, 0], end: [1, 0, 0.24]}}
-bounds: {strain: [0.7, 2.25], bending: 1.55, speed: 0.35, angular_rate: 2.5}
-"""
+BASE = (Path(__file__).parent / "base_scenario.yaml").read_text(encoding="utf-8")
+"""The smallest valid scenario, which each hostile input is added to."""
 
 
 def _spheres(count: int) -> str:

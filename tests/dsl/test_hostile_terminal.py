@@ -9,6 +9,8 @@ separator characters in every part.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from typer.testing import CliRunner
 
@@ -16,12 +18,8 @@ from dsl import Diagnostic, ScenarioError, check, loads_scenario, safe_text
 from rodplan.cli import app
 
 runner = CliRunner()
-BASE = """\
-formations:
-  initial: {line: {start: [0, 0, 0], end: [0, 0, 0.24]}}
-  final: {line: {start: [1, 0, 0], end: [1, 0, 0.24]}}
-bounds: {strain: [0.7, 2.25], bending: 1.55, speed: 0.35, angular_rate: 2.5}
-"""
+BASE = (Path(__file__).parent / "base_scenario.yaml").read_text(encoding="utf-8")
+"""The smallest valid scenario, which each hostile input is added to."""
 UNSAFE = ("\x1b", "\x07", "\x9b", "\u202e", "\u2028", "\r", "\x00")
 HOSTILE = {
     "a key with an escape sequence": '"\\e]0;pwned\\a": 1\n',

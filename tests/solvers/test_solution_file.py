@@ -14,7 +14,7 @@ import pytest
 from compiler.compile import compile_scenario
 from dsl import load_scenario
 from solvers.backends import SolveOptions, solve
-from solvers.files import atomic_write_bytes, atomic_write_folder, atomic_write_text
+from solvers.files import atomic_write_bytes, atomic_write_text
 from solvers.margins import motion_margins
 from solvers.solution import invert
 from solvers.solution_file import (
@@ -143,30 +143,6 @@ def test_an_interrupted_write_keeps_the_old_file(tmp_path, monkeypatch):
         atomic_write_text(target, "new\n")
     assert target.read_text() == "old\n"
     assert [p.name for p in tmp_path.iterdir()] == ["out.txt"]
-
-
-def test_atomic_folder_replaces_a_whole_folder(tmp_path):
-    target = tmp_path / "curves"
-
-    def fill(names):
-        def write(folder):
-            for name in names:
-                (folder / name).write_text(name)
-        return write
-
-    atomic_write_folder(target, fill(["a", "b"]))
-    atomic_write_folder(target, fill(["c"]))
-    assert [p.name for p in target.iterdir()] == ["c"]
-    assert [p.name for p in tmp_path.iterdir()] == ["curves"]
-
-    def failing(folder):
-        (folder / "d").write_text("d")
-        raise RuntimeError("disk full")
-
-    with pytest.raises(RuntimeError):
-        atomic_write_folder(target, failing)
-    assert [p.name for p in target.iterdir()] == ["c"]
-    assert [p.name for p in tmp_path.iterdir()] == ["curves"]
 
 
 def test_the_refinement_is_written_read_back_and_checked(tmp_path):
