@@ -350,6 +350,54 @@ def set_problems(folder: Path) -> list[str]:
     return problems
 
 
+def write_set(outputs: Outputs, plan, scenario, agents: int, rate: float,
+              record: bool = True) -> tuple[list[Path], list[str]]:
+    """Stage a plan's set (``agents.csv`` when solved, ``recording.rrd`` unless not
+    ``record``, and ``solution.json`` last, naming the others with their sizes and
+    hashes), then commit it as one unit.
+
+    ``plan`` is a :class:`rodplan.pipeline.Plan`.  A plan that is not solved,
+    into a folder whose current plan is solved, is committed to the ``failed/``
+    subfolder, so the good plan is kept.  A failed write (a full disk) raises
+    ``OSError`` before anything is committed.  Returns the paths written and
+    notes for the summary (what was not written, and why).
+    """
+    from rodplan.agents import TableTooLarge, agents_csv, agents_table, check_table, sample_times
+    from rodplan.recording import RecordingError
+    from rodplan.recording import record as record_plan
+    from solvers.files import atomic_write_text
+    from solvers.solution_file import write_solution
+
+    solution, document = plan.solution, plan.document
+    notes: list[str] = []
+    names: list[str] = []
+    if document["status"] == "solved":
+        times = sample_times(solution.horizon, rate)
+        try:
+            check_table(agents, len(times))
+        except TableTooLarge as error:
+            notes.append(f"no agents.csv: {error}")
+        else:
+            table = agents_table(solution, agents, times)
+            atomic_write_text(outputs.path("agents.csv"), agents_csv(table))
+            names.append("agents.csv")
+    if record:  # solved or not: a failed plan is worth a look
+        try:
+            record_plan(solution, scenario, outputs.path("recording.rrd"), agents=agents,
+                        rate=rate, certificate=plan.certificate)
+        except RecordingError as error:  # nothing to draw (non-finite values)
+            notes.append(f"no recording: {error}")
+        else:
+            names.append("recording.rrd")
+    write_solution(outputs.path("solution.json"), {**document, "files": outputs.manifest(names)})
+    keep = document["status"] != "solved" and read_status(outputs.folder) == "solved"
+    written = outputs.commit(FAILED if keep else None)
+    if keep:
+        notes.append(f"kept the solved plan in {outputs.folder}: this run's files are in "
+                     f"{outputs.folder / FAILED}")
+    return written, notes
+
+
 def read_status(folder: Path) -> str | None:
     """The ``status`` of the folder's current ``solution.json``, or ``None`` if unreadable."""
     from dsl.untrusted import MAX_SOLUTION_BYTES, UntrustedFileError, read_json
@@ -363,4 +411,4 @@ def read_status(folder: Path) -> str | None:
 
 
 __all__ = ["FAILED", "JOURNAL", "SET", "OutputError", "Outputs", "check_folder",
-           "file_entry", "locked", "read_status", "recover", "set_problems"]
+           "file_entry", "locked", "read_status", "recover", "set_problems", "write_set"]

@@ -20,20 +20,17 @@ from typing import Annotated, Any
 
 import typer
 
-from compiler.presolve import edge_diagnostics
-from dsl import Scenario, ScenarioError, check, load_scenario
+from dsl import ScenarioError, load_scenario
 from dsl.limits import MAX_AGENTS
-from rodplan.agents import TableTooLarge, agents_csv, agents_table, check_table, sample_times
-from rodplan.commands.record import RECORDING_NAME, check_rate
+from rodplan.api import check as check_scenario
+from rodplan.api import with_overrides
+from rodplan.commands.record import check_rate
 from rodplan.commands.verify import certificate_lines
-from rodplan.outputs import FAILED, OutputError, Outputs, read_status
+from rodplan.outputs import OutputError, Outputs, write_set
 from rodplan.pipeline import plan
 from solvers.backends import UnknownBackend, backend
-from solvers.certificate import Certificate
-from solvers.files import atomic_write_text
 from solvers.margins import Margin
 from solvers.solution import Solution
-from solvers.solution_file import write_solution
 
 
 def _pair(text: str | None, option: str, low: int) -> tuple[int, int] | None:
@@ -52,22 +49,6 @@ def _pair(text: str | None, option: str, low: int) -> tuple[int, int] | None:
             f"expected two integers >= {low} as A,B (or one for both), found {text!r}",
             param_hint=option)
     return values[0], values[1]
-
-
-def with_overrides(scenario: Scenario, degree=None, elevate=None, split=None, solver=None,
-                   max_time=None) -> Scenario:
-    """A new scenario with the command line's choices (the given one is not changed)."""
-    discretization = {key: value for key, value in
-                      (("degree", degree), ("elevate", elevate), ("split", split))
-                      if value is not None}
-    solver_update = {key: value for key, value in (("name", solver), ("max_time", max_time))
-                     if value is not None}
-    update: dict[str, Any] = {}
-    if discretization:
-        update["discretization"] = scenario.discretization.model_copy(update=discretization)
-    if solver_update:
-        update["solver"] = scenario.solver.model_copy(update=solver_update)
-    return scenario.model_copy(update=update) if update else scenario
 
 
 def _fail(lines: list[str], code: int) -> typer.Exit:
@@ -136,21 +117,6 @@ def _margin_line(margin: Margin) -> str:
             f"{flag}")
 
 
-def _record(solution: Solution, scenario: Scenario, path: Path, agents: int, rate: float,
-            certificate: Certificate | None) -> bool:
-    """Write ``recording.rrd``, solved or not (a failed plan is worth a look): whether it was
-    written (not when there is nothing to draw: non-finite values, ``RecordingError``).
-    A failed write (a full disk) is an ``OSError``: the run's files are then not committed."""
-    from rodplan.recording import RecordingError, record
-
-    try:
-        record(solution, scenario, path, agents=agents, rate=rate, certificate=certificate)
-    except RecordingError as error:
-        typer.echo(f"no recording: {error}", err=True)
-        return False
-    return True
-
-
 def _refinement_lines(refinement: dict | None) -> list[str]:
     """The patches the plan was solved on, and the rounds of ``split: auto``."""
     if not refinement:
@@ -201,40 +167,6 @@ def _diagnosis_line(item: dict) -> str:
             f"{item['constraint']}{amount}{' at ' + where if where else ''}{relax}")
 
 
-def _write_set(outputs: Outputs, solution: Solution, scenario: Scenario, document: dict,
-               certificate: Certificate | None, agents: int, rate: float,
-               no_record: bool) -> tuple[list[Path], list[str]]:
-    """Stage ``agents.csv`` (when solved), ``recording.rrd`` and ``solution.json`` (last,
-    naming the others with their sizes and hashes), then commit them as one set.
-
-    A run that is not solved, into a folder whose current plan is solved, is
-    committed to its ``failed/`` subfolder, so the good plan is kept.
-    Returns the paths written and notes for the summary.
-    """
-    notes: list[str] = []
-    names: list[str] = []
-    if document["status"] == "solved":
-        times = sample_times(solution.horizon, rate)
-        try:
-            check_table(agents, len(times))
-        except TableTooLarge as error:
-            notes.append(f"no agents.csv: {error}")
-        else:
-            table = agents_table(solution, agents, times)
-            atomic_write_text(outputs.path("agents.csv"), agents_csv(table))
-            names.append("agents.csv")
-    if not no_record and _record(solution, scenario, outputs.path(RECORDING_NAME), agents,
-                                 rate, certificate):
-        names.append(RECORDING_NAME)
-    write_solution(outputs.path("solution.json"), {**document, "files": outputs.manifest(names)})
-    keep = document["status"] != "solved" and read_status(outputs.folder) == "solved"
-    written = outputs.commit(FAILED if keep else None)
-    if keep:
-        notes.append(f"kept the solved plan in {outputs.folder}: this run's files are in "
-                     f"{outputs.folder / FAILED}")
-    return written, notes
-
-
 def solve_command(
     scenario_file: Annotated[str, typer.Argument(help="Scenario file (YAML).",
                                                  metavar="SCENARIO")],
@@ -283,11 +215,9 @@ def solve_command(
     }
     try:
         scenario = with_overrides(load_scenario(scenario_file), **overrides)
-    except ScenarioError as error:
+    except ScenarioError as error:  # a file's mistake, or an override's (validated alike)
         raise _fail([str(error)], 2) from None
-    diagnostics = check(scenario)
-    if not any(d.is_error for d in diagnostics):
-        diagnostics = [*diagnostics, *edge_diagnostics(scenario)]
+    diagnostics = check_scenario(scenario)
     for diagnostic in diagnostics:
         typer.echo(diagnostic.render(), err=True)
     if any(d.is_error for d in diagnostics):
@@ -318,8 +248,8 @@ def solve_command(
                 raise KeyboardInterrupt
             solution, certificate = planned.solution, planned.certificate
             margins, document = planned.margins, planned.document
-            written, notes = _write_set(outputs, solution, scenario, document, certificate,
-                                        count, samples_per_second, no_record)
+            written, notes = write_set(outputs, planned, scenario, count, samples_per_second,
+                                       record=not no_record)
         except KeyboardInterrupt:
             code = INTERRUPT_CODES.get(flag["signal"], 130)
             if outputs.committed:

@@ -112,9 +112,9 @@ def test_an_invalid_scenario_exits_2_without_traceback(tmp_path):
 def test_an_unknown_solver_exits_2_listing_the_available_ones(tmp_path):
     result = invoke("solve", CASE1, "--solver", "nope", "--out", str(tmp_path / "out"))
     assert result.exit_code == 2
-    # the pre-solve check refuses it (as rodplan check does), naming the backends
-    assert "solver.name: not a known backend (found 'nope', expected 'ipopt', 'blocksqp')" \
-        in result.output
+    # the override is validated as the file's key would be, naming the backends
+    assert ("solver.name: not an accepted value (found 'nope', expected one of 'ipopt', "
+            "'blocksqp')") in result.output
     assert not (tmp_path / "out").exists()
 
 
@@ -308,17 +308,20 @@ def test_a_certificate_not_decided_fails_the_plan_but_keeps_the_file(tmp_path, m
     assert not (out / "agents.csv").exists()
 
 
-def test_a_plan_with_non_finite_values_is_written_but_not_recorded(case1_solved, tmp_path,
-                                                                   capsys):
-    from rodplan.commands.solve import _record
+def test_a_plan_with_non_finite_values_is_written_but_not_recorded(case1_solved, tmp_path):
+    from rodplan.outputs import Outputs, write_set
+    from rodplan.pipeline import Plan
+    from solvers.solution_file import solution_document
 
     solution, scenario = case1_solved
-    broken = dataclasses.replace(solution, fields={**solution.fields,
-                                                   "r": solution.fields["r"] * np.nan})
-    assert _record(broken, scenario, tmp_path / "recording.rrd", 3, 20.0, None) is False
-    assert ("no recording: cannot draw the solution: fields.r is not finite"
-            in capsys.readouterr().err)
-    assert not any(tmp_path.iterdir())
+    broken = dataclasses.replace(solution, status="failed", fields={
+        **solution.fields, "r": solution.fields["r"] * np.nan})
+    plan = Plan(broken, None, [], solution_document(broken, scenario, None, []))
+    with Outputs.open(tmp_path / "out") as outputs:
+        written, notes = write_set(outputs, plan, scenario, 3, 20.0)
+    assert notes == ["no recording: cannot draw the solution: fields.r is not finite"]
+    assert written == [tmp_path / "out" / "solution.json"]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["solution.json"]
 
 
 @pytest.mark.parametrize(("value", "code"), [("auto", 0), ("1,1", 0), ("aut", 2), ("0,1", 2)])

@@ -1,0 +1,121 @@
+"""The Python API (rodplan.api, re-exported by rodplan): the README's example runs as written."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rodplan
+from rodplan.outputs import set_problems
+
+ROOT = Path(__file__).resolve().parents[2]
+CASE1 = ROOT / "scenarios" / "paper_case1_ellipse.yaml"
+SMALL = {
+    "formations": {"initial": {"line": {"start": [0, 0, 0], "end": [0, 0, 0.24]}},
+                   "final": {"line": {"start": [1, 0, 0], "end": [1, 0, 0.24]}}},
+    "bounds": {"strain": [0.7, 2.25], "bending": 1.55, "speed": 0.35, "angular_rate": 2.5},
+}
+
+
+def readme_example() -> str:
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = text.split("## Python API", 1)[1].split("\n## ", 1)[0]
+    return re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
+
+
+def test_the_readme_example_runs(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    exec(compile(readme_example(), "README.md", "exec"), {})
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0].startswith("<python>:1:1: discretization.degree[0]: too small")
+    assert printed[-2:] == ["solved True", "(8, 2, 3)"]
+    folder = tmp_path / "runs" / "api_example"
+    assert sorted(p.name for p in folder.iterdir()) == ["agents.csv", "recording.rrd",
+                                                         "solution.json"]
+    assert set_problems(folder) == []
+
+
+def test_import_rodplan_is_light():
+    """The API is imported on first use: ``import rodplan`` (and the CLI's start) stay fast."""
+    code = "import sys, rodplan; print('casadi' in sys.modules, 'numpy' in sys.modules)"
+    completed = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                               check=True)
+    assert completed.stdout.split() == ["False", "False"]
+    assert callable(rodplan.plan)
+    assert set(rodplan.__all__) >= {"load", "loads", "scenario", "check", "plan", "sample",
+                                    "save", "read", "record", "verify", "with_overrides",
+                                    "ScenarioError", "SolutionFileError", "PlanRefused"}
+
+
+def test_a_scenario_built_in_python_is_validated_like_a_file():
+    with pytest.raises(rodplan.ScenarioError) as caught:
+        rodplan.scenario({**SMALL, "bounds": {**SMALL["bounds"], "sped": 0.3}})
+    assert "did you mean 'speed'" in str(caught.value)
+    with pytest.raises(rodplan.ScenarioError, match="not a mapping"):
+        rodplan.scenario([1, 2])
+    built = rodplan.scenario({**SMALL, "bounds": {**SMALL["bounds"], "speed": "0.1*pi"}})
+    assert built.bounds.speed == pytest.approx(0.1 * np.pi)
+
+
+@pytest.mark.parametrize(("overrides", "key"), [
+    ({"degree": (0, -3)}, "discretization.degree[0]"),
+    ({"split": (1000000, 1)}, "discretization.split"),
+    ({"elevate": -1}, "discretization.elevate"),
+    ({"solver": "nope"}, "solver.name"),
+    ({"max_time": -1.0}, "solver.max_time"),
+])
+def test_overrides_are_validated_and_name_the_key(overrides, key):
+    scenario = rodplan.load(CASE1)
+    with pytest.raises(rodplan.ScenarioError) as caught:
+        rodplan.with_overrides(scenario, **overrides)
+    assert f"{CASE1}:" in str(caught.value)  # a loaded scenario's errors still name its file
+    assert key in str(caught.value)
+    assert scenario.discretization.degree == (6, 6)  # not changed
+
+
+def test_plan_refuses_what_check_refuses():
+    text = CASE1.read_text().replace("speed: 0.35", "speed: 0.001") + "time: {horizon: 1}\n"
+    scenario = rodplan.loads(text, filename="slow.yaml")
+    assert any(d.is_error for d in rodplan.check(scenario))
+    with pytest.raises(rodplan.ScenarioError):
+        rodplan.plan(scenario)
+
+
+def test_plan_sample_save_read_and_verify(tmp_path):
+    scenario = rodplan.scenario(SMALL)
+    seen = []
+    result = rodplan.plan(scenario, degree=(4, 4), progress=seen.append)
+    assert result.solution.status == "solved"
+    assert seen
+    assert {"iteration", "objective", "violation", "elapsed"} <= set(seen[-1])
+    data = rodplan.sample(result.solution, agents=3, times=[0.0, result.solution.horizon])
+    np.testing.assert_allclose(data["position"][:, 0], [[0, 0, 0], [0, 0, 0.12],
+                                                        [0, 0, 0.24]], atol=1e-9)
+    with pytest.raises(ValueError, match="times must lie"):
+        rodplan.sample(result.solution, agents=3, times=[-1.0])
+    written = rodplan.save(result, scenario, tmp_path / "run", record=False)
+    assert [p.name for p in written] == ["solution.json", "agents.csv"]
+    solution, read_scenario = rodplan.read(tmp_path / "run" / "solution.json")
+    assert rodplan.verify(solution, read_scenario).passed
+    assert rodplan.record(solution, read_scenario, tmp_path / "a.rrd", agents=2).is_file()
+
+
+def test_read_refuses_a_tampered_plan_unless_unverified(tmp_path):
+    scenario = rodplan.load(CASE1)
+    result = rodplan.plan(scenario, degree=(4, 4))
+    rodplan.save(result, scenario, tmp_path / "run", record=False)
+    path = tmp_path / "run" / "solution.json"
+    document = json.loads(path.read_text())
+    centre = scenario.obstacles[0].shape.center
+    document["fields"]["r"] = [[list(centre)] * len(row) for row in document["fields"]["r"]]
+    path.write_text(json.dumps(document))
+    with pytest.raises(rodplan.PlanRefused, match="obstacles"):
+        rodplan.read(path)
+    solution, _ = rodplan.read(path, unverified=True)
+    assert solution.status == "solved"  # the file's claim, used at the caller's risk
