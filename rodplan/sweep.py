@@ -66,7 +66,7 @@ from solvers.solution_file import (
     write_solution,
 )
 
-DISTRIBUTED_HINT = 'Dask is not installed: pip install "rodplan[distributed]"'
+DISTRIBUTED_HINT = 'Dask is not installed: pip install ".[distributed]" (from the clone)'
 RESULTS_JSON = "results.json"
 RESULTS_CSV = "results.csv"
 SOLUTION = "solution.json"

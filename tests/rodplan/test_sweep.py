@@ -123,7 +123,7 @@ def test_a_remote_scheduler_without_dask_says_what_to_install(tmp_path, monkeypa
     result = runner.invoke(app, ["sweep", str(path), "--out", str(tmp_path / "o"),
                                  "--scheduler", "tcp://127.0.0.1:8786"])
     assert result.exit_code == 2
-    assert 'pip install "rodplan[distributed]"' in result.output
+    assert 'pip install ".[distributed]"' in result.output
     result = runner.invoke(app, ["sweep", str(path), "--scheduler", "mars"])
     assert result.exit_code == 2
     assert "unknown scheduler 'mars'" in result.output
