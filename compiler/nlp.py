@@ -124,12 +124,6 @@ class CompiledNLP(NLP):
             counts[block.origin.label] = counts.get(block.origin.label, 0) + block.count
         return counts
 
-    def block_of_row(self, row: int) -> RowBlock:
-        for block in self.blocks:
-            if block.start <= row < block.stop:
-                return block
-        raise IndexError(f"row {row} is outside the {self.constraints} constraint rows")
-
 
 def assemble(layout: Layout, constraints: Sequence[Rows], costs: Sequence[CostTerm],
              x: ca.SX, lbx: np.ndarray, ubx: np.ndarray, x0: np.ndarray, fields: ca.SX, *,

@@ -256,11 +256,6 @@ class LoadedSweep:
     base_data: dict[str, Any]
     base_source: SourceMap
 
-    @property
-    def base_path(self) -> Path:
-        """The base scenario file."""
-        return Path(self.base_source.file)
-
 
 def load_sweep(path: str | Path) -> LoadedSweep:
     """Read and validate a sweep file and read its base scenario's YAML.

@@ -140,8 +140,8 @@ def test_a_shrunk_horizon_fails_on_the_speed_bound_exactly(case1):
     assert judged.return_status == solution.return_status
     assert judged.diagnosis[0]["key"] == "bounds.speed"
     assert judged.diagnosis[0]["violation"] == pytest.approx(speed.upper - 0.35)
-    assert judged.diagnosis[0]["position"].endswith("bounds.speed") or \
-        ":" in judged.diagnosis[0]["position"]
+    # where the bound is written: the scenario file's line of ``speed: 0.35``
+    assert judged.diagnosis[0]["position"].endswith("paper_case1_ellipse.yaml:38:10")
 
 
 def test_the_certificate_round_trips_through_the_solution_file(case1, tmp_path):
