@@ -363,8 +363,6 @@ def write_set(outputs: Outputs, plan, scenario, agents: int, rate: float,
     notes for the summary (what was not written, and why).
     """
     from rodplan.agents import TableTooLarge, agents_csv, agents_table, check_table, sample_times
-    from rodplan.recording import RecordingError
-    from rodplan.recording import record as record_plan
     from solvers.files import atomic_write_text
     from solvers.solution_file import write_solution
 
@@ -382,6 +380,9 @@ def write_set(outputs: Outputs, plan, scenario, agents: int, rate: float,
             atomic_write_text(outputs.path("agents.csv"), agents_csv(table))
             names.append("agents.csv")
     if record:  # solved or not: a failed plan is worth a look
+        from rodplan.recording import RecordingError  # rerun: imported only when recording
+        from rodplan.recording import record as record_plan
+
         try:
             record_plan(solution, scenario, outputs.path("recording.rrd"), agents=agents,
                         rate=rate, certificate=plan.certificate)
