@@ -65,8 +65,12 @@ MAX_HORIZON = 1e6
 MAX_RATE = 1000.0
 """``--rate``: at most 1000 samples per second."""
 
-MAX_SAMPLES = 50_000_000
-"""Agents x sample times of one table (``agents.csv``, exports, recordings): at most 5 x 10^7."""
+MAX_SAMPLES = 5_000_000
+"""Agents x sample times of one table (``agents.csv``, exports, recordings): at most 5 x 10^6.
+
+A table is built in memory (16 columns of float64, and its CSV text): 10^5 agents x
+27 times takes about 2.8 GB, so 5 x 10^6 samples stays near 5 GB (streamed outputs are
+issue 16's)."""
 
 MAX_NAME_LENGTH = 100
 """``name`` (an output folder's name) and obstacle names: at most 100 characters (a

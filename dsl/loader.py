@@ -198,9 +198,12 @@ def read_mapping(text: str, filename: str, expected: str) -> LoadedYaml:
         position = loaded.source.position(())
         raise ScenarioError([
             *loaded.errors,
+            # never the text itself: a file named by another (a sweep's base) may be any
+            # file, and its contents are not for printing
             Diagnostic("error", "the top level is not a mapping", (), filename,
-                       position.line, position.column, found=describe(loaded.data),
-                       expected=expected),
+                       position.line, position.column,
+                       found="a text" if isinstance(loaded.data, str)
+                       else describe(loaded.data), expected=expected),
         ])
     return loaded
 

@@ -284,6 +284,12 @@ def load_sweep(path: str | Path) -> LoadedSweep:
     if not base.is_absolute():
         base = Path(path).parent / base
     base_name = str(base)
+    if base.suffix.lower() not in (".yaml", ".yml"):  # a sweep names scenario files only
+        where = loaded.source.position(("scenario",))
+        raise ScenarioError([Diagnostic(
+            "error", "the base scenario must be a YAML file", ("scenario",), where.file,
+            where.line, where.column, found=repr(sweep.scenario),
+            expected="a path ending in .yaml or .yml")])
     try:
         base_text = read_text(base)
     except ScenarioError as error:

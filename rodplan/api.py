@@ -39,6 +39,7 @@ from dsl.loader import validate_data
 from dsl.yaml_source import SourceMap
 from rodplan.pipeline import Plan
 from rodplan.pipeline import plan as plan_scenario
+from solvers.backends import STOP
 from solvers.certificate import TOL, Certificate, certify
 from solvers.solution import Solution
 
@@ -142,13 +143,16 @@ def _interruptible() -> Iterator[dict[str, bool]]:
 
     def handler(number, frame):
         flag["yes"] = True
+        STOP.set()  # the solver stops at its next iteration
         raise KeyboardInterrupt
 
+    STOP.clear()
     previous = signal.signal(signal.SIGINT, handler)
     try:
         yield flag
     finally:
         signal.signal(signal.SIGINT, previous)
+        STOP.clear()
 
 
 def sample(solution: Solution, agents: int, times: Any) -> dict[str, np.ndarray]:

@@ -123,13 +123,17 @@ def recover(folder: Path) -> bool:
     if journal.is_file():
         try:
             plan = json.loads(journal.read_text(encoding="utf-8"))
-            stage = folder / str(plan["stage"])
-            moves = [str(name) for name in plan["files"]]
-            removals = [str(name) for name in plan["remove"]]
+            name = str(plan["stage"])
+            stage = folder / name
+            moves = [str(item) for item in plan["files"]]
+            removals = [str(item) for item in plan["remove"]]
         except (OSError, ValueError, KeyError, TypeError):
             plan = None
-        if plan is not None and stage.name.startswith(STAGE_PREFIX) and \
-                all(name in SET for name in (*moves, *removals)):
+        # a journal is a file in the folder like any other: it may only name a stage
+        # directly inside the folder and the names of the set
+        if plan is not None and _plain_name(name) and name.startswith(STAGE_PREFIX) and \
+                stage.is_dir() and not stage.is_symlink() and \
+                all(item in SET for item in (*moves, *removals)):
             _apply(folder, stage, moves, removals)
             rolled = True
         journal.unlink(missing_ok=True)
@@ -138,6 +142,12 @@ def recover(folder: Path) -> bool:
             shutil.rmtree(entry, ignore_errors=True)
     sync_folder(folder)
     return rolled
+
+
+def _plain_name(name: str) -> bool:
+    """Whether ``name`` is one path component (no separator, not ``.`` or ``..``)."""
+    return bool(name) and name not in (".", "..") and Path(name).name == name and \
+        "/" not in name and "\\" not in name
 
 
 def _apply(folder: Path, stage: Path, moves: list[str], removals: list[str]) -> None:
@@ -187,8 +197,12 @@ class Outputs:
         try:
             _lock_exclusive(lock, target)
             rolled = recover(target)
-            if (target / FAILED).is_dir() and not (target / FAILED).is_symlink():
-                recover(target / FAILED)
+            failed = target / FAILED
+            if failed.is_symlink() or (failed.exists() and not failed.is_dir()):
+                raise OutputError(f"{failed}: exists and is not a folder (a failed run's "
+                                  "files go there); move it away")
+            if failed.is_dir():
+                recover(failed)
             stage = Path(tempfile.mkdtemp(dir=target, prefix=STAGE_PREFIX))
         except OSError as error:
             os.close(lock)

@@ -14,6 +14,7 @@ import hashlib
 import json
 import os
 import sys
+import threading
 import time
 from collections import OrderedDict
 from collections.abc import Callable, Iterator
@@ -233,7 +234,13 @@ class _Monitor(ca.Callback):
         elif self._max_time is not None and elapsed >= self._max_time:
             self.stopped = "Maximum_WallTime_Exceeded"
         self._iteration += 1
-        return [1 if self.stopped else 0]
+        return [1 if self.stopped or STOP.is_set() else 0]  # STOP: User_Requested_Stop
+
+
+STOP = threading.Event()
+"""Set by an interrupt handler (Ctrl-C, SIGTERM): the running solve stops at its next
+iteration with ``User_Requested_Stop``, even where CasADi swallows the exception the
+handler raised.  Whoever sets it clears it when the interrupt has been handled."""
 
 
 IPOPT_STATUS: dict[str, Status] = {

@@ -158,7 +158,7 @@ def _record_into_set(plan: Plan, folder: Path, agents: int | None, rate: float,
                      and isinstance(entry, dict) and file_entry(folder / name) == entry}
             files[RECORDING_NAME] = file_entry(outputs.path(RECORDING_NAME))
             write_solution(outputs.path("solution.json"), {**plan.document, "files": files})
-            outputs.commit(keep=("agents.csv",) if "agents.csv" in files else ())
+            outputs.commit(keep=("agents.csv",))  # never removed: at worst not named
     except (OutputError, OSError) as error:
         message = str(error) if isinstance(error, OutputError) else \
             f"{folder / RECORDING_NAME}: cannot write: {error.strerror or error}"

@@ -10,6 +10,7 @@ left behind).
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -28,7 +29,7 @@ from rodplan.commands.record import check_rate
 from rodplan.commands.verify import certificate_lines
 from rodplan.outputs import OutputError, Outputs, write_set
 from rodplan.pipeline import plan
-from solvers.backends import UnknownBackend, backend
+from solvers.backends import STOP, UnknownBackend, backend
 from solvers.margins import Margin
 from solvers.solution import Solution
 
@@ -75,16 +76,23 @@ def _interrupt_flag() -> Iterator[dict[str, Any]]:
         return
 
     def handler(number, frame):
+        if flag["interrupted"]:  # a second one: the solver did not stop (one long step)
+            sys.stderr.write("\ninterrupted again: stopped at once; the output folder is "
+                             "as it was\n")
+            os._exit(INTERRUPT_CODES.get(number, 130))
         flag["interrupted"] = True
         flag["signal"] = number
+        STOP.set()
         raise KeyboardInterrupt
 
+    STOP.clear()
     previous = {number: signal.signal(number, handler) for number in INTERRUPT_CODES}
     try:
         yield flag
     finally:
         for number, old in previous.items():
             signal.signal(number, old)
+        STOP.clear()
 
 
 def _progress_printer() -> tuple[Callable[[dict[str, float]], None], Callable[[], None]]:

@@ -130,7 +130,7 @@ def test_file_level_errors_are_one_line(tmp_path):
         with pytest.raises(ScenarioError) as caught:
             loads_scenario(text, filename="e.yaml")
         assert str(caught.value).startswith("e.yaml:1:1: the file is empty")
-    for text, found in (("- a\n", "a list of 1 item"), ("3\n", "3"), ("hello\n", "'hello'")):
+    for text, found in (("- a\n", "a list of 1 item"), ("3\n", "3"), ("hello\n", "a text")):
         with pytest.raises(ScenarioError) as caught:
             loads_scenario(text, filename="n.yaml")
         assert str(caught.value) == (

@@ -183,3 +183,22 @@ def test_a_fifo_is_refused_at_once_not_waited_on(tmp_path, which):
                           text=True, timeout=20)  # a blocked reader fails here, not hangs
     assert done.returncode == 0, done.stderr
     assert "is not a regular file" in done.stdout
+
+
+def test_a_base_that_is_not_a_yaml_file_is_not_read(tmp_path):
+    secret = tmp_path / "id_rsa"
+    secret.write_text("BEGIN PRIVATE KEY abcdef\n")
+    path = tmp_path / "sweep.yaml"
+    path.write_text(f"scenario: {secret}\nproduct: {{bounds.speed: [0.3]}}\n")
+    (message,) = refused(path)
+    assert "the base scenario must be a YAML file" in message
+    assert "PRIVATE" not in message
+
+
+def test_a_base_whose_text_is_not_a_scenario_is_not_echoed(tmp_path):
+    (tmp_path / "notes.yaml").write_text("BEGIN PRIVATE KEY abcdef\n")
+    path = tmp_path / "sweep.yaml"
+    path.write_text("scenario: notes.yaml\nproduct: {bounds.speed: [0.3]}\n")
+    (message,) = refused(path)
+    assert "the top level is not a mapping (found a text" in message
+    assert "PRIVATE" not in message

@@ -194,7 +194,7 @@ def test_the_language_reference_states_every_limit():
         "MAX_AGENTS": "1 000 000", "MAX_DEGREE": "at most 24", "MAX_ELEVATED_DEGREE": "48",
         "MAX_SPLIT": "at most 32", "MAX_PATCHES": "256 patches", "MAX_BOUNDED_POINTS": "20 000",
         "ADAPTIVE_PATCHES": "16 patches", "MAX_PROBLEM_POINTS": "100 000",
-        "MAX_HORIZON": "10^6 s", "MAX_RATE": "1000 per second", "MAX_SAMPLES": "5 x 10^7",
+        "MAX_HORIZON": "10^6 s", "MAX_RATE": "1000 per second", "MAX_SAMPLES": "5 x 10^6",
         "MAX_NAME_LENGTH": "100 characters", "MAX_SWEEP_VARIANTS": "10 000 variants",
         "MAX_WORKERS": "256 local workers", "MAX_OBSTACLES": "| 1000 |",
         "MAX_POLYTOPE_VERTICES": "| 32 |", "MAX_BEZIER_POINTS": "100 (degree 99)",
@@ -204,7 +204,7 @@ def test_the_language_reference_states_every_limit():
     values = {"MAX_AGENTS": 1_000_000, "MAX_DEGREE": 24, "MAX_ELEVATED_DEGREE": 48,
               "MAX_SPLIT": 32, "MAX_PATCHES": 256, "MAX_BOUNDED_POINTS": 20_000,
               "ADAPTIVE_PATCHES": 16, "MAX_PROBLEM_POINTS": 100_000, "MAX_HORIZON": 1e6,
-              "MAX_RATE": 1000, "MAX_SAMPLES": 50_000_000, "MAX_NAME_LENGTH": 100,
+              "MAX_RATE": 1000, "MAX_SAMPLES": 5_000_000, "MAX_NAME_LENGTH": 100,
               "MAX_SWEEP_VARIANTS": 10_000, "MAX_WORKERS": 256, "MAX_OBSTACLES": 1000,
               "MAX_POLYTOPE_VERTICES": 32, "MAX_BEZIER_POINTS": 100, "MIN_SIZE": 1e-6}
     for name, text in shown.items():

@@ -224,3 +224,14 @@ def test_recording_again_into_a_run_folder_keeps_its_set_consistent(tmp_path):
     assert (out / "agents.csv").read_bytes() == before
     assert sorted(p.name for p in out.iterdir()) == ["agents.csv", "recording.rrd",
                                                       "solution.json"]
+
+
+def test_recording_again_never_removes_an_edited_agents_csv(tmp_path):
+    out = tmp_path / "out"
+    assert invoke("solve", CASE1, "--degree", "4,4", "--out", str(out), "--quiet").exit_code == 0
+    with (out / "agents.csv").open("a") as handle:
+        handle.write("# my comment\n")
+    edited = (out / "agents.csv").read_bytes()
+    result = invoke("record", str(out / "solution.json"), "--agents", "3", "--rate", "5")
+    assert result.exit_code == 0, result.output
+    assert (out / "agents.csv").read_bytes() == edited

@@ -194,3 +194,34 @@ def test_a_read_only_folder_is_refused(tmp_path):
             check_folder(target)
     finally:
         target.chmod(0o755)
+
+
+@pytest.mark.parametrize("stage", ["/elsewhere/.rodplan-stage-x", "../.rodplan-stage-x",
+                                   ".rodplan-stage-x/../..", "."])
+def test_a_journal_naming_anything_but_a_stage_inside_is_ignored(tmp_path, stage):
+    """A journal is a file in the folder like any other: it cannot move files in."""
+    folder = tmp_path / "run"
+    write_set(folder, "good")
+    outside = tmp_path / "elsewhere" / ".rodplan-stage-x"
+    outside.mkdir(parents=True)
+    (outside / "agents.csv").write_text("planted\n")
+    journal = {"stage": str(outside) if stage.startswith("/") else stage,
+               "files": ["agents.csv"], "remove": ["recording.rrd"]}
+    (folder / JOURNAL).write_text(json.dumps(journal))
+    assert recover(folder) is False
+    assert tag_of(folder) == "good"
+    assert set_problems(folder) == []
+    assert (outside / "agents.csv").read_text() == "planted\n"
+    assert not (folder / JOURNAL).exists()
+
+
+@pytest.mark.parametrize("kind", ["link", "file"])
+def test_a_failed_folder_that_is_not_a_folder_is_refused_at_open(tmp_path, kind):
+    folder = tmp_path / "run"
+    write_set(folder, "good")
+    if kind == "link":
+        (folder / FAILED).symlink_to(tmp_path)
+    else:
+        (folder / FAILED).write_text("mine\n")
+    with pytest.raises(OutputError, match="failed: exists and is not a folder"):
+        Outputs.open(folder)

@@ -120,3 +120,18 @@ def test_a_primal_dual_warm_start_resolves_other_numbers_in_few_iterations(load_
     other = compile_scenario(load_case("paper_case1_ellipse", degree=(4, 4), split=(2, 1)))
     result = Ipopt().solve(other, SolveOptions(warm=WarmStart.of(first)), cache)
     assert result.status == "solved"
+
+
+def test_a_stop_request_ends_the_solve_at_the_next_iteration(load_case):
+    """What an interrupt handler does where CasADi swallows its KeyboardInterrupt."""
+    from compiler.compile import compile_scenario
+    from solvers.backends import STOP, SolveOptions, solve
+
+    nlp = compile_scenario(load_case("paper_case1_ellipse", degree=(4, 4)))
+    STOP.set()
+    try:
+        raw = solve(nlp, "ipopt", SolveOptions())
+    finally:
+        STOP.clear()
+    assert raw.return_status == "User_Requested_Stop"
+    assert raw.iterations <= 1
