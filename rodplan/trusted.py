@@ -87,7 +87,7 @@ def scenario_from(document: dict[str, Any], path: str) -> Scenario:
         errors = getattr(error, "errors", None)
         if callable(errors) and errors():
             first = errors()[0]
-            where = ".".join(str(part) for part in first.get("loc", ()))
+            where = _printable(".".join(str(part) for part in first.get("loc", ())))
             count = len(errors())
             more = f" (and {count - 1} more)" if count > 1 else ""
             raise SolutionFileError(f"{path}: scenario{'.' if where else ''}{where}: "

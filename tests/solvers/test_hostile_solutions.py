@@ -234,6 +234,18 @@ def test_a_control_character_in_a_value_is_escaped(good, tmp_path):
     assert "\\x1b" in message
 
 
+def test_a_control_character_in_a_scenario_key_is_escaped(good, tmp_path):
+    from rodplan.trusted import read_plan
+
+    document, _ = good
+    document = {**document, "scenario": {**document["scenario"], "\x1b]0;owned\x07": 1}}
+    path = written(tmp_path, json.dumps(document))
+    with pytest.raises(SolutionFileError) as caught:
+        read_plan(path)
+    assert "\x1b" not in str(caught.value)
+    assert "\\x1b" in str(caught.value)
+
+
 def test_a_plan_that_is_not_solved_may_hold_nulls_as_written(good, tmp_path):
     """The writer turns a non-finite horizon into ``null`` and the status into ``failed``:
     such a file is valid (its horizon reads as NaN), but a number, if given, is checked."""
