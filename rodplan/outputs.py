@@ -270,11 +270,12 @@ class Outputs:
     def close(self) -> None:
         """Remove the staging folder (and the folder, if this run made it and wrote nothing),
         and release the lock."""
-        shutil.rmtree(self.stage, ignore_errors=True)
-        if self.created and not self.committed:
-            with suppress(OSError):
-                self.folder.rmdir()
-        os.close(self._lock)
+        with _signals_held():  # an interrupt now must not leave the stage half removed
+            shutil.rmtree(self.stage, ignore_errors=True)
+            if self.created and not self.committed:
+                with suppress(OSError):
+                    self.folder.rmdir()
+            os.close(self._lock)
 
     def __enter__(self) -> Outputs:
         return self

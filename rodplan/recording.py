@@ -53,6 +53,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+# rerun's own log lines (coloured, e.g. "Dropping data" after an interrupted recording)
+# would reach the user's terminal unescaped; rodplan reports what matters itself
+os.environ.setdefault("RUST_LOG", "error")
+
 import rerun as rr
 import rerun.blueprint as rrb
 
