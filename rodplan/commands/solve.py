@@ -2,10 +2,12 @@
 
 Writes ``solution.json`` (``rodplan.solution/1``), ``recording.rrd`` (a rerun
 recording of the plan, :mod:`rodplan.recording`; unless ``--no-record``) and,
-when solved, ``agents.csv``.  Exit status: 0 solved, 2 scenario error, 3 not
-solved (the solution file and the recording are still written, the former with
-its status and diagnosis), 130 when interrupted (Ctrl-C; no file of this run is
-left behind).
+when solved, ``agents.csv``, as one unit (:mod:`rodplan.outputs`: staged in the
+locked folder and committed together).  Exit status: 0 solved, 2 scenario error
+or an output folder that cannot be used, 3 not solved (the solution file and
+the recording are still written, the former with its status and diagnosis;
+into ``failed/`` when the folder holds a solved plan), 130 on SIGINT and 143 on
+SIGTERM (the folder then holds the earlier set, or this run's whole set).
 """
 
 from __future__ import annotations
@@ -77,8 +79,7 @@ def _interrupt_flag() -> Iterator[dict[str, Any]]:
 
     def handler(number, frame):
         if flag["interrupted"]:  # a second one: the solver did not stop (one long step)
-            sys.stderr.write("\ninterrupted again: stopped at once; the output folder is "
-                             "as it was\n")
+            sys.stderr.write("\ninterrupted again: stopped at once\n")
             os._exit(INTERRUPT_CODES.get(number, 130))
         flag["interrupted"] = True
         flag["signal"] = number
