@@ -42,7 +42,7 @@ judged, this must become the number of agents actually used."""
 
 
 @dataclass(frozen=True)
-class Plan:
+class SavedPlan:
     """A validated solution file: its plan, its scenario and the recomputed certificate.
 
     ``certificate`` is ``None`` only for a plan used ``--unverified`` whose
@@ -65,7 +65,7 @@ class PlanRefused(Exception):
     scenario keys of the failing entries.
     """
 
-    def __init__(self, path: str, detail: str, plan: Plan | None = None,
+    def __init__(self, path: str, detail: str, plan: SavedPlan | None = None,
                  keys: tuple[str, ...] = ()) -> None:
         super().__init__(f"{path}: {detail}")
         self.path = path
@@ -106,7 +106,7 @@ def _printable(text: str, limit: int = 160) -> str:
     return escaped if len(escaped) <= limit else escaped[:limit - 3] + "..."
 
 
-def read_plan(path: str | os.PathLike[str]) -> Plan:
+def read_plan(path: str | os.PathLike[str]) -> SavedPlan:
     """The validated plan at ``path``, not yet certified (``certificate`` is ``None``).
 
     Raises :class:`SolutionFileError` for a file that is not a valid solution.
@@ -115,9 +115,9 @@ def read_plan(path: str | os.PathLike[str]) -> Plan:
     return _validated(document, str(path))
 
 
-def _validated(document: dict[str, Any], path: str) -> Plan:
+def _validated(document: dict[str, Any], path: str) -> SavedPlan:
     solution = solution_from(document, path)
-    return Plan(solution, scenario_from(document, path), document, None)
+    return SavedPlan(solution, scenario_from(document, path), document, None)
 
 
 def _where(entry: Entry) -> str:
@@ -142,11 +142,11 @@ def failure_summary(certificate: Certificate) -> tuple[tuple[str, ...], str]:
 
 
 def recertify(document: dict[str, Any], path: str, *, tol: float = TOL,
-              agents: int = RECERTIFY_AGENTS) -> Plan:
+              agents: int = RECERTIFY_AGENTS) -> SavedPlan:
     """Validate a solution document and recompute its certificate against its own scenario.
 
     ``document`` is what :func:`solvers.solution_file.load_document` read from
-    ``path`` (which only names it in messages).  Returns the :class:`Plan`
+    ``path`` (which only names it in messages).  Returns the :class:`SavedPlan`
     with the recomputed certificate, which passes.
 
     Raises :class:`SolutionFileError` for a malformed document (exit 2) and
@@ -159,7 +159,8 @@ def recertify(document: dict[str, Any], path: str, *, tol: float = TOL,
     return _certified(_validated(document, path), path, tol, agents)
 
 
-def _certified(plan: Plan, path: str, tol: float = TOL, agents: int = RECERTIFY_AGENTS) -> Plan:
+def _certified(plan: SavedPlan, path: str, tol: float = TOL,
+               agents: int = RECERTIFY_AGENTS) -> SavedPlan:
     """:func:`recertify` of a plan already validated."""
     try:
         with np.errstate(all="ignore"):  # huge control points overflow to inf: then they fail
@@ -170,7 +171,7 @@ def _certified(plan: Plan, path: str, tol: float = TOL, agents: int = RECERTIFY_
     except (ValueError, ArithmeticError) as error:
         raise PlanRefused(path, f"certificate: cannot be computed ({_printable(str(error))})",
                           plan, ("certificate",)) from None
-    plan = Plan(plan.solution, plan.scenario, plan.document, certificate)
+    plan = SavedPlan(plan.solution, plan.scenario, plan.document, certificate)
     if not certificate.passed:
         keys, summary = failure_summary(certificate)
         raise PlanRefused(path, summary, plan, keys)
@@ -178,7 +179,7 @@ def _certified(plan: Plan, path: str, tol: float = TOL, agents: int = RECERTIFY_
 
 
 def load_plan(path: str, *, unverified: bool = False, require_solved: bool = False,
-              use: str = "use") -> Plan:
+              use: str = "use") -> SavedPlan:
     """For the commands: read, validate and re-certify the solution file ``path``.
 
     A malformed file exits 2 and a refused plan 3, each with one line on
@@ -208,5 +209,5 @@ def load_plan(path: str, *, unverified: bool = False, require_solved: bool = Fal
         raise typer.Exit(code=3) from None
 
 
-__all__ = ["RECERTIFY_AGENTS", "Plan", "PlanRefused", "failure_summary", "load_plan",
+__all__ = ["RECERTIFY_AGENTS", "PlanRefused", "SavedPlan", "failure_summary", "load_plan",
            "read_plan", "recertify", "scenario_from"]

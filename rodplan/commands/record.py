@@ -19,7 +19,7 @@ import typer
 from dsl.limits import MAX_RATE
 from rodplan.agents import RATE, TableTooLarge, check_table, sample_count
 from rodplan.preflight import bad_option, check_file_target
-from rodplan.trusted import Plan, load_plan, read_plan
+from rodplan.trusted import SavedPlan, load_plan, read_plan
 from solvers.certificate import Certificate
 from solvers.solution import Solution
 from solvers.solution_file import SolutionFileError, read_certificate, write_solution
@@ -143,7 +143,7 @@ def _in_its_set(solution_file: Path, target: Path) -> bool:
             and target.parent.absolute() == solution_file.parent.absolute())
 
 
-def _record_into_set(plan: Plan, folder: Path, agents: int | None, rate: float,
+def _record_into_set(plan: SavedPlan, folder: Path, agents: int | None, rate: float,
                      colour: str) -> Path:
     """Replace the set's recording as one unit with ``solution.json``'s ``files`` entry,
     so the set stays consistent (:mod:`rodplan.outputs`); ``agents.csv`` is kept."""
