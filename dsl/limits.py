@@ -62,6 +62,10 @@ by their inverse; 10^-300 overflows it)."""
 MAX_HORIZON = 1e6
 """Horizons, time bounds and guesses: at most 10^6 s (11.6 days)."""
 
+MAX_COORDINATE = 1e6
+"""Every point and direction of a scenario (obstacle centres, formation curves): each
+coordinate at most 10^6 m in magnitude (certificates decide clearances to 10^-6 m)."""
+
 MAX_RATE = 1000.0
 """``--rate``: at most 1000 samples per second."""
 
@@ -84,7 +88,7 @@ MAX_WORKERS = 256
 
 
 __all__ = ["ADAPTIVE_PATCHES", "MAX_AGENTS", "MAX_BEZIER_POINTS", "MAX_BOUNDED_POINTS",
-           "MAX_DEGREE", "MAX_ELEVATED_DEGREE", "MAX_HORIZON", "MAX_NAME_LENGTH",
+           "MAX_COORDINATE", "MAX_DEGREE", "MAX_ELEVATED_DEGREE", "MAX_HORIZON", "MAX_NAME_LENGTH",
            "MAX_OBSTACLES", "MAX_PATCHES", "MAX_POLYTOPE_VERTICES", "MAX_PROBLEM_POINTS",
            "MAX_RATE", "MAX_SAMPLES", "MAX_SPLIT", "MAX_SWEEP_VARIANTS", "MAX_WORKERS",
            "MIN_SIZE"]

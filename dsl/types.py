@@ -13,10 +13,11 @@ import re
 from collections.abc import Sequence
 from typing import Annotated, Any, Literal
 
-from pydantic import BeforeValidator, Field, Strict, WithJsonSchema
+from pydantic import AfterValidator, BeforeValidator, Field, Strict, WithJsonSchema
 from pydantic_core import PydanticCustomError
 
 from dsl.expressions import ExpressionError, evaluate
+from dsl.limits import MAX_COORDINATE
 
 LIMIT = 1e12
 """Largest magnitude of any number in a scenario."""
@@ -178,8 +179,20 @@ def shaped(count: int | None, minimum: int = 0, what: str = "items") -> BeforeVa
     return BeforeValidator(check)
 
 
-Vector = Annotated[tuple[Number, Number, Number], shaped(3, what="numbers")]
-"""Three numbers, e.g. a point or a direction (m)."""
+def _within_reach(value: tuple[float, float, float]) -> tuple[float, float, float]:
+    """Refuse a point farther than :data:`~dsl.limits.MAX_COORDINATE` from the origin along
+    any axis: at 10^12 m a certificate's 10^-6 m tolerance is below double precision, so
+    ``solve`` would search in vain."""
+    if max(abs(component) for component in value) > MAX_COORDINATE:
+        raise PydanticCustomError("shape", "{message}", {
+            "message": "a coordinate beyond the limit", "found": repr(list(value)),
+            "expected": f"coordinates of at most {MAX_COORDINATE:g} m in magnitude"})
+    return value
+
+
+Vector = Annotated[tuple[Number, Number, Number], shaped(3, what="numbers"),
+                   AfterValidator(_within_reach)]
+"""Three numbers, e.g. a point or a direction (m), each at most 10^6 in magnitude."""
 Pair = Annotated[tuple[Number, Number], shaped(2, what="numbers")]
 PositivePair = Annotated[tuple[PositiveNumber, PositiveNumber], shaped(2, what="numbers")]
 PositiveTriple = Annotated[

@@ -25,6 +25,7 @@ runner = CliRunner()
 BASE = (Path(__file__).parent / "base_scenario.yaml").read_text(encoding="utf-8")
 """The smallest valid scenario, which each hostile input is added to."""
 HOSTILE = {
+    "obstacle far away": "obstacles: [{sphere: {center: [1e12, 0, 0], radius: 0.1}}]\n",
     "agents 1e12": "formation: {agents: 1e12}\n",
     "horizon 1e12": "time: {horizon: 1e12}\n",
     "horizon 1e9": "time: {horizon: 1e9}\n",

@@ -101,6 +101,9 @@ HOSTILE = {
                    f"smaller than the limit of {MIN_SIZE:g} m"),
     "polytope": (_polytope(MAX_POLYTOPE_VERTICES + 1),
                  f"more vertices than the limit of {MAX_POLYTOPE_VERTICES}"),
+    # within the number limit, but a certificate would search to 10^-6 m at 10^12 m
+    "obstacle far away": ("obstacles: [{sphere: {center: [1e12, 1e12, 1e12], radius: 0.1}}]\n",
+                          "a coordinate beyond the limit"),
 }
 """name -> (text added to BASE, what the one error must say)."""
 
@@ -198,7 +201,7 @@ def test_the_language_reference_states_every_limit():
         "MAX_NAME_LENGTH": "100 characters", "MAX_SWEEP_VARIANTS": "10 000 variants",
         "MAX_WORKERS": "256 local workers", "MAX_OBSTACLES": "| 1000 |",
         "MAX_POLYTOPE_VERTICES": "| 32 |", "MAX_BEZIER_POINTS": "100 (degree 99)",
-        "MIN_SIZE": "10^-6 m",
+        "MIN_SIZE": "10^-6 m", "MAX_COORDINATE": "at most 10^6 m in magnitude",
     }
     assert set(shown) == set(limits.__all__)
     values = {"MAX_AGENTS": 1_000_000, "MAX_DEGREE": 24, "MAX_ELEVATED_DEGREE": 48,
@@ -206,7 +209,8 @@ def test_the_language_reference_states_every_limit():
               "ADAPTIVE_PATCHES": 16, "MAX_PROBLEM_POINTS": 100_000, "MAX_HORIZON": 1e6,
               "MAX_RATE": 1000, "MAX_SAMPLES": 5_000_000, "MAX_NAME_LENGTH": 100,
               "MAX_SWEEP_VARIANTS": 10_000, "MAX_WORKERS": 256, "MAX_OBSTACLES": 1000,
-              "MAX_POLYTOPE_VERTICES": 32, "MAX_BEZIER_POINTS": 100, "MIN_SIZE": 1e-6}
+              "MAX_POLYTOPE_VERTICES": 32, "MAX_BEZIER_POINTS": 100, "MIN_SIZE": 1e-6,
+              "MAX_COORDINATE": 1e6}
     for name, text in shown.items():
         assert getattr(limits, name) == values[name], name
         assert text in section, name
