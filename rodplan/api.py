@@ -23,10 +23,7 @@ returned plan, never an exception.  Nothing here prints.
 from __future__ import annotations
 
 import os
-import signal
-import threading
-from collections.abc import Callable, Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -37,9 +34,9 @@ from dsl import Diagnostic, Scenario, ScenarioError, load_scenario, loads_scenar
 from dsl import check as check_language
 from dsl.loader import validate_data
 from dsl.yaml_source import SourceMap
+from rodplan.interrupts import interrupt_flag
 from rodplan.pipeline import Plan
 from rodplan.pipeline import plan as plan_scenario
-from solvers.backends import STOP
 from solvers.certificate import TOL, Certificate, certify
 from solvers.solution import Solution
 
@@ -117,42 +114,20 @@ def plan(scenario: Scenario, *, agents: int | None = None,
     Raises :class:`ScenarioError` for a scenario that :func:`check` refuses;
     a solve that fails is ``plan.solution.status`` with its diagnosis.
     ``progress`` is called with ``iteration``, ``objective``, ``violation``
-    and ``elapsed`` after each solver iteration.  Ctrl-C (in the main thread)
-    stops the solver cleanly and raises ``KeyboardInterrupt`` once it has
-    returned.
+    and ``elapsed`` after each solver iteration.  Ctrl-C or SIGTERM (in the
+    main thread) stops the solver at its next iteration and raises
+    ``KeyboardInterrupt`` once it has returned (:mod:`rodplan.interrupts`).
     """
     if overrides:
         scenario = with_overrides(scenario, **overrides)
     errors = [d for d in check(scenario) if d.is_error]
     if errors:
         raise ScenarioError(errors)
-    with _interruptible() as interrupted:
+    with interrupt_flag() as flag:
         result = plan_scenario(scenario, scenario.source_file, agents=agents, progress=progress)
-    if interrupted["yes"]:
+    if flag["interrupted"]:
         raise KeyboardInterrupt
     return result
-
-
-@contextmanager
-def _interruptible() -> Iterator[dict[str, bool]]:
-    """Remember a Ctrl-C that the solver swallows (CasADi returns a failed result)."""
-    flag = {"yes": False}
-    if threading.current_thread() is not threading.main_thread():
-        yield flag
-        return
-
-    def handler(number, frame):
-        flag["yes"] = True
-        STOP.set()  # the solver stops at its next iteration
-        raise KeyboardInterrupt
-
-    STOP.clear()
-    previous = signal.signal(signal.SIGINT, handler)
-    try:
-        yield flag
-    finally:
-        signal.signal(signal.SIGINT, previous)
-        STOP.clear()
 
 
 def sample(solution: Solution, agents: int, times: Any) -> dict[str, np.ndarray]:

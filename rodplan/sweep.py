@@ -55,6 +55,7 @@ from compiler.compile import resolve
 from dsl import Scenario
 from dsl.limits import MAX_WORKERS
 from dsl.sweep import Variant, component_rule, safe_component
+from rodplan.interrupts import INTERRUPT_CODES
 from rodplan.outputs import OutputError
 from rodplan.pipeline import plan
 from solvers.certificate import certify
@@ -77,8 +78,6 @@ KEPT = "_kept"
 """Marks the row of a resumed variant whose stored solution was kept (not a column)."""
 POLL_SECONDS = 0.2
 """How often the sweep loop looks for an interrupt while it waits for results."""
-INTERRUPT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
-"""Exit status after an interrupt: 128 + the signal's number, as a shell reports it."""
 
 
 class SchedulerError(ValueError):

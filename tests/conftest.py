@@ -53,3 +53,22 @@ def strict_rerun():
     rr.set_strict_mode(True)
     yield
     rr.set_strict_mode(previous)
+
+
+def check_report(name: str) -> str:
+    """What ``rodplan check`` prints for the scenario file ``name``, built from the library
+    alone: the errors, or the summary line and the diagnostics (the golden files' text)."""
+    from dsl import ScenarioError, check
+    from rodplan.commands.check import summary
+
+    try:
+        scenario = load_scenario(name)
+    except ScenarioError as error:
+        return "\n".join(d.render() for d in error.diagnostics) + "\n"
+    return "\n".join([summary(name, scenario), *(d.render() for d in check(scenario))]) + "\n"
+
+
+@pytest.fixture(name="check_report")
+def check_report_fixture():
+    """:func:`check_report`, for the golden-file tests."""
+    return check_report

@@ -12,14 +12,10 @@ SIGTERM (the folder then holds the earlier set, or this run's whole set).
 
 from __future__ import annotations
 
-import os
-import signal
 import sys
-import threading
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 
@@ -29,9 +25,10 @@ from rodplan.api import check as check_scenario
 from rodplan.api import with_overrides
 from rodplan.commands.record import check_rate
 from rodplan.commands.verify import certificate_lines
+from rodplan.interrupts import INTERRUPT_CODES, interrupt_flag
 from rodplan.outputs import OutputError, Outputs, write_set
 from rodplan.pipeline import plan
-from solvers.backends import STOP, UnknownBackend, backend
+from solvers.backends import UnknownBackend, backend
 from solvers.margins import Margin
 from solvers.solution import Solution
 
@@ -58,42 +55,6 @@ def _fail(lines: list[str], code: int) -> typer.Exit:
     for line in lines:
         typer.echo(line, err=True)
     return typer.Exit(code=code)
-
-
-INTERRUPT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
-"""Exit status after an interrupt: 128 + the signal's number, as a shell reports it."""
-
-
-@contextmanager
-def _interrupt_flag() -> Iterator[dict[str, Any]]:
-    """Record a Ctrl-C or SIGTERM even when a solver swallows the KeyboardInterrupt it raises.
-
-    CasADi catches the exception inside IPOPT and returns a 'failed' result;
-    the flag lets the caller tell an interrupt from a solver failure, and
-    which signal it was.
-    """
-    flag: dict[str, Any] = {"interrupted": False, "signal": signal.SIGINT}
-    if threading.current_thread() is not threading.main_thread():
-        yield flag
-        return
-
-    def handler(number, frame):
-        if flag["interrupted"]:  # a second one: the solver did not stop (one long step)
-            sys.stderr.write("\ninterrupted again: stopped at once\n")
-            os._exit(INTERRUPT_CODES.get(number, 130))
-        flag["interrupted"] = True
-        flag["signal"] = number
-        STOP.set()
-        raise KeyboardInterrupt
-
-    STOP.clear()
-    previous = {number: signal.signal(number, handler) for number in INTERRUPT_CODES}
-    try:
-        yield flag
-    finally:
-        for number, old in previous.items():
-            signal.signal(number, old)
-        STOP.clear()
 
 
 def _progress_printer() -> tuple[Callable[[dict[str, float]], None], Callable[[], None]]:
@@ -244,7 +205,7 @@ def solve_command(
     except OutputError as error:
         raise _fail([str(error)], 2) from None
     solution: Solution | None = None
-    with outputs, _interrupt_flag() as flag:
+    with outputs, interrupt_flag() as flag:
         try:
             report, close = _progress_printer() if show else (None, lambda: None)
             try:

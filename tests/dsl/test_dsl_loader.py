@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from dsl import Diagnostic, ScenarioError, check, load_scenario, loads_scenario
+from dsl import Diagnostic, ScenarioError, load_scenario, loads_scenario
 from dsl.loader import TRANSLATIONS, allowed_keys
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -19,24 +19,12 @@ def test_there_are_at_least_fifteen_golden_files():
         assert path.with_suffix(".expected").is_file(), path
 
 
-def _report(name: str) -> str:
-    """What `rodplan check` prints for one file, built from the library alone."""
-    try:
-        scenario = load_scenario(name)
-    except ScenarioError as error:
-        return "\n".join(d.render() for d in error.diagnostics) + "\n"
-    from rodplan.commands.check import summary
-
-    lines = [summary(name, scenario), *(d.render() for d in check(scenario))]
-    return "\n".join(lines) + "\n"
-
-
 @pytest.mark.parametrize("path", INVALID, ids=lambda p: p.stem)
-def test_golden_invalid_file_gives_exactly_its_message(path, monkeypatch):
+def test_golden_invalid_file_gives_exactly_its_message(path, monkeypatch, check_report):
     monkeypatch.chdir(ROOT)
     name = str(path.relative_to(ROOT))
     expected = path.with_suffix(".expected").read_text(encoding="utf-8")
-    assert _report(name) == expected
+    assert check_report(name) == expected
     assert any(line for line in expected.splitlines() if ": note: " not in line)
 
 

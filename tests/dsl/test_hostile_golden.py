@@ -14,22 +14,10 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from dsl import ScenarioError, check, load_scenario
 from rodplan.cli import app
 
 ROOT = Path(__file__).resolve().parents[2]
 HOSTILE = sorted((ROOT / "tests" / "dsl" / "hostile").glob("*.yaml"))
-
-
-def report(name: str) -> str:
-    """What ``rodplan check`` prints for one file, built from the library alone."""
-    try:
-        scenario = load_scenario(name)
-    except ScenarioError as error:
-        return "\n".join(d.render() for d in error.diagnostics) + "\n"
-    from rodplan.commands.check import summary
-
-    return "\n".join([summary(name, scenario), *(d.render() for d in check(scenario))]) + "\n"
 
 
 def test_every_golden_file_has_its_expected_text():
@@ -39,11 +27,11 @@ def test_every_golden_file_has_its_expected_text():
 
 
 @pytest.mark.parametrize("path", HOSTILE, ids=lambda p: p.stem)
-def test_golden_hostile_file_gives_exactly_its_message(path, monkeypatch):
+def test_golden_hostile_file_gives_exactly_its_message(path, monkeypatch, check_report):
     monkeypatch.chdir(ROOT)
     name = str(path.relative_to(ROOT))
     expected = path.with_suffix(".expected").read_text(encoding="utf-8")
-    assert report(name) == expected
+    assert check_report(name) == expected
     errors = [line for line in expected.splitlines() if line.startswith(f"{name}:")
               and ": warning: " not in line and ": note: " not in line]
     assert errors
