@@ -119,3 +119,19 @@ def test_read_refuses_a_tampered_plan_unless_unverified(tmp_path):
         rodplan.read(path)
     solution, _ = rodplan.read(path, unverified=True)
     assert solution.status == "solved"  # the file's claim, used at the caller's risk
+
+
+@pytest.mark.parametrize(("change", "key"), [
+    ({"formation": {"agents": 1e12}}, "formation.agents"),
+    ({"discretization": {"degree": [1000, 1000]}}, "discretization.degree"),
+    ({"solver": {"options": {"output_file": "/tmp/victim"}}}, "solver.options.output_file"),
+    ({"solver": {"initial_guess": "/etc/passwd"}}, "solver.initial_guess"),
+    ({"obstacles": [{"sphere": {"center": [1e12, 0, 0], "radius": 0.1}}]},
+     "obstacles[0].sphere.center"),
+    ({"name": "../../x"}, "name"),
+])
+def test_hostile_values_from_python_are_refused_as_in_a_file(change, key):
+    """Refused when built or, like ``rodplan solve``, by ``plan``'s check; never solved."""
+    with pytest.raises(rodplan.ScenarioError) as caught:
+        rodplan.plan(rodplan.scenario({**SMALL, **change}), max_time=1.0)
+    assert key in str(caught.value)
