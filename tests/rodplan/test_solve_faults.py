@@ -192,3 +192,30 @@ def test_an_interrupt_during_start_up_is_one_line(tmp_path, number):
         assert "interrupted" in stderr
         assert len(stderr.strip().splitlines()) <= 2, stderr
         assert not (tmp_path / "out").exists()
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 640 KiB tmpfs (where this process may mount one, e.g. as root in a container)."""
+    mount = tmp_path / "disk"
+    mount.mkdir()
+    made = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=640k", "tmpfs", str(mount)],
+                          capture_output=True)
+    if made.returncode != 0:
+        pytest.skip("cannot mount a tmpfs here (the file-size-limit test covers this)")
+    try:
+        yield mount
+    finally:
+        subprocess.run(["umount", str(mount)], check=False)
+
+
+def test_a_full_disk_keeps_the_earlier_set_and_says_so(earlier, small_disk):
+    folder = small_disk / "run"
+    shutil.copytree(earlier, folder)  # about 500 KB: the new recording does not fit beside it
+    completed = run(solve_args(folder, "5,5"))
+    assert completed.returncode == 2, completed.stderr
+    assert "No space left on device" in completed.stderr
+    assert "is as it was" in completed.stderr
+    assert "Traceback" not in completed.stderr
+    assert assert_one_set(folder, ([4, 4],)) == [4, 4]
+    assert ours_left(folder) == []
