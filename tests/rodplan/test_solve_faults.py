@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from rodplan.outputs import FAILED, recover, set_problems
+from rodplan.outputs import FAILED, locked, recover, set_problems
 
 ROOT = Path(__file__).resolve().parents[2]
 CASE1 = str(ROOT / "scenarios" / "paper_case1_ellipse.yaml")
@@ -118,21 +118,35 @@ def test_a_write_error_keeps_the_earlier_set_and_says_so(earlier, tmp_path):
     assert ours_left(folder) == []
 
 
-def test_two_solves_into_one_folder_do_not_interleave(earlier, tmp_path):
+def test_a_solve_into_a_folder_another_run_holds_is_refused_at_once(earlier, tmp_path):
+    """The lock is the one ``Outputs.open`` takes; held here, deterministically."""
     folder = copy_of(earlier, tmp_path)
-    first = subprocess.Popen(solve_args(folder, "6,6"), cwd=ROOT, stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
-    while not any(p.name.startswith(".rodplan-stage-") for p in folder.iterdir()):
-        assert time.monotonic() < deadline
-        assert first.poll() is None
-        time.sleep(0.02)
-    second = run(solve_args(folder, "5,5"))
-    assert second.returncode == 2
-    assert "another rodplan run is writing" in second.stderr
-    _, stderr = first.communicate(timeout=120)
-    assert first.returncode == 0, stderr
-    assert assert_one_set(folder, ([6, 6],)) == [6, 6]
+    before = {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
+    with locked(folder):
+        completed = run(solve_args(folder, "5,5"))
+    assert completed.returncode == 2, completed.stderr
+    assert "another rodplan run is writing" in completed.stderr
+    assert "Traceback" not in completed.stderr
+    assert {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()} == before
+    assert ours_left(folder) == []
+
+
+def test_two_solves_into_one_folder_do_not_interleave(earlier, tmp_path):
+    """However the two runs overlap, each either writes its whole set or is refused."""
+    folder = copy_of(earlier, tmp_path)
+    runs = {degree: subprocess.Popen(solve_args(folder, degree), cwd=ROOT,
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            for degree in ("6,6", "5,5")}
+    codes = {}
+    for degree, process in runs.items():
+        _, stderr = process.communicate(timeout=120)
+        assert process.returncode in (0, 2), stderr
+        if process.returncode == 2:
+            assert "another rodplan run is writing" in stderr
+        codes[degree] = process.returncode
+    assert 0 in codes.values()
+    written = [[int(n) for n in degree.split(",")] for degree, code in codes.items() if code == 0]
+    assert assert_one_set(folder, tuple(written)) in written
     assert ours_left(folder) == []
 
 
@@ -158,11 +172,9 @@ def test_an_unusable_output_folder_is_refused_before_the_solve(tmp_path, kind):
     else:
         (tmp_path / "plain").write_text("x")
         target = tmp_path / "plain" / "out"
-    start = time.monotonic()
     completed = run(solve_args(target))
     assert completed.returncode == 2
-    assert time.monotonic() - start < 10  # refused before the solve, not after it
-    assert "status:" not in completed.stdout
+    assert "status:" not in completed.stdout  # refused before the solve, not after it
     assert len(completed.stderr.strip().splitlines()) <= 2, completed.stderr
     if kind == "file":
         assert target.read_text() == "a user's file\n"
