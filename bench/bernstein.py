@@ -18,7 +18,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from harness import machine, timed, write_results
 
-from compiler import bernstein as bz
+from rodplan.compiler import bernstein as bz
 
 
 def wavy(m: int, n: int, seed: int = 7) -> np.ndarray:

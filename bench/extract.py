@@ -36,13 +36,13 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from harness import STREAM_SAMPLES, machine, stream_agents, stream_positions, timed, write_results
 
-from compiler import bernstein as bz
-from compiler import rotations
-from compiler.compile import compile_scenario
-from dsl import load_scenario
-from solvers.backends import SolveOptions, solve
-from solvers.sampling import SAMPLE_WIDTHS
-from solvers.solution import invert
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler import rotations
+from rodplan.compiler.compile import compile_scenario
+from rodplan.dsl import geometry, load_scenario
+from rodplan.solvers.backends import SolveOptions, solve
+from rodplan.solvers.sampling import SAMPLE_WIDTHS
+from rodplan.solvers.solution import invert
 
 CASE1 = Path(__file__).resolve().parents[1] / "scenarios" / "paper_case1_ellipse.yaml"
 BATCH = 5_000_000
@@ -93,7 +93,7 @@ def previous(solution, agents: int, times: np.ndarray) -> dict[str, np.ndarray]:
 def first(solution, agents: int, times: np.ndarray) -> dict[str, np.ndarray]:
     with libm_trigonometry():
         theta, position, velocity, body_rate = grid(solution, agents, times, optimize=False)
-        quaternion = rotations.quaternion_from_matrix(rotations.rotation_matrix(theta))
+        quaternion = rotations.quaternion_from_matrix(geometry.euler_to_matrix(theta))
         return {"position": position, "quaternion": quaternion, "velocity": velocity,
                 "body_rate": body_rate}
 

@@ -6,10 +6,12 @@ Nothing in the product imports this folder.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import platform
 import statistics
+import sys
 import time
 from collections.abc import Callable
 from importlib import metadata
@@ -18,9 +20,21 @@ from typing import Any
 
 import numpy as np
 
-from solvers.sampling import SAMPLE_WIDTHS
+from rodplan.solvers.sampling import SAMPLE_WIDTHS
 
 RESULTS = Path(__file__).resolve().parent / "results"
+
+INSTALL = 'pip install ".[bench]"'
+"""What installs the benchmarks' own packages (the ``bench`` extra), from the clone."""
+
+
+def require(*packages: str) -> None:
+    """Stop with one line naming the install command when a package of the ``bench`` extra
+    is missing (instead of a traceback from deep inside a benchmark)."""
+    missing = [name for name in packages if importlib.util.find_spec(name) is None]
+    if missing:
+        script = Path(sys.argv[0]).name or "this benchmark"
+        raise SystemExit(f"{script} needs {', '.join(missing)}, of the bench extra: {INSTALL}")
 
 
 def cpu_model() -> str:

@@ -18,11 +18,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from harness import machine, timed, write_results
 
-from compiler.compile import compile_scenario
-from dsl import load_scenario
+from rodplan.compiler.compile import compile_scenario
+from rodplan.dsl import load_scenario
 from rodplan.recording import record
-from solvers.backends import SolveOptions, solve
-from solvers.solution import invert
+from rodplan.solvers.backends import SolveOptions, solve
+from rodplan.solvers.solution import invert
 
 CASE1 = Path(__file__).resolve().parents[1] / "scenarios" / "paper_case1_ellipse.yaml"
 AGENTS = (10, 1_000, 10_000)

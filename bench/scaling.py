@@ -54,6 +54,9 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from harness import require
+
+require("scipy", "matplotlib")
 from baselines.per_agent import per_agent_nlp, plan_of, sampled_check
 from baselines.slsqp import raw_result, solve_slsqp
 from harness import (
@@ -66,13 +69,13 @@ from harness import (
     write_results,
 )
 
-from compiler.compile import compile_scenario
-from dsl import load_scenario
-from dsl.models import Scenario
+from rodplan.compiler.compile import compile_scenario
+from rodplan.dsl import load_scenario
+from rodplan.dsl.models import Scenario
 from rodplan.recording import record
-from solvers import certificate as cert
-from solvers.backends import SOLVERS, SolveOptions, solve
-from solvers.solution import invert
+from rodplan.solvers import certificate as cert
+from rodplan.solvers.backends import SOLVERS, SolveOptions, solve
+from rodplan.solvers.solution import invert
 
 CASE1 = Path(__file__).resolve().parents[1] / "scenarios" / "paper_case1_ellipse.yaml"
 STAGE_BUDGET = 120.0

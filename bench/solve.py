@@ -5,7 +5,8 @@
 The earlier commit (``--against``, default ``745689e``, the state before the
 certified transcription on r and theta) is checked out in a temporary
 ``git worktree``; each measurement runs in a fresh subprocess whose
-``PYTHONPATH`` is that worktree (old) or this checkout (new), and the runs
+``PYTHONPATH`` is that worktree (old) or a copy of this checkout (new; see
+:func:`import_path` for trees that install as one package), and the runs
 alternate old, new, old, new ... so that the load of a shared machine falls
 on both alike.  One run loads the scenario, applies the case's
 discretization, times ``compile_scenario`` (build), then solves with IPOPT
@@ -74,6 +75,52 @@ TIMES = ("build", "setup", "solve", "total")
 # --------------------------------------------------------------------------- one run (subprocess)
 
 
+def pipeline(name: str):
+    """The module ``name`` of the tree this interpreter imports: ``rodplan.<name>`` where the
+    tree installs everything under rodplan (since issue 15), else the top-level ``<name>``."""
+    import importlib
+
+    try:
+        return importlib.import_module(f"rodplan.{name}")
+    except ModuleNotFoundError as error:
+        if not (error.name or "").startswith("rodplan."):
+            raise
+        return importlib.import_module(name)
+
+
+VIEWS: dict[Path, Path] = {}
+"""Import folders made by :func:`import_path`, removed when the benchmark ends."""
+
+
+def import_path(root: Path) -> Path:
+    """The folder to put on ``PYTHONPATH`` so that a fresh interpreter imports the tree ``root``.
+
+    Trees before issue 15 import as they lie (top-level ``dsl``, ``compiler``,
+    ``solvers``, ``rodplan``).  Later trees keep ``app/``, ``dsl/``, ``compiler/``,
+    ``solvers/`` and install them as ``rodplan``, ``rodplan.dsl``, ...: a folder of
+    symbolic links gives that package without installing the tree.
+    """
+    if not (root / "app" / "__init__.py").is_file():
+        return root
+    if root not in VIEWS:
+        view = Path(tempfile.mkdtemp(prefix="rodplan-import-"))
+        package = view / "rodplan"
+        package.mkdir()
+        for entry in (root / "app").iterdir():
+            if entry.name != "__pycache__":
+                (package / entry.name).symlink_to(entry.resolve())
+        for name in ("dsl", "compiler", "solvers"):
+            (package / name).symlink_to((root / name).resolve())
+        VIEWS[root] = view
+    return VIEWS[root]
+
+
+def remove_views() -> None:
+    for view in VIEWS.values():
+        shutil.rmtree(view, ignore_errors=True)
+    VIEWS.clear()
+
+
 def measure(scenario_path: str, update: dict[str, Any], max_time: float) -> dict[str, Any]:
     """One build and solve with whatever ``compiler``, ``dsl``, ``solvers`` import here.
 
@@ -81,15 +128,13 @@ def measure(scenario_path: str, update: dict[str, Any], max_time: float) -> dict
     ``rodplan solve`` makes it: every round, summed.  Otherwise what both trees
     offer: ``compile_scenario(scenario)`` and ``solve(nlp, "ipopt", ...)``.
     """
-    import compiler
-    import dsl
-    import solvers
-    from compiler.compile import compile_scenario
-    from dsl import load_scenario
-    from solvers.backends import SolveOptions, solve
-
+    compiler, dsl, solvers = (pipeline(name) for name in ("compiler", "dsl", "solvers"))
+    compile_scenario = pipeline("compiler.compile").compile_scenario
+    load_scenario = dsl.load_scenario
+    backends = pipeline("solvers.backends")
+    SolveOptions, solve = backends.SolveOptions, backends.solve
     try:
-        from solvers.refine import solve_refined
+        solve_refined = pipeline("solvers.refine").solve_refined
     except ImportError:
         solve_refined = None
 
@@ -101,7 +146,7 @@ def measure(scenario_path: str, update: dict[str, Any], max_time: float) -> dict
             "discretization": scenario.discretization.model_copy(update=update)})
     rounds = 1
     start = time.perf_counter()
-    from compiler.presolve import edge_diagnostics
+    edge_diagnostics = pipeline("compiler.presolve").edge_diagnostics
 
     if any(d.is_error for d in edge_diagnostics(scenario)):  # as rodplan solve: exit 2
         seconds = time.perf_counter() - start
@@ -147,9 +192,11 @@ def measure_resolve(root: Path, repeat: int) -> dict[str, Any]:
     New tree only (the old one has no parameters)."""
     import dataclasses
 
-    from compiler.compile import compile_scenario
-    from dsl import load_scenario
-    from solvers.backends import Ipopt, SolveOptions, SolverCache, WarmStart
+    compile_scenario = pipeline("compiler.compile").compile_scenario
+    load_scenario = pipeline("dsl").load_scenario
+    backends = pipeline("solvers.backends")
+    Ipopt, SolveOptions = backends.Ipopt, backends.SolveOptions
+    SolverCache, WarmStart = backends.SolverCache, backends.WarmStart
 
     base = load_scenario(root / "scenarios" / CASE1)
     sphere = base.obstacles[0]
@@ -215,7 +262,7 @@ def run_tree(root: Path, scenario: str, update: dict[str, Any], max_time: float)
                        "update": update, "max_time": max_time})
     handle, out = tempfile.mkstemp(prefix="rodplan-bench-", suffix=".json")
     os.close(handle)
-    env = {**os.environ, "PYTHONPATH": str(root)}
+    env = {**os.environ, "PYTHONPATH": str(import_path(root))}
     try:
         process = subprocess.run([sys.executable, str(SCRIPT), "--worker", spec, out],
                                  cwd=root, env=env, capture_output=True, text=True,
@@ -237,8 +284,8 @@ def run_resolve(root: Path, repeat: int) -> dict[str, Any]:
     try:
         subprocess.run([sys.executable, str(SCRIPT), "--worker",
                         json.dumps({"root": str(root), "resolve": repeat}), out],
-                       cwd=root, env={**os.environ, "PYTHONPATH": str(root)}, check=True,
-                       timeout=900)
+                       cwd=root, env={**os.environ, "PYTHONPATH": str(import_path(root))},
+                       check=True, timeout=900)
         return json.loads(Path(out).read_text())
     finally:
         Path(out).unlink(missing_ok=True)
@@ -311,7 +358,7 @@ def remove_worktree(worktree: Path) -> None:
 def time_cli(root: Path, repeat: int) -> dict[str, Any]:
     """Wall clock of ``rodplan solve scenarios/paper_case1_ellipse.yaml``, code from ``root``."""
     command = shutil.which("rodplan") or str(Path(sys.executable).parent / "rodplan")
-    env = {**os.environ, "PYTHONPATH": str(root)}
+    env = {**os.environ, "PYTHONPATH": str(import_path(root))}
     seconds, codes = [], []
     with tempfile.TemporaryDirectory(prefix="rodplan-bench-") as out:  # untimed: byte-compiles
         subprocess.run([command, "solve", f"scenarios/{CASE1}", "--out", out, "--no-record"],
@@ -410,7 +457,10 @@ def main() -> None:
     if args.resolve_only:
         saved = json.loads((RESULTS / "solve.json").read_text())
         saved.pop("machine", None)
-        saved["resolve_case1"] = resolve = run_resolve(ROOT, max(args.repeat, 3))
+        try:
+            saved["resolve_case1"] = resolve = run_resolve(ROOT, max(args.repeat, 3))
+        finally:
+            remove_views()
         saved["resolve_commit"] = git("rev-parse", "HEAD")
         print(f"written to {write_results('solve', saved)}")
         for label, entry in resolve.items():
@@ -422,7 +472,7 @@ def main() -> None:
     old_commit = git("rev-parse", "--verify", f"{args.against}^{{commit}}")
     new_commit = git("rev-parse", "--verify", f"{args.new or 'HEAD'}^{{commit}}")
     dirty = [] if args.new else git(
-        "status", "--porcelain", "--", "compiler", "dsl", "solvers", "rodplan",
+        "status", "--porcelain", "--", "app", "compiler", "dsl", "solvers",
         "scenarios").splitlines()
     print(machine())
     signal.signal(signal.SIGTERM, terminate)
@@ -442,6 +492,7 @@ def main() -> None:
         cli = time_cli(new_root, repeat)
         resolve = run_resolve(new_root, max(repeat, 3))
     finally:
+        remove_views()
         remove_worktree(old_root)
         if args.new:
             remove_worktree(new_root)

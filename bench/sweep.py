@@ -21,7 +21,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from harness import machine, write_results
 
-from dsl.sweep import load_sweep, variants
+from rodplan.dsl.sweep import load_sweep, variants
 from rodplan.sweep import executor, run_sweep, run_task, task_of
 
 CASE1 = Path(__file__).resolve().parents[1] / "scenarios" / "paper_case1_ellipse.yaml"

@@ -39,6 +39,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from rodplan.dsl import geometry
+
 __all__ = [
     "RangeResult",
     "basis",
@@ -140,10 +142,7 @@ def basis(n: int, x: Any) -> np.ndarray:
     """
     if n < 0:
         raise ValueError(f"degree must be >= 0, got {n}")
-    x = np.atleast_1d(np.asarray(x, dtype=float))
-    i = np.arange(n + 1)
-    binomials = np.array([comb(n, k) for k in i], dtype=float)
-    return binomials * x[:, None] ** i * (1.0 - x[:, None]) ** (n - i)
+    return geometry.bernstein_basis(n, x)
 
 
 def evaluate_curve(c: Any, x: Any) -> Any:
@@ -348,7 +347,7 @@ def squared_norm_surface(surface: Any) -> Any:
     ``surface`` is a numpy array ``(m+1, n+1, k)`` or a sequence of ``k``
     scalar surfaces (numpy or CasADi).  CasADi components go through
     :func:`self_product_operators` (each pair of control points once: half the
-    expression, half the time CasADi needs for its derivatives).
+    expression, so less for CasADi to differentiate).
     """
     if isinstance(surface, Sequence) and not isinstance(surface, np.ndarray):
         components = list(surface)
@@ -496,6 +495,15 @@ def project_curve(x: Any, values: Any, n: int) -> np.ndarray:
 # --------------------------------------------------------------------------
 
 
+class NotDecided(RuntimeError):
+    """A branch and bound that did not reach its tolerance within its patch budget.
+
+    Raised by :func:`surface_range` here and by the certificate's searches
+    (``solvers.rates``, ``solvers.clearance``): a bound that is neither proven
+    nor refuted, which callers report as "not decided", never as a pass.
+    """
+
+
 @dataclass(frozen=True)
 class RangeResult:
     """Certified range of a scalar surface on the unit square.
@@ -581,7 +589,7 @@ def _minimize(surface: np.ndarray, tol: float, max_patches: int):
             pruned_lower = min(pruned_lower, lower)
             continue
         if visited >= max_patches:
-            raise RuntimeError(
+            raise NotDecided(
                 f"surface_range did not reach tol={tol:g} within {max_patches} patches "
                 f"(gap {best_value - lower:.3g}); raise max_patches or tol"
             )
@@ -606,7 +614,7 @@ def surface_range(surface: Any, tol: float = 1e-9, max_patches: int = 1_000_000)
     Branch and bound on the control points (convex hull bounds, end-point
     values, de Casteljau halving).  ``tol`` is absolute.  The result's
     intervals always contain the true extremes: this is what certifies a
-    solution.  Raises ``RuntimeError`` if ``max_patches`` patches do not
+    solution.  Raises :class:`NotDecided` if ``max_patches`` patches do not
     suffice (never returns an unproven bound).
     """
     surface = np.asarray(surface, dtype=float)

@@ -13,18 +13,18 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from compiler import bernstein as bz
-from compiler import guess
-from compiler.formations import EdgeTarget, NotRepresentable, edge_target
-from compiler.hull import Patches
-from compiler.layout import Layout
-from compiler.lifting import Lifting
-from compiler.nlp import CompiledNLP, assemble
-from compiler.parameters import Parameters
-from compiler.presolve import edge_pieces
-from compiler.rows import Origin, Rows, rows
-from compiler.surfaces import FIELDS, POSE_FIELDS, Surfaces
-from compiler.table import (
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler import guess
+from rodplan.compiler.formations import EdgeTarget, NotRepresentable, edge_target
+from rodplan.compiler.hull import Patches
+from rodplan.compiler.layout import Layout
+from rodplan.compiler.lifting import Lifting
+from rodplan.compiler.nlp import CompiledNLP, assemble
+from rodplan.compiler.parameters import Parameters
+from rodplan.compiler.presolve import edge_pieces
+from rodplan.compiler.rows import Origin, Rows, rows
+from rodplan.compiler.surfaces import FIELDS, POSE_FIELDS, Surfaces
+from rodplan.compiler.table import (
     CONSTRAINTS,
     COSTS,
     STRAIN_DIRECTIONS,
@@ -37,13 +37,14 @@ from compiler.table import (
     plane_block,
     soft_edge_costs,
 )
-from compiler.terms.bounds import direction_guess, direction_shape
-from compiler.terms.edges import Pin
-from compiler.terms.kinematics import consistent_strains
-from compiler.terms.obstacles import obstacle_frame, plane_guess
-from dsl.errors import Diagnostic, ScenarioError
-from dsl.initial_guess import GuessError, locate, read_guess
-from dsl.models import Scenario
+from rodplan.compiler.terms.bounds import direction_guess, direction_shape
+from rodplan.compiler.terms.edges import Pin
+from rodplan.compiler.terms.kinematics import consistent_strains
+from rodplan.compiler.terms.obstacles import obstacle_frame, plane_guess
+from rodplan.dsl import geometry
+from rodplan.dsl.errors import Diagnostic, ScenarioError
+from rodplan.dsl.initial_guess import GuessError, locate, read_guess
+from rodplan.dsl.models import Scenario
 
 
 def _error(scenario: Scenario, path: tuple, message: str) -> ScenarioError:
@@ -65,7 +66,7 @@ def _targets(scenario: Scenario, m: int) -> tuple[EdgeTarget, EdgeTarget]:
             out.append(edge_target(formation, f"formations.{name}", column, length, m))
         except NotRepresentable as error:
             raise _error(scenario, ("formations", name, "fit"), str(error)) from None
-        except ValueError as error:  # 'up' parallel to the tangent
+        except geometry.UndefinedAttitude as error:
             raise _error(scenario, ("formations", name, "attitude"), str(error)) from None
     return out[0], out[1]
 

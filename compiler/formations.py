@@ -14,9 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from compiler import bernstein as bz
-from compiler import rotations
-from dsl import geometry
+from rodplan.compiler import bernstein as bz
+from rodplan.dsl import geometry
 
 
 @dataclass(frozen=True)
@@ -70,12 +69,30 @@ def _attitude_control_points(formation: Any, s: np.ndarray, length: float,
     frames = geometry.formation_frames(formation, s, length)
     if frames is None:
         return None
-    euler = rotations.euler_from_matrix(frames)
+    euler = geometry.matrix_to_euler(frames)
     euler[:, 0] = np.unwrap(euler[:, 0])
     euler[:, 2] = np.unwrap(euler[:, 2])
     if np.allclose(euler, euler[0]):
         return np.repeat(euler[:1], m + 1, axis=0)
     return bz.project_curve(s / length, euler, m)
+
+
+PROJECTION_SAMPLES = 401
+"""Samples of a target curve for its least-squares projection (and its reported error)."""
+
+
+def project_formation(formation: Any, length: float, degree: int,
+                      samples: int = PROJECTION_SAMPLES) -> tuple[np.ndarray, np.ndarray,
+                                                                   np.ndarray]:
+    """Least-squares Bernstein coefficients of degree ``degree`` for a formation's curve.
+
+    The curve is sampled at ``samples`` equally spaced s in [0, length] under
+    its parameterization.  Returns ``(coefficients (degree+1, 3), s, points)``:
+    what ``fit: project`` imposes on the edge, and the samples it was fitted to.
+    """
+    s = np.linspace(0.0, float(length), samples)
+    points = geometry.formation_points(formation, s, length)
+    return bz.project_curve(s / length, points, degree), s, points
 
 
 def edge_target(formation: Any, key: str, column: int, length: float, m: int) -> EdgeTarget:
@@ -86,7 +103,7 @@ def edge_target(formation: Any, key: str, column: int, length: float, m: int) ->
     NotRepresentable
         For ``fit: exact`` when the curve is not a degree-m polynomial in s.
     """
-    projection, s, curve_points = geometry.project_formation(formation, length, m)
+    projection, s, curve_points = project_formation(formation, length, m)
     exact = exact_control_points(formation.curve, formation.parameterization, m)
     if formation.fit == "exact" and exact is None:
         raise NotRepresentable(

@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from compiler import bernstein as bz
-from compiler import rotations
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler import rotations
+from rodplan.dsl import geometry
 
 
 def horizon_guess(start: np.ndarray, end: np.ndarray, speed: float) -> float:
@@ -27,7 +28,7 @@ def horizon_guess(start: np.ndarray, end: np.ndarray, speed: float) -> float:
 def consistent_fields(r: np.ndarray, theta: np.ndarray, length: float,
                       horizon: float) -> dict[str, np.ndarray]:
     """l, h, v, w that satisfy the kinematics at the control points for given r, theta."""
-    rotation = rotations.rotation_matrix(theta)  # (m+1, n+1, 3, 3)
+    rotation = geometry.euler_to_matrix(theta)  # (m+1, n+1, 3, 3)
     rate = np.stack([np.stack(row, axis=-1) for row in rotations.rate_entries(
         theta[..., 0], theta[..., 1])], axis=-2)
     r_s = bz.derivative_surface(r, 0, elevated=True) / length
@@ -46,8 +47,8 @@ def blend(start: np.ndarray, end: np.ndarray, n: int) -> np.ndarray:
     """Control points ``(m+1, n+1, 3)`` of the linear blend of two edges in t.
 
     (A blend that starts and ends at rest, repeating each edge in the next
-    column, was tried: it cost Case 1 at degree (8, 8) 400+ IPOPT iterations
-    instead of 108.)
+    column, was tried: it cost Case 1 at degree (8, 8) far more IPOPT
+    iterations, measured when this was chosen; see the git log of these lines.)
     """
     tau = np.linspace(0.0, 1.0, n + 1)[None, :, None]
     return (1.0 - tau) * start[:, None, :] + tau * end[:, None, :]

@@ -18,7 +18,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from compiler import bernstein as bz
+from rodplan.compiler import bernstein as bz
 
 Rectangle = tuple[float, float, float, float]
 """``(s0, s1, t0, t1)``: a patch of the unit square."""
@@ -130,9 +130,10 @@ def refine(surface: Any, refinement: Refinement) -> list[Piece]:
     the stages: the t-restrictions (one per distinct t-interval), then each
     patch's s-restriction, so every defining row is one short linear
     combination.  A stage that only elevates is not lifted: its rows combine
-    at most ``k + 1`` neighbours, and lifting them (measured on
-    ``obstacle_course.yaml``, elevate 1) made 6000 auxiliary variables for
-    rows that are short anyway.
+    at most ``k + 1`` neighbours, and lifting them (counted on
+    ``obstacle_course.yaml``, elevate 1, when this was chosen; see the git log
+    of these lines) made thousands of auxiliary variables for rows that are
+    short anyway.
     """
     m, n = surface.shape[0] - 1, surface.shape[1] - 1
     ks, kt = refinement.elevate

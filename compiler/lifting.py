@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from compiler.rows import Origin, Rows, rows
+from rodplan.compiler.rows import Origin, Rows, rows
 
 
 @dataclass

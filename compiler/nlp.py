@@ -19,11 +19,11 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from compiler.layout import Layout
-from compiler.parameters import Parameter
-from compiler.rows import CostTerm, Origin, Rows
-from compiler.surfaces import FIELDS as FIELD_ORDER
-from compiler.terms.edges import Pin
+from rodplan.compiler.layout import Layout
+from rodplan.compiler.parameters import Parameter
+from rodplan.compiler.rows import CostTerm, Origin, Rows
+from rodplan.compiler.surfaces import FIELDS as FIELD_ORDER
+from rodplan.compiler.terms.edges import Pin
 
 
 @dataclass(frozen=True)

@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from compiler import bernstein as bz
-from compiler.formations import EdgeTarget, edge_target
-from compiler.hull import refinement_matrix
-from compiler.terms.bounds import rate_gain
-from dsl import Diagnostic
-from dsl.models import Scenario
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler.formations import EdgeTarget, NotRepresentable, edge_target
+from rodplan.compiler.hull import refinement_matrix
+from rodplan.compiler.terms.bounds import rate_gain
+from rodplan.dsl import Diagnostic, geometry
+from rodplan.dsl.models import Scenario
 
 MAX_SPLIT = 32
 """The largest split along s that is tried when suggesting one."""
@@ -60,7 +60,7 @@ def _edges(scenario: Scenario):
         formation = getattr(scenario.formations, name)
         try:
             edge = edge_target(formation, f"formations.{name}", column, scenario.length, m)
-        except ValueError:  # not representable, or 'up' parallel: dsl.check reports it
+        except (NotRepresentable, geometry.UndefinedAttitude):  # dsl.check reports these
             continue
         yield name, formation, edge
 

@@ -6,7 +6,9 @@ columns of ``R`` are the body directors d1, d2, d3 in the world frame.
 Each function takes the three angles as arrays of any one shape (numpy arrays,
 or CasADi matrices of equal shape, such as the control points of the three
 angle surfaces) and works entry by entry, so the same code builds the NLP and
-evaluates solutions.
+evaluates solutions.  Whole numpy rotation matrices and their Euler angles are
+:func:`dsl.geometry.euler_to_matrix` and :func:`dsl.geometry.matrix_to_euler`
+(the lowest layer, which every package uses).
 """
 
 from __future__ import annotations
@@ -32,9 +34,11 @@ def cos_sin(angle: Any) -> tuple[np.ndarray, np.ndarray]:
     about 1.6e16, not infinity). The error is absolute: near a zero of the
     cosine it can be a large part of the value (1.1e-16 for cos(pi/2), whose
     double is 6.1e-17), which is what rotations need. Always float64.
-    numpy 2.4 on x86-64 evaluates ``tan`` in SIMD loops (about 1.5 ns a value
-    here) where its double-precision ``sin`` and ``cos`` are scalar (about
-    9 ns each), which makes this about three times faster than calling both.
+    numpy 2.4 on x86-64 evaluates ``tan`` in SIMD loops where its
+    double-precision ``sin`` and ``cos`` are scalar, which makes one tangent
+    cheaper than calling both (measured by ``bench/extract.py`` against the
+    sampling that called both, ``bench/results/extract.json``; README, *Why it
+    scales*).
     """
     u = np.tan(np.asarray(angle, dtype=float) / 2.0)
     scale = 1.0 / (1.0 + u * u)
@@ -76,22 +80,6 @@ def apply(entries: list[list[Any]], vector: list[Any] | tuple[Any, ...]) -> list
 def apply_transpose(entries: list[list[Any]], vector: list[Any] | tuple[Any, ...]) -> list[Any]:
     """``M^T v`` entry by entry."""
     return [sum(entries[b][a] * vector[b] for b in range(3)) for a in range(3)]
-
-
-def rotation_matrix(euler: Any) -> np.ndarray:
-    """``R`` for numpy Euler angles of shape ``(..., 3)``: returns ``(..., 3, 3)``."""
-    euler = np.asarray(euler, dtype=float)
-    entries = rotation_entries(euler[..., 0], euler[..., 1], euler[..., 2])
-    return np.stack([np.stack(row, axis=-1) for row in entries], axis=-2)
-
-
-def euler_from_matrix(matrix: Any) -> np.ndarray:
-    """Z-Y-X Euler angles ``(..., 3)`` of rotation matrices ``(..., 3, 3)``."""
-    matrix = np.asarray(matrix, dtype=float)
-    pitch = -np.arcsin(np.clip(matrix[..., 2, 0], -1.0, 1.0))
-    roll = np.arctan2(matrix[..., 2, 1], matrix[..., 2, 2])
-    yaw = np.arctan2(matrix[..., 1, 0], matrix[..., 0, 0])
-    return np.stack([roll, pitch, yaw], axis=-1)
 
 
 def quaternion_from_euler(euler: Any) -> np.ndarray:

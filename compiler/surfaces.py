@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from compiler import bernstein as bz
+from rodplan.compiler import bernstein as bz
 
 FIELDS = ("r", "theta", "l", "h", "v", "w")
 """The surface fields of the rod, in the order of the decision vector."""

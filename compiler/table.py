@@ -14,14 +14,14 @@ from typing import Any
 
 import numpy as np
 
-from compiler.formations import EdgeTarget
-from compiler.hull import Patches, Refinement
-from compiler.layout import Layout
-from compiler.lifting import Lifting
-from compiler.rows import CostTerm, Origin, Rows
-from compiler.surfaces import Surfaces
-from compiler.terms import bounds, costs, edges, kinematics, obstacles
-from dsl import geometry
+from rodplan.compiler.formations import EdgeTarget
+from rodplan.compiler.hull import Patches, Refinement
+from rodplan.compiler.layout import Layout
+from rodplan.compiler.lifting import Lifting
+from rodplan.compiler.rows import CostTerm, Origin, Rows
+from rodplan.compiler.surfaces import Surfaces
+from rodplan.compiler.terms import bounds, costs, edges, kinematics, obstacles
+from rodplan.dsl import geometry
 
 
 @dataclass(frozen=True)
@@ -153,7 +153,7 @@ def obstacle_rows(scenario, ctx: Context) -> list[Rows]:
                 ctx.surfaces, ctx.parameter(f"{key}.center", center),
                 ctx.parameter(f"{key} frame", matrix), ctx.directions(direction_block(index)),
                 refinement, origin))
-        elif shape.kind == "halfspace":
+        elif CLEARANCE_ROWS[shape.kind] == "halfspace":
             normal = np.asarray(shape.normal, dtype=float)
             normal = normal / np.linalg.norm(normal)
             out.append(obstacles.halfspace(
@@ -289,8 +289,21 @@ def direction_block(index: int) -> str:
     return f"directions[obstacles[{index}]]"
 
 
+CLEARANCE_ROWS: dict[str, str] = {
+    "sphere": "directions",
+    "ellipsoid": "directions",
+    "box": "planes",
+    "polytope": "planes",
+    "halfspace": "halfspace",
+}
+"""How each obstacle shape's clearance rows are written, by its key: ``directions`` (a
+unit direction field per patch, ``||M (r - c)|| >= 1`` for a ball or ellipsoid),
+``planes`` (a separating plane per patch against the vertices of a box or polytope) or
+``halfspace`` (the plane itself).  ``tests/test_coverage.py`` checks every shape has one."""
+
+
 def needs_directions(shape) -> bool:
-    return shape.kind in ("sphere", "ellipsoid")
+    return CLEARANCE_ROWS[shape.kind] == "directions"
 
 
 def plane_block(index: int) -> str:
@@ -313,4 +326,4 @@ def obstacle_vertices(shape) -> np.ndarray:
 
 
 def needs_planes(shape) -> bool:
-    return shape.kind in ("box", "polytope")
+    return CLEARANCE_ROWS[shape.kind] == "planes"

@@ -11,12 +11,12 @@ Every user mistake is one :class:`ScenarioError` carrying :class:`Diagnostic`
 items rendered ``FILE:LINE:COLUMN: key.path: message (found ..., expected ...)``.
 """
 
-from dsl import geometry
-from dsl.check import check, check_or_raise
-from dsl.errors import Diagnostic, ScenarioError, format_path, safe_text
-from dsl.expressions import ExpressionError, evaluate
-from dsl.loader import load_scenario, loads_scenario
-from dsl.models import (
+from rodplan.dsl import geometry
+from rodplan.dsl.check import check, check_or_raise
+from rodplan.dsl.errors import Diagnostic, ScenarioError, format_path, safe_text
+from rodplan.dsl.expressions import ExpressionError, evaluate
+from rodplan.dsl.loader import load_scenario, loads_scenario
+from rodplan.dsl.models import (
     Arc,
     Bezier,
     Bounds,
@@ -47,8 +47,8 @@ from dsl.models import (
     Time,
     travel_distance,
 )
-from dsl.schema import scenario_json_schema
-from dsl.yaml_source import SourceMap, SourcePosition
+from rodplan.dsl.schema import scenario_json_schema
+from rodplan.dsl.yaml_source import SourceMap, SourcePosition
 
 __all__ = [
     "Arc",

@@ -36,13 +36,13 @@ from typing import Any
 
 import numpy as np
 
-from dsl import geometry
-from dsl.errors import Diagnostic, KeyPath, ScenarioError, Severity
-from dsl.initial_guess import GuessError, folder_of, locate, read_guess
-from dsl.limits import MAX_SAMPLES
-from dsl.models import Ellipse, EulerAttitude, Formation, Scenario, travel_distance
-from dsl.solver_options import BACKENDS, InvalidOptions, validate_options
-from dsl.types import closest
+from rodplan.dsl import geometry
+from rodplan.dsl.errors import Diagnostic, KeyPath, ScenarioError, Severity
+from rodplan.dsl.initial_guess import GuessError, folder_of, locate, read_guess
+from rodplan.dsl.limits import MAX_SAMPLES
+from rodplan.dsl.models import Ellipse, EulerAttitude, Formation, Scenario, travel_distance
+from rodplan.dsl.solver_options import BACKENDS, InvalidOptions, validate_options
+from rodplan.dsl.types import closest
 
 SAMPLES = 2001
 """Samples along s used by the checks."""

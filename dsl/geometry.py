@@ -37,6 +37,10 @@ _CONSTANT_SPEED = frozenset({"line", "arc", "helix"})
 # --------------------------------------------------------------------------- frames
 
 
+class UndefinedAttitude(ValueError):
+    """A formation's ``attitude: tangent`` with ``up`` parallel to the curve's tangent."""
+
+
 def plane_basis(normal: ArrayLike, reference: ArrayLike | None) -> tuple[FloatArray, FloatArray]:
     """In-plane unit vectors (e1, e2) for a plane with this normal.
 
@@ -208,25 +212,6 @@ def bernstein_basis(degree: int, u: ArrayLike) -> FloatArray:
     return coefficients * u**i * (1.0 - u) ** (degree - i)
 
 
-PROJECTION_SAMPLES = 401
-"""Samples of a target curve for its least-squares projection (and its reported error)."""
-
-
-def project_formation(
-    formation: Any, length: float, degree: int, samples: int = PROJECTION_SAMPLES
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Least-squares Bernstein coefficients of degree ``degree`` for a formation's curve.
-
-    The curve is sampled at ``samples`` equally spaced s in [0, length] under
-    its parameterization.  Returns ``(coefficients (degree+1, 3), s, points)``:
-    what ``fit: project`` imposes on the edge, and the samples it was fitted to.
-    """
-    s = np.linspace(0.0, float(length), samples)
-    points = formation_points(formation, s, length)
-    coefficients, *_ = np.linalg.lstsq(bernstein_basis(degree, s / length), points, rcond=None)
-    return coefficients, s, points
-
-
 def curve_length(curve: Any) -> float:
     """Arc length of the whole curve (m)."""
     kind = curve.kind
@@ -358,7 +343,7 @@ def formation_frames(formation: Any, s: ArrayLike, length: float) -> FloatArray 
         tangents = curve_tangents(formation.curve, s, length, formation.parameterization)
         frames, clearance = tangent_frames(tangents, formation.up)
         if np.any(clearance < 1e-6):
-            raise ValueError("'up' is parallel to the tangent")
+            raise UndefinedAttitude("'up' is parallel to the tangent")
         return frames
     return np.broadcast_to(euler_to_matrix(attitude.euler), (s.size, 3, 3)).copy()
 
@@ -370,27 +355,51 @@ def obstacle_distance(shape: Any, points: ArrayLike) -> FloatArray:
     """Signed Euclidean distance from points (N, 3) to an obstacle shape, (N,).
 
     ``shape`` is a ``Sphere``, ``Ellipsoid``, ``Box``, ``Polytope`` or
-    ``Halfspace`` model (dispatched on ``kind``).  Negative inside.
+    ``Halfspace`` model (dispatched on ``kind`` by :data:`DISTANCES`).
+    Negative inside.
     """
     x = np.atleast_2d(np.asarray(points, dtype=float))
-    kind = shape.kind
-    if kind == "sphere":
-        return np.linalg.norm(x - np.asarray(shape.center), axis=1) - float(shape.radius)
-    if kind == "halfspace":
-        normal = np.asarray(shape.normal, dtype=float)
-        normal = normal / np.linalg.norm(normal)
-        return (x - np.asarray(shape.point, dtype=float)) @ normal
-    if kind == "box":
-        local = (x - np.asarray(shape.center)) @ euler_to_matrix(shape.euler)
-        excess = np.abs(local) - np.asarray(shape.size, dtype=float) / 2.0
-        outside = np.linalg.norm(np.maximum(excess, 0.0), axis=1)
-        return outside + np.minimum(np.max(excess, axis=1), 0.0)
-    if kind == "ellipsoid":
-        local = (x - np.asarray(shape.center)) @ euler_to_matrix(shape.euler)
-        return ellipsoid_distance(np.asarray(shape.semi_axes, dtype=float), local)
-    if kind == "polytope":
-        return polytope_distance(np.asarray(shape.vertices, dtype=float), x)
-    raise TypeError(f"not an obstacle shape: {shape!r}")
+    distance = DISTANCES.get(getattr(shape, "kind", None))
+    if distance is None:
+        raise TypeError(f"not an obstacle shape: {shape!r}")
+    return distance(shape, x)
+
+
+def _sphere_distance(shape: Any, x: FloatArray) -> FloatArray:
+    return np.linalg.norm(x - np.asarray(shape.center), axis=1) - float(shape.radius)
+
+
+def _halfspace_distance(shape: Any, x: FloatArray) -> FloatArray:
+    normal = np.asarray(shape.normal, dtype=float)
+    normal = normal / np.linalg.norm(normal)
+    return (x - np.asarray(shape.point, dtype=float)) @ normal
+
+
+def _box_distance(shape: Any, x: FloatArray) -> FloatArray:
+    local = (x - np.asarray(shape.center)) @ euler_to_matrix(shape.euler)
+    excess = np.abs(local) - np.asarray(shape.size, dtype=float) / 2.0
+    outside = np.linalg.norm(np.maximum(excess, 0.0), axis=1)
+    return outside + np.minimum(np.max(excess, axis=1), 0.0)
+
+
+def _ellipsoid_shape_distance(shape: Any, x: FloatArray) -> FloatArray:
+    local = (x - np.asarray(shape.center)) @ euler_to_matrix(shape.euler)
+    return ellipsoid_distance(np.asarray(shape.semi_axes, dtype=float), local)
+
+
+def _polytope_shape_distance(shape: Any, x: FloatArray) -> FloatArray:
+    return polytope_distance(np.asarray(shape.vertices, dtype=float), x)
+
+
+DISTANCES: dict[str, Any] = {
+    "sphere": _sphere_distance,
+    "ellipsoid": _ellipsoid_shape_distance,
+    "box": _box_distance,
+    "polytope": _polytope_shape_distance,
+    "halfspace": _halfspace_distance,
+}
+"""The signed distance of each obstacle shape, by its key (``tests/test_coverage.py``
+checks that every shape of the language has one)."""
 
 
 def ellipsoid_distance(semi_axes: FloatArray, local: FloatArray) -> FloatArray:

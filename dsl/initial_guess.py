@@ -31,8 +31,8 @@ from typing import Any
 
 import numpy as np
 
-from dsl.limits import MAX_DEGREE, MAX_HORIZON
-from dsl.untrusted import MAX_SOLUTION_BYTES, UntrustedFileError, read_json
+from rodplan.dsl.limits import MAX_DEGREE, MAX_HORIZON
+from rodplan.dsl.untrusted import MAX_SOLUTION_BYTES, UntrustedFileError, read_json
 
 FIELDS = ("r", "theta", "l", "h", "v", "w")
 """The fields of a solution file (``compiler.surfaces.FIELDS``)."""

@@ -27,10 +27,11 @@ MAX_PATCHES = 256
 
 MAX_BOUNDED_POINTS = 20_000
 """Control points bounded per certified family: patches x (m + ks + 1) x (n + kt + 1)
-at most this (``split: auto`` counts :data:`ADAPTIVE_PATCHES`).  At the limit
-(degree (24, 24) on 8 x 4 patches) ``rodplan check`` builds the NLP in about 7 s
-and 1.3 GB; 400 000 (the first value) let 64 patches of degree 48 through, which
-took 90 s and 9 GB before the check could answer."""
+at most this (``split: auto`` counts :data:`ADAPTIVE_PATCHES`).  ``rodplan check``
+builds the NLP, so this bounds its time and memory (what the largest accepted problems
+cost is in ``docs/scenario-language.md``, *Limits*); 400 000 (the first value) let 64
+patches of degree 48 through, which took far too long and too much memory before the
+check could answer (measured when this was chosen; see the git log of these lines)."""
 
 ADAPTIVE_PATCHES = 16
 """The most patches ``split: auto`` refines to (``solvers.refine.MAX_PATCHES``): what
@@ -39,17 +40,19 @@ the size limits count for it."""
 MAX_PROBLEM_POINTS = 100_000
 """Control points bounded by the whole problem: :data:`MAX_BOUNDED_POINTS`' count times
 the bounded families (the four bounds, ``acceleration`` when given, one per obstacle).
-At the limit ``rodplan check`` builds the NLP in 13 to 16 s and up to 1.6 GB (degree
-(24, 24) on 8 x 4 patches with a sphere; degree (12, 12) elevated by 2 on 4 x 4
-patches with 23 spheres); 126 000 took 18 s."""
+What ``rodplan check`` costs at this limit (degree (24, 24) on 8 x 4 patches with a
+sphere; degree (12, 12) elevated by 2 on 4 x 4 patches with 23 spheres) is stated in
+``docs/scenario-language.md``, *Limits*; a larger value was slower still (measured
+when this was chosen; see the git log of these lines)."""
 
 MAX_OBSTACLES = 1000
 """``obstacles``: at most 1000 (each is checked against both formations, and each adds
 a family of rows)."""
 
 MAX_POLYTOPE_VERTICES = 32
-"""A polytope's ``vertices``: at most 32 (its facets are found by trying every triple;
-50 vertices take 3 s, 500 more than 100 s)."""
+"""A polytope's ``vertices``: at most 32 (its facets are found by trying every triple,
+so the time grows with the cube of the count; measured when this was chosen, see the
+git log of these lines)."""
 
 MAX_BEZIER_POINTS = 100
 """A Bezier curve's control points: at most 100 (degree 99; the binomial coefficients of
@@ -72,9 +75,10 @@ MAX_RATE = 1000.0
 MAX_SAMPLES = 5_000_000
 """Agents x sample times of one table (``agents.csv``, exports, recordings): at most 5 x 10^6.
 
-A table is built in memory (16 columns of float64, and its CSV text): 10^5 agents x
-27 times takes about 2.8 GB, so 5 x 10^6 samples stays near 5 GB (streamed outputs are
-issue 16's)."""
+A table is built in memory (16 columns of float64, and its CSV text), so its memory
+grows with the samples; this limit keeps it to what ``docs/scenario-language.md``,
+*Limits*, states (measured when this was chosen; see the git log of these lines).
+Writing tables in streamed batches, which would lift the limit, is not done yet."""
 
 MAX_NAME_LENGTH = 100
 """``name`` (an output folder's name) and obstacle names: at most 100 characters (a

@@ -20,12 +20,12 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from dsl.errors import Diagnostic, KeyPath, ScenarioError, sort_diagnostics
-from dsl.limits import MAX_NAME_LENGTH
-from dsl.models import UNION_TAGS, Scenario
-from dsl.types import closest, describe
-from dsl.untrusted import MAX_SCENARIO_BYTES, UntrustedFileError, read_bytes
-from dsl.yaml_source import MAX_DEPTH, DocumentTooLarge, LoadedYaml, SourceMap, load_yaml
+from rodplan.dsl.errors import Diagnostic, KeyPath, ScenarioError, sort_diagnostics
+from rodplan.dsl.limits import MAX_NAME_LENGTH
+from rodplan.dsl.models import UNION_TAGS, Scenario
+from rodplan.dsl.types import closest, describe
+from rodplan.dsl.untrusted import MAX_SCENARIO_BYTES, UntrustedFileError, read_bytes
+from rodplan.dsl.yaml_source import MAX_DEPTH, DocumentTooLarge, LoadedYaml, SourceMap, load_yaml
 
 Translation = Callable[[dict[str, Any]], tuple[str, str | None]]
 """error -> (message, expected)"""

@@ -30,9 +30,9 @@ from pydantic import (
 from pydantic.json_schema import GetJsonSchemaHandler, JsonSchemaValue
 from pydantic_core import CoreSchema, InitErrorDetails, PydanticCustomError, ValidationError
 
-from dsl import geometry
-from dsl.errors import KeyPath
-from dsl.limits import (
+from rodplan.dsl import geometry
+from rodplan.dsl.errors import KeyPath
+from rodplan.dsl.limits import (
     ADAPTIVE_PATCHES,
     MAX_AGENTS,
     MAX_BEZIER_POINTS,
@@ -48,8 +48,14 @@ from dsl.limits import (
     MAX_SPLIT,
     MIN_SIZE,
 )
-from dsl.solver_options import BACKENDS, InvalidOptions, json_schema, validate_options
-from dsl.types import (
+from rodplan.dsl.solver_options import (
+    BACKENDS,
+    OPTIONS,
+    InvalidOptions,
+    json_schema,
+    validate_options,
+)
+from rodplan.dsl.types import (
     INTEGER_SCHEMA,
     NUMBER_SCHEMA,
     Fit,
@@ -73,7 +79,7 @@ from dsl.types import (
     to_integer,
     to_number,
 )
-from dsl.yaml_source import SourceMap, SourcePosition
+from rodplan.dsl.yaml_source import SourceMap, SourcePosition
 
 ORTHOGONALITY_TOLERANCE = 1e-2
 """Largest |u1 . u2| (after normalization) accepted for ``ellipse.axes``."""
@@ -111,7 +117,11 @@ SHAPE_KEYS = ("sphere", "ellipsoid", "box", "polytope", "halfspace")
 class Model(BaseModel):
     """Base of every model: frozen, unknown keys forbidden, unset optionals not dumped."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid", validate_default=False)
+    model_config = ConfigDict(
+        frozen=True, extra="forbid", validate_default=False, use_attribute_docstrings=True
+    )
+    """Each field's docstring (the string after it) is its description in the JSON Schema,
+    which editors show on hover; ``tests/dsl/test_dsl_schema.py`` requires one for every key."""
 
     @model_serializer(mode="wrap")
     def _omit_unset(self, handler: Any) -> Any:
@@ -169,7 +179,9 @@ class Line(Model):
 
     kind: ClassVar[str] = "line"
     start: Vector
+    """The point at s = 0 (m)."""
     end: Vector
+    """The point at s = s_f (m), different from `start`."""
 
     @field_validator("end")
     @classmethod
@@ -184,11 +196,21 @@ class Arc(Model):
 
     kind: ClassVar[str] = "arc"
     center: Vector
+    """The circle's centre c (m)."""
     radius: PositiveNumber
+    """The circle's radius (m), > 0."""
     normal: Vector
+    """The normal of the circle's plane (any non-zero vector; normalized on load);
+    e2 = normal x e1."""
     start_angle: Number
+    """The angle a at s = 0 (rad, e.g. `pi/2` or `90deg`), from e1 towards e2."""
     end_angle: Number
+    """The angle a at s = s_f (rad, e.g. `-3*pi/4` or `-135deg`), different from
+    `start_angle`; smaller than it, the arc turns clockwise about `normal`."""
     reference: Vector | None = None
+    """The in-plane direction of angle 0: e1 is `reference` projected onto the plane and
+    normalized (it must not be parallel to `normal`). Default: the world x axis, or the world
+    y axis when the normal's x component exceeds 0.9 in magnitude."""
 
     _unit_normal = field_validator("normal")(classmethod(lambda cls, v: _nonzero_unit(v)))
 
@@ -219,9 +241,16 @@ class Ellipse(Model):
 
     kind: ClassVar[str] = "ellipse"
     center: Vector
+    """The ellipse's centre c (m)."""
     semi_axes: PositivePair
+    """[a, b]: the semi-axes along u1 and u2 (m), each > 0."""
     axes: Annotated[tuple[Vector, Vector], shaped(2, what="vectors")]
+    """[u1, u2]: the directions of the semi-axes, normalized on load; they must be orthogonal
+    within 1e-2 after normalization (u2 is then orthogonalized against u1, which `check`
+    notes)."""
     angles: Pair
+    """[theta0, theta1]: the angle th at s = 0 and at s = s_f (rad, e.g. `-pi/2`, `90deg`);
+    they must differ."""
     _orthogonalized: float = PrivateAttr(default=0.0)
 
     @field_validator("axes")
@@ -273,14 +302,31 @@ class Helix(Model):
 
     kind: ClassVar[str] = "helix"
     center: Vector
+    """A point on the axis at the start (m): the helix starts at
+    center + radius (cos(phase) e1 + sin(phase) e2)."""
     axis: Vector
+    """The direction of the axis (any non-zero vector; normalized on load): the helix rises
+    along it, turning right-handed about it."""
     radius: PositiveNumber
+    """The helix's radius (m), > 0."""
     pitch: PositiveNumber | None = None
+    """The rise along the axis per turn (m), > 0. Give `pitch` or `slope` (both only if they
+    agree within 1e-3); default: from `slope`."""
     slope: Annotated[Number, Field(gt=0, lt=math.pi / 2)] | None = None
+    """The helix's angle to the plane normal to the axis (rad, in (0, pi/2), e.g. `10deg`):
+    tan(slope) = pitch / (2 pi radius). Give `pitch` or `slope`; default: from `pitch`."""
     turns: PositiveNumber | None = None
+    """How many turns the helix makes, > 0. Give `turns` or `length` (both only if they agree
+    within 1e-3), or neither; default: from `length`."""
     length: PositiveNumber | None = None
+    """The helix's arc length (m), > 0. Default: from `turns`, else s_f (`formation.length`,
+    which an initial helix without `turns` then needs)."""
     phase: Number = 0.0
+    """The angle at the start, from e1 towards e2 (rad, e.g. `pi/2` or `90deg`; default 0)."""
     reference: Vector | None = None
+    """The direction of angle 0 about the axis: e1 is `reference` projected onto the plane
+    normal to the axis and normalized (it must not be parallel to `axis`). Default: the world
+    x axis, or the world y axis when the axis's x component exceeds 0.9 in magnitude."""
 
     _unit_axis = field_validator("axis")(classmethod(lambda cls, v: _nonzero_unit(v)))
 
@@ -347,6 +393,7 @@ class PointList(Model):
     """A curve given by a list of points, for which a bare list is shorthand."""
 
     points: TwoOrMorePoints
+    """The curve's points (m), at least 2."""
 
     _shorthand = model_validator(mode="before")(classmethod(lambda cls, d: _bare_points(d)))
 
@@ -361,6 +408,9 @@ class Bezier(PointList):
     """Bezier curve of its control points (degree = count - 1); a bare list is shorthand."""
 
     kind: ClassVar[str] = "bezier"
+    points: TwoOrMorePoints
+    """The control points (m): 2 to 100 of them, not all the same; the degree is their count
+    minus 1. The curve starts at the first and ends at the last."""
 
     @field_validator("points")
     @classmethod
@@ -379,6 +429,9 @@ class Points(PointList):
     """Agent positions along the formation; the curve is the polyline through them."""
 
     kind: ClassVar[str] = "points"
+    points: TwoOrMorePoints
+    """The agents' positions along the formation (m): at least 2, no two consecutive ones the
+    same; the curve is the polyline through them."""
 
     @field_validator("points")
     @classmethod
@@ -403,6 +456,8 @@ class EulerAttitude(Model):
     """The same attitude for every agent: Z-Y-X ``[roll, pitch, yaw]`` (rad)."""
 
     euler: Vector
+    """[roll, pitch, yaw]: Z-Y-X Euler angles (rad, e.g. `90deg`),
+    R = Rz(yaw) Ry(pitch) Rx(roll), the same for every agent along the edge."""
 
 
 def _attitude_tag(value: Any) -> str | None:
@@ -434,17 +489,42 @@ class Formation(OneOf):
     """One edge of the surface, r(s, 0) or r(s, t_f): one curve key plus options."""
 
     line: Line = None  # type: ignore[assignment]
+    """Curve: a straight segment `{start, end}`. Give exactly one curve key."""
     arc: Arc = None  # type: ignore[assignment]
+    """Curve: a circular arc `{center, radius, normal, start_angle, end_angle, reference}`.
+    Give exactly one curve key."""
     ellipse: Ellipse = None  # type: ignore[assignment]
+    """Curve: an ellipse arc c + a cos(th) u1 + b sin(th) u2,
+    `{center, semi_axes, axes, angles}`. Give exactly one curve key."""
     helix: Helix = None  # type: ignore[assignment]
+    """Curve: a right-handed circular helix `{center, axis, radius, pitch or slope, turns or
+    length, phase, reference}`. Give exactly one curve key."""
     bezier: Bezier = None  # type: ignore[assignment]
+    """Curve: a Bezier curve of its control points, `{points: [...]}` or a bare list of
+    points. Give exactly one curve key."""
     points: Points = None  # type: ignore[assignment]
+    """Curve: the polyline through the agents' positions, `{points: [...]}` or a bare list of
+    points. Give exactly one curve key."""
     parameterization: Parameterization = "arc_length"
+    """How s in [0, s_f] maps to the curve's own parameter: `arc_length` (default; the
+    target's strain is then its length / s_f everywhere) or `uniform` (linearly)."""
     fit: Fit = "project"
+    """How the formation is imposed on the edge: `project` (default; the edge's control points
+    are the least-squares projection of the curve onto the degree-m Bernstein basis), `exact`
+    (the curve must be exactly representable at degree m: a line, or a Bezier of degree <= m)
+    or `soft` (a terminal penalty of weight `weight` instead of an equality)."""
     attitude: Attitude = "free"
+    """The agents' orientation along the edge: `free` (default; not constrained), `tangent`
+    (d3 follows the curve's tangent, d2 is the part of `up` orthogonal to it) or
+    `{euler: [roll, pitch, yaw]}` (rad, the same for every agent)."""
     at_rest: Flag = False
+    """Whether v = 0 and omega = 0 along the edge (default false)."""
     weight: PositiveNumber = 100.0
+    """The penalty weight when `fit: soft` (> 0, default 100); ignored otherwise."""
     up: Vector = (0.0, 0.0, 1.0)
+    """The reference direction for `attitude: tangent` (any non-zero vector; normalized on
+    load; default [0, 0, 1]): d2 is its part orthogonal to the tangent; an error where it is
+    parallel to the tangent."""
 
     _unit_up = field_validator("up")(classmethod(lambda cls, v: _nonzero_unit(v)))
     _attitude_kind = field_validator("attitude", mode="before")(
@@ -464,7 +544,12 @@ class InitialFormation(Formation):
     """``formations.initial``: attitude defaults to ``{euler: [0, 0, 0]}``, at rest."""
 
     attitude: Attitude = EulerAttitude(euler=(0.0, 0.0, 0.0))
+    """The agents' orientation along the edge: `free` (not constrained), `tangent` (d3
+    follows the curve's tangent, d2 is the part of `up` orthogonal to it) or
+    `{euler: [roll, pitch, yaw]}` (rad, the same for every agent; default
+    `{euler: [0, 0, 0]}`)."""
     at_rest: Flag = True
+    """Whether v = 0 and omega = 0 along the edge (default true: the rod starts at rest)."""
 
 
 class FinalFormation(Formation):
@@ -475,14 +560,23 @@ class Formations(Model):
     """The initial and final formations."""
 
     initial: InitialFormation
+    """r(s, 0), the formation at t = 0: one curve key plus options (by default at rest, with
+    attitude `{euler: [0, 0, 0]}`)."""
     final: FinalFormation
+    """r(s, t_f), the formation at the end: one curve key plus options (by default attitude
+    `free`, not at rest)."""
 
 
 class Rod(Model):
     """``formation``: the rod's reference length s_f and the agents extracted from it."""
 
     length: PositiveNumber | None = None
+    """s_f, the reference length of the rod (m), > 0. Default: the arc length of the initial
+    curve."""
     agents: Annotated[Integer, Field(ge=2, le=MAX_AGENTS)] = 10
+    """How many agents are extracted, recorded and certified (2 to 1 000 000, default 10):
+    agent i sits at s_i = i s_f / (agents - 1), so agents 0 and agents - 1 are the two
+    leaders. It never changes the optimization problem."""
 
     def agent_positions(self) -> np.ndarray:
         """s_i = i s_f / (agents - 1), i = 0 .. agents - 1 (needs ``length``)."""
@@ -499,7 +593,9 @@ class Sphere(Model):
 
     kind: ClassVar[str] = "sphere"
     center: Vector
+    """The ball's centre (m)."""
     radius: Size
+    """The ball's radius (m), at least 1e-6."""
 
 
 class Ellipsoid(Model):
@@ -507,8 +603,12 @@ class Ellipsoid(Model):
 
     kind: ClassVar[str] = "ellipsoid"
     center: Vector
+    """The ellipsoid's centre (m)."""
     semi_axes: SizeTriple
+    """[a, b, c]: the semi-axes along the body axes of `euler` (m), each at least 1e-6."""
     euler: Vector = (0.0, 0.0, 0.0)
+    """The orientation of the body axes: Z-Y-X Euler angles [roll, pitch, yaw] (rad, e.g.
+    `45deg`; default [0, 0, 0], along the world axes)."""
 
 
 class Box(Model):
@@ -516,8 +616,13 @@ class Box(Model):
 
     kind: ClassVar[str] = "box"
     center: Vector
+    """The box's centre (m)."""
     size: SizeTriple
+    """[x, y, z]: the full edge lengths along the body axes of `euler` (m, not half-lengths),
+    each at least 1e-6."""
     euler: Vector = (0.0, 0.0, 0.0)
+    """The orientation of the body axes: Z-Y-X Euler angles [roll, pitch, yaw] (rad, e.g.
+    `45deg`; default [0, 0, 0], along the world axes)."""
 
 
 class Polytope(Model):
@@ -525,6 +630,7 @@ class Polytope(Model):
 
     kind: ClassVar[str] = "polytope"
     vertices: FourOrMorePoints
+    """The points whose convex hull is the obstacle (m): 4 to 32 of them, not coplanar."""
 
     @field_validator("vertices")
     @classmethod
@@ -543,7 +649,11 @@ class Halfspace(Model):
 
     kind: ClassVar[str] = "halfspace"
     normal: Vector
+    """The normal of the boundary plane, towards the allowed side (any non-zero vector;
+    normalized on load): the forbidden side is (x - point) . normal < 0, e.g. [0, 0, 1] for
+    the ground."""
     point: Vector
+    """A point on the boundary plane (m)."""
 
     _unit_normal = field_validator("normal")(classmethod(lambda cls, v: _nonzero_unit(v)))
 
@@ -555,12 +665,22 @@ class Obstacle(OneOf):
     """One convex obstacle: exactly one shape key, and an optional margin and name."""
 
     sphere: Sphere = None  # type: ignore[assignment]
+    """Shape: a ball `{center, radius}`. Give exactly one shape key."""
     ellipsoid: Ellipsoid = None  # type: ignore[assignment]
+    """Shape: an ellipsoid `{center, semi_axes, euler}`. Give exactly one shape key."""
     box: Box = None  # type: ignore[assignment]
+    """Shape: a rectangular box `{center, size, euler}`. Give exactly one shape key."""
     polytope: Polytope = None  # type: ignore[assignment]
+    """Shape: the convex hull of `{vertices}`. Give exactly one shape key."""
     halfspace: Halfspace = None  # type: ignore[assignment]
+    """Shape: everything on one side of a plane, `{normal, point}`. Give exactly one shape
+    key."""
     margin: NonNegativeNumber | None = None
+    """This obstacle's safety margin (m, >= 0): every point of the rod stays at least this far
+    from it. Default: the global `margin`."""
     name: Annotated[Text, Field(max_length=MAX_NAME_LENGTH)] | None = None
+    """A name for the obstacle in messages and outputs (text, at most 100 characters); without
+    one, they use its index in `obstacles`."""
 
     one_of: ClassVar[tuple[str, ...]] = SHAPE_KEYS
     one_of_message: ClassVar[str] = "an obstacle needs exactly one shape"
@@ -580,11 +700,20 @@ class Bounds(Model):
     strain: Annotated[
         tuple[NonNegativeNumber, PositiveNumber], shaped(2, what="numbers: [nu_min, nu_max]")
     ]
+    """[nu_min, nu_max]: nu_min <= norm(l) <= nu_max, the stretch between neighbours
+    (dimensionless; nu_min >= 0, nu_max > 0)."""
     bending: PositiveNumber
+    """mu_max: norm(h) <= mu_max (rad/m), > 0."""
     speed: PositiveNumber
+    """v_max: norm(v) <= v_max (m/s), > 0."""
     angular_rate: PositiveNumber
+    """omega_max: norm(omega) <= omega_max (rad/s), > 0."""
     acceleration: PositiveNumber | None = None
+    """a_max: norm(r_tt) <= a_max (m/s^2), > 0. Optional: left out, the acceleration is not
+    bounded."""
     pitch: Annotated[Number, Field(gt=0, lt=math.pi / 2)] = math.radians(80.0)
+    """The Z-Y-X pitch angle of the attitude stays within [-pitch, pitch] (rad, in (0, pi/2);
+    default `80deg`): clear of gimbal lock; the certified rotational bounds use it."""
 
 
 Horizon = Annotated[Literal["free"] | PositiveNumber, Field(union_mode="left_to_right")]
@@ -617,8 +746,13 @@ class Time(Model):
     """The time horizon t_f: fixed, or free within ``bounds``."""
 
     horizon: Horizon = "free"
+    """t_f: a fixed time (s, in (0, 10^6]), or `free` (default): a decision variable."""
     bounds: Annotated[tuple[Seconds, Seconds], shaped(2, what="numbers")] = (0.01, 1000.0)
+    """[t_min, t_max]: the bounds on a free t_f (s, each in (0, 10^6]; default
+    [0.01, 1000])."""
     guess: Seconds | None = None
+    """The initial guess for a free t_f (s, in (0, 10^6]). Default: 1.6 x (the largest
+    distance a point of the rod must travel) / `bounds.speed`, within `time.bounds`."""
 
     _horizon = field_validator("horizon", mode="before")(
         classmethod(lambda cls, v: _free_or_number(v))
@@ -652,6 +786,7 @@ class CostTerm(Model):
     """A cost term's weight; a bare number is shorthand for ``{weight: number}``."""
 
     weight: NonNegativeNumber = 1.0
+    """The term's weight in the sum (>= 0, default 1)."""
 
     _shorthand = model_validator(mode="before")(classmethod(lambda cls, v: _weight_shorthand(v)))
 
@@ -666,29 +801,44 @@ class LeaderTarget(Model):
     """Where a leader should be; unset parts default from the final formation."""
 
     position: Vector | None = None
+    """The leader's target position (m). Default: the final formation's end point."""
     euler: Vector | None = None
+    """The leader's target attitude, Z-Y-X Euler angles [roll, pitch, yaw] (rad). Default: the
+    final formation's attitude at that end; with `attitude: free` the attitude is not
+    tracked."""
 
 
 class LeaderTargets(Model):
     """Targets of the two leaders: ``first`` (s = 0) and ``last`` (s = s_f)."""
 
     first: LeaderTarget = LeaderTarget()
+    """The target of the leader at s = 0 (agent 0): `{position, euler}`."""
     last: LeaderTarget = LeaderTarget()
+    """The target of the leader at s = s_f (the last agent): `{position, euler}`."""
 
 
 class LeaderTracking(CostTerm):
     """The paper's cost: squared position and Euler-angle errors of the two leaders."""
 
     targets: LeaderTargets = LeaderTargets()
+    """Where the two leaders should be: `{first: {position, euler}, last: {position, euler}}`;
+    unset parts default from the final formation."""
 
 
 class Cost(Model):
     """Weighted cost terms, summed; a term left out is not in the cost."""
 
     leader_tracking: LeaderTracking = None  # type: ignore[assignment]
+    """The seed paper's cost: the integral over t of the squared position and Euler-angle
+    errors of the two leaders (s = 0 and s = s_f) from their targets. A weight, or
+    `{weight, targets}`."""
     time: CostTerm = None  # type: ignore[assignment]
+    """The horizon t_f itself (s). A weight, or `{weight}`."""
     energy: CostTerm = None  # type: ignore[assignment]
+    """The integral over s and t of norm(v)^2 + norm(omega)^2, divided by s_f. A weight, or
+    `{weight}`."""
     acceleration: CostTerm = None  # type: ignore[assignment]
+    """The integral over s and t of norm(r_tt)^2, divided by s_f. A weight, or `{weight}`."""
 
     def terms(self) -> dict[str, CostTerm]:
         """The terms given, by name."""
@@ -744,16 +894,27 @@ class Discretization(Model):
               Annotated[Integer, Field(ge=1, le=MAX_DEGREE)]],
         shaped(2, what="integers: [m, n]"),
     ] = (6, 6)
+    """[m, n]: the Bernstein orders of the surface along s and t (integers in [1, 24];
+    default [6, 6])."""
     elevate: Annotated[
         tuple[Annotated[Integer, Field(ge=0, le=MAX_ELEVATED_DEGREE - 1)],
               Annotated[Integer, Field(ge=0, le=MAX_ELEVATED_DEGREE - 1)]],
         shaped(2, what="integers: [ks, kt]"),
     ] = (0, 0)
+    """Degree elevation of each bounded polynomial before its control points are bounded
+    (tighter convex hull, more constraints): an integer >= 0 for both directions, or
+    [ks, kt]; m + ks and n + kt at most 48 (default 0)."""
     split: Annotated[
         Literal["auto"] | tuple[Annotated[Integer, Field(ge=1)], Annotated[Integer, Field(ge=1)]],
         Field(union_mode="left_to_right"),
     ] = "auto"
+    """De Casteljau subdivision of each bounded polynomial into p x q patches before bounding:
+    `auto` (default; adaptive refinement of the patches whose rows are violated or tight) or
+    [p, q] (integers in [1, 32], p x q at most 256)."""
     formulation: Formulation = "certified"
+    """`certified` (default): the bounds hold for the motion derived from r and theta at every
+    (s, t); `paper`: the seed paper's bounds on the auxiliary strain and velocity fields,
+    which hold only approximately for the motion."""
 
     _elevate_shorthand = field_validator("elevate", mode="before")(
         classmethod(lambda cls, v: _pair_shorthand(v) if not isinstance(v, bool) else v)
@@ -814,14 +975,27 @@ class Discretization(Model):
         target = handler.resolve_ref_schema(schema)
         elevate = target["properties"]["elevate"]
         default = elevate.pop("default", None)
+        description = elevate.pop("description", None)
         target["properties"]["elevate"] = {
             "anyOf": [*INTEGER_SCHEMA["anyOf"], elevate],
             "default": default,
+            "description": description,
         }
         return schema
 
 
 SolverName = Annotated[Literal[BACKENDS], choice_validator(BACKENDS)]  # type: ignore[valid-type]
+BACKEND_TITLES = {"ipopt": "IPOPT", "blocksqp": "blockSQP"}
+
+
+def _options_schema(backend: str) -> JsonSchemaValue:
+    """The JSON Schema of ``solver.options`` for ``backend``, each option described by its
+    type (what the allow-list accepts)."""
+    schema = json_schema(backend)
+    title = BACKEND_TITLES.get(backend, backend)
+    for name, option in schema["properties"].items():
+        option["description"] = f"{title} option `{name}`: {OPTIONS[backend][name].expected()}"
+    return schema
 
 
 class Solver(Model):
@@ -829,11 +1003,21 @@ class Solver(Model):
     per backend, each of its type; names are kept without the backend's prefix."""
 
     name: SolverName = "ipopt"
+    """The NLP backend: `ipopt` (default) or `blocksqp` (a cross-check for small problems)."""
     max_iter: Annotated[Integer, Field(ge=1)] = 3000
+    """The iteration limit (integer >= 1, default 3000)."""
     max_time: PositiveNumber | None = None
+    """The wall-clock limit (s, > 0). Default: none."""
     tol: PositiveNumber = 1e-6
+    """The convergence tolerance (> 0, default 1e-6)."""
     initial_guess: Annotated[Text, Field(min_length=1, max_length=4096)] = "interpolate"
+    """`interpolate` (default: a blend of the initial and final formations), `static` (the
+    seed paper's: the initial formation held still, infeasible) or the path of a solution
+    file to warm-start from (relative to the scenario file, inside its folder)."""
     options: dict[str, Any] = Field(default_factory=dict)
+    """Numeric and algorithmic options of the backend, an allow-list, each checked against its
+    type (see the language reference); a name may carry the backend's prefix
+    (`ipopt.print_level`)."""
 
     @model_validator(mode="after")
     def _allowed_options(self) -> Solver:
@@ -858,16 +1042,15 @@ class Solver(Model):
         schema = handler(core_schema)
         target = handler.resolve_ref_schema(schema)
         target["properties"]["options"] = {
-            "description": "numeric and algorithmic options of the backend (an allow-list; "
-                           "see the language reference)",
+            "description": cls.model_fields["options"].description,
             "default": {}, "type": "object"}
         target["allOf"] = [
             {"if": {"properties": {"name": {"const": name}}, "required": ["name"]},
-             "then": {"properties": {"options": json_schema(name)}}}
+             "then": {"properties": {"options": _options_schema(name)}}}
             for name in BACKENDS if name != "ipopt"
         ] + [{"if": {"anyOf": [{"not": {"required": ["name"]}},
                                {"properties": {"name": {"const": "ipopt"}}}]},
-              "then": {"properties": {"options": json_schema("ipopt")}}}]
+              "then": {"properties": {"options": _options_schema("ipopt")}}}]
         return schema
 
     @property
@@ -893,16 +1076,32 @@ class Scenario(Model):
 
     name: Annotated[Text, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$",
                                 max_length=MAX_NAME_LENGTH)] = "scenario"
+    """A short identifier, used for output folders: letters, digits, `_`, `.` and `-`,
+    starting with a letter or digit, at most 100 characters. Default: the file's stem."""
     description: Text = ""
+    """Free text (default empty)."""
     formation: Rod = Rod()
+    """The rod: its reference length s_f and how many agents are extracted from it."""
     formations: Formations
+    """The `initial` and `final` formations, each one curve key plus options."""
     obstacles: Annotated[tuple[Obstacle, ...], Field(max_length=MAX_OBSTACLES)] = ()
+    """Convex obstacles (at most 1000), each with exactly one shape key and optionally
+    `margin` and `name`; every point of the rod, at every time, keeps its margin from each."""
     margin: NonNegativeNumber = 0.0
+    """The safety margin epsilon added to every obstacle (m, >= 0, default 0); an obstacle's
+    own `margin` overrides it."""
     bounds: Bounds
+    """The feasibility bounds: strain, bending, speed, angular rate, optionally acceleration,
+    and the pitch limit."""
     time: Time = Time()
+    """The time horizon t_f: fixed, or free within bounds (default `{horizon: free}`)."""
     cost: Cost = DEFAULT_COST
+    """Weighted cost terms, summed (default `{leader_tracking: 1}`); a term left out is not in
+    the cost."""
     discretization: Discretization = Discretization()
+    """Bernstein surface orders, degree elevation, splitting and formulation."""
     solver: Solver = Solver()
+    """The NLP backend and its options (default `{name: ipopt}`)."""
     _source: SourceMap | None = PrivateAttr(default=None)
 
     def model_post_init(self, context: Any, /) -> None:
@@ -1029,11 +1228,12 @@ def _leader_targets(targets: LeaderTargets, final: Formation, length: float) -> 
 HORIZON_GUESS_FACTOR = 1.6
 """The default ``time.guess`` over (the largest distance a point must travel) / speed.
 
-Chosen by measurement (IPOPT iterations from the default start, shipped
-scenarios, ``bench/solve.py``): 1.2, 1.6, 2.0 and 3.0 took 65, 51, 53, 54 on
-Case 1; 74, 51, 60, 59 on the 10x helix; 62, 54, 39, 43 on the obstacle
-course; 38, 34, 69, 36 on the points convoy.  A start well inside the speed
-bound is interior, which an interior-point method prefers.
+Chosen by measurement: IPOPT's iterations from the default start on the shipped
+scenarios (Case 1, the 10x helix, the obstacle course, the points convoy) with
+factors from 1.2 to 3.0, run with ``bench/solve.py`` when this was chosen (see the
+git log of these lines, and the README, *What made it fast*); 1.6 took the fewest
+iterations in all, and the fewest on three of the four.  A start well inside the
+speed bound is interior, which an interior-point method prefers.
 """
 
 

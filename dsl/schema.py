@@ -2,15 +2,24 @@
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
-from dsl.models import Scenario
+from rodplan.dsl.models import Scenario
 
 SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
 
+_VALUES = frozenset({"default", "const", "enum", "examples"})
+"""Keywords whose values are data of a scenario, not schemas (left as they are)."""
+
 
 def scenario_json_schema() -> dict[str, Any]:
-    """The JSON Schema of a scenario file (validation mode: what may be written)."""
+    """The JSON Schema of a scenario file (validation mode: what may be written).
+
+    Every property carries a ``description`` (the field's docstring in
+    :mod:`~dsl.models`), which editors show on hover; a docstring's line breaks
+    are joined, so that each paragraph is one line.
+    """
     schema = Scenario.model_json_schema(mode="validation")
     return {
         "$schema": SCHEMA_DIALECT,
@@ -19,5 +28,23 @@ def scenario_json_schema() -> dict[str, Any]:
             "A formation manoeuvre for rodplan (the scenario language v1). Numbers may be "
             "expressions of literals and pi with + - * / ( ), or carry a 'deg' suffix."
         ),
-        **{key: value for key, value in schema.items() if key not in ("title", "description")},
+        **{key: _unwrap(value) for key, value in schema.items()
+           if key not in ("title", "description")},
     }
+
+
+def _unwrap(node: Any) -> Any:
+    """``node`` with the line breaks inside each description's paragraphs made spaces."""
+    if isinstance(node, list):
+        return [_unwrap(item) for item in node]
+    if not isinstance(node, dict):
+        return node
+    out = {}
+    for key, value in node.items():
+        if key == "description" and isinstance(value, str):
+            out[key] = re.sub(r"(?<!\n)\n(?!\n)", " ", value)
+        elif key in _VALUES:
+            out[key] = value
+        else:
+            out[key] = _unwrap(value)
+    return out

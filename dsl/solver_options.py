@@ -23,7 +23,7 @@ from typing import Any, Literal
 
 from pydantic_core import PydanticCustomError
 
-from dsl.types import closest, describe, to_integer, to_number
+from rodplan.dsl.types import closest, describe, to_integer, to_number
 
 INT_MAX = 2**31 - 1
 """The largest integer a backend option takes (a C ``int``)."""

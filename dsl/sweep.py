@@ -43,13 +43,13 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import Discriminator, Field, Tag, ValidationError, field_validator, model_validator
 
-from dsl.check import check
-from dsl.errors import Diagnostic, KeyPath, ScenarioError, format_path, sort_diagnostics
-from dsl.limits import MAX_NAME_LENGTH, MAX_SWEEP_VARIANTS
-from dsl.loader import read_mapping, read_scenario_data, read_text, translate, validate_data
-from dsl.models import Model, Scenario
-from dsl.types import Integer, Number, Text, describe, rule
-from dsl.yaml_source import SourceEntry, SourceMap
+from rodplan.dsl.check import check
+from rodplan.dsl.errors import Diagnostic, KeyPath, ScenarioError, format_path, sort_diagnostics
+from rodplan.dsl.limits import MAX_NAME_LENGTH, MAX_SWEEP_VARIANTS
+from rodplan.dsl.loader import read_mapping, read_scenario_data, read_text, translate, validate_data
+from rodplan.dsl.models import Model, Scenario
+from rodplan.dsl.types import Integer, Number, Text, describe, rule
+from rodplan.dsl.yaml_source import SourceEntry, SourceMap
 
 _NAME = r"[A-Za-z_][A-Za-z0-9_]*"
 KEY_PATH = re.compile(rf"^{_NAME}(\[\d+\])*(\.{_NAME}(\[\d+\])*)*$")
@@ -257,6 +257,22 @@ class LoadedSweep:
     base_source: SourceMap
 
 
+SWEEP_KEYS = ("product", "zip", "random")
+"""The keys that make a file with ``scenario`` a sweep file."""
+
+
+def is_sweep_file(path: str | Path) -> bool:
+    """Whether ``path`` holds a sweep (a mapping with ``scenario`` and ``product``, ``zip``
+    or ``random``) rather than a scenario; a file that cannot be read is not one (the
+    scenario loader then says why)."""
+    try:
+        data = read_mapping(read_text(path), str(path), "a mapping").data
+    except ScenarioError:
+        return False
+    return isinstance(data, dict) and "scenario" in data and any(key in data
+                                                                 for key in SWEEP_KEYS)
+
+
 def load_sweep(path: str | Path) -> LoadedSweep:
     """Read and validate a sweep file and read its base scenario's YAML.
 
@@ -373,7 +389,7 @@ def _sweep_diagnostic(diagnostic: Diagnostic, item: dict[str, Any], loaded) -> D
 
 
 def _closest(word: str, choices: list[str]) -> str | None:
-    from dsl.types import closest
+    from rodplan.dsl.types import closest
 
     return closest(word, choices)
 

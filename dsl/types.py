@@ -16,8 +16,8 @@ from typing import Annotated, Any, Literal
 from pydantic import AfterValidator, BeforeValidator, Field, Strict, WithJsonSchema
 from pydantic_core import PydanticCustomError
 
-from dsl.expressions import ExpressionError, evaluate
-from dsl.limits import MAX_COORDINATE
+from rodplan.dsl.expressions import ExpressionError, evaluate
+from rodplan.dsl.limits import MAX_COORDINATE
 
 LIMIT = 1e12
 """Largest magnitude of any number in a scenario."""

@@ -24,7 +24,8 @@ MAX_SCENARIO_BYTES = 4 * 1024 * 1024
 """The largest scenario or sweep file read (4 MiB; the shipped ones are under 4 KiB)."""
 
 MAX_SOLUTION_BYTES = 64 * 1024 * 1024
-"""The largest solution file read (64 MiB; Case 1's is about 60 KiB)."""
+"""The largest solution file read (64 MiB; a solution embeds its scenario, itself up to
+:data:`MAX_SCENARIO_BYTES`)."""
 
 MAX_JSON_DEPTH = 64
 """The deepest nesting of arrays and objects in a JSON document (solution files use 5)."""

@@ -12,8 +12,9 @@ Bounded: a document nests at most :data:`MAX_DEPTH` lists and mappings and
 holds at most :data:`MAX_NODES` values (counted while composing, before the
 composer could recurse or the values be built), so ``[`` x 10^4 is one error
 at its line, not a ``RecursionError``.  The events come from libyaml when
-PyYAML has it (several times faster); a syntax error of a small text is
-reported in pure PyYAML's words, the same with or without libyaml.
+PyYAML has it (its C parser is faster than pure PyYAML's); a syntax error of
+a small text is reported in pure PyYAML's words, the same with or without
+libyaml.
 
 YAML 1.1's silent conversions are not made (see :func:`yaml11_problem`):
 ``010`` (octal 8), ``0x10`` (16), ``0b11`` and ``1:30`` (base 60: 90) are
@@ -37,7 +38,7 @@ from yaml.events import MappingStartEvent, SequenceStartEvent
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 from yaml.resolver import Resolver
 
-from dsl.errors import Diagnostic, KeyPath
+from rodplan.dsl.errors import Diagnostic, KeyPath
 
 MAX_NODES = 100_000
 """Largest number of values a document may hold or expand to (aliases included)."""

@@ -25,8 +25,8 @@ from typing import Any, Literal, Protocol
 import casadi as ca
 import numpy as np
 
-from compiler.nlp import NLP
-from dsl.solver_options import validate_options
+from rodplan.compiler.nlp import NLP
+from rodplan.dsl.solver_options import validate_options
 
 Status = Literal["solved", "infeasible", "not_converged", "failed"]
 STATUSES: tuple[Status, ...] = ("solved", "infeasible", "not_converged", "failed")
@@ -43,6 +43,14 @@ class SolveOptions:
     """Backend options, checked against the backend's allow-list when it solves."""
     progress: Callable[[dict[str, float]], None] | None = None
     warm: WarmStart | None = None
+    stage: Callable[[str], None] | None = None
+    """Called with a few words as each stage begins (``"deriving"``, ``"solving"``; the
+    refinement and the pipeline add theirs), so a long setup is not silent."""
+
+    def tell(self, stage: str) -> None:
+        """Report ``stage`` to :attr:`stage`, if set."""
+        if self.stage is not None:
+            self.stage(stage)
 
 
 @dataclass(frozen=True)
@@ -51,8 +59,10 @@ class WarmStart:
 
     With them (and that solve's ``x`` as the problem's ``x0``) IPOPT starts
     from the earlier primal-dual point: a re-solve after a change of numbers
-    takes a few iterations (Case 1 at (6, 6), the sphere moved and the speed
-    bound changed: 7 iterations, against 34 from ``x`` alone and 56 cold).
+    takes a few iterations, far fewer than from ``x`` alone or cold (Case 1 at
+    (6, 6), the sphere moved and the speed bound changed: measured by
+    ``bench/solve.py``, ``resolve_case1`` in ``bench/results/solve.json``; README,
+    *Speed*).
     """
 
     lam_x: np.ndarray
@@ -273,8 +283,9 @@ IPOPT_WARM: dict[str, Any] = {
     "mu_init": 1e-5,
 }
 """IPOPT options of a primal-dual warm start (:class:`WarmStart`), chosen by measurement
-on the re-solve above: without the pushes and the small initial barrier, 11 iterations;
-with pushes of 1e-5 and mu_init 1e-3, 8; with these, 7."""
+on the re-solve above: without the pushes and the small initial barrier, or with larger
+ones, it took more iterations (measured when this was chosen; see the git log of these
+lines)."""
 
 IPOPT_DEFAULTS: dict[str, Any] = {
     "mu_strategy": "adaptive",
@@ -282,14 +293,15 @@ IPOPT_DEFAULTS: dict[str, Any] = {
     "perturb_inc_fact": 4.0,
 }
 """IPOPT options rodplan sets unless ``solver.options`` says otherwise, chosen by
-measurement (``bench/solve.py``; iterations from the default start, the
-certified transcription).  The adaptive barrier update took Case 1 at (6, 6)
-from 169 iterations to 76; the direction-field rows make the Hessian
-indefinite, and raising the Hessian perturbation more gently after the first
-failed inertia test (factors 10 and 4 instead of 100 and 8) took it to 65 (the
-10x helix from 124 to 74, ``obstacle_course.yaml`` from 130, not converged in
-30 s, to 62).  The probing and LOQO barrier oracles, MUMPS pivot orders and
-scalings, SPRAL, and no NLP scaling were each slower or no better."""
+measurement (``bench/solve.py``: iterations from the default start, the certified
+transcription, when these were chosen; see the git log of these lines and the README,
+*What made it fast*).  The adaptive barrier update cut Case 1's iterations; the
+direction-field rows make the Hessian indefinite, and raising the Hessian
+perturbation more gently after the first failed inertia test (factors 10 and 4
+instead of IPOPT's 100 and 8) cut them again, on Case 1, the 10x helix and
+``obstacle_course.yaml`` (which had not converged within its time limit).  The
+probing and LOQO barrier oracles, MUMPS pivot orders and scalings, SPRAL, and no NLP
+scaling were each slower or no better."""
 
 
 class Ipopt:
@@ -328,6 +340,7 @@ class Ipopt:
         key = (self.name, structure_key(nlp), json.dumps(ipopt, sort_keys=True, default=str))
 
         def build():
+            options.tell("deriving (CasADi builds the derivatives)")
             monitor = _Monitor(nlp.variables, nlp.constraints)
             settings: dict[str, Any] = {"ipopt": ipopt, "print_time": False,
                                         "iteration_callback": monitor}
@@ -336,6 +349,7 @@ class Ipopt:
         (solver, monitor), _ = (cache if cache is not None else SOLVERS).get(key, build)
         monitor.arm(options.progress, nlp.lbg, nlp.ubg, options.max_iter, options.max_time)
         setup = time.perf_counter() - start
+        options.tell("solving (IPOPT)")
 
         def status_of(stats):
             code = str(stats.get("return_status", "Internal_Error"))
@@ -350,10 +364,10 @@ class Blocksqp:
     """blockSQP (SQP with blockwise quasi-Newton Hessians) through CasADi, MUMPS.
 
     A cross-check for small problems, not a production backend: on Case 1 it
-    converges at (4, 4) in 21 iterations to IPOPT's optimum (about 10x
-    IPOPT's time) and does not converge at (6, 6) within 300 s.  It has no
-    wall-time limit and reports no per-iteration progress; ``max_time`` and
-    ``progress`` are ignored (bound it from outside).
+    converges at (4, 4) to IPOPT's optimum, far slower than IPOPT, and does
+    not converge at (6, 6) (the figures are in the README, *Why a solve
+    fails*).  It has no wall-time limit and reports no per-iteration progress;
+    ``max_time`` and ``progress`` are ignored (bound it from outside).
     """
 
     name = "blocksqp"
@@ -419,10 +433,11 @@ BACKENDS: dict[str, Backend] = {backend.name: backend for backend in (Ipopt(), B
 
 Every NLP plugin of the CasADi 3.8.2 wheel was tried on Case 1 (each from the
 same start, with a 150 s limit; madnlp, knitro, snopt and worhp are not in the
-wheel).  IPOPT solves (4, 4) in 0.4 s and (6, 6) in about 2 s.  Only blockSQP
-(:class:`Blocksqp`, wired as a cross-check) and ``sqpmethod`` with a
-limited-memory Hessian and the daqp, osqp or proxqp QP solvers (210-273
-iterations, 20-50 s) converge at (4, 4); none but IPOPT converges at (6, 6).
+wheel), when this table was written (see the git log of these lines; IPOPT's own
+times are in the README, *Speed*).  Only blockSQP (:class:`Blocksqp`, wired as a
+cross-check) and ``sqpmethod`` with a limited-memory Hessian and the daqp, osqp or
+proxqp QP solvers converge at (4, 4), each far slower than IPOPT; none but IPOPT
+converges at (6, 6).
 ``sqpmethod`` with the exact Hessian diverges or stalls with every QP solver
 and convexification; feasiblesqpmethod needs a feasible start; scpgen needs MX
 and then diverges; fatrop's structure detection rejects the problem; alpaqa

@@ -40,14 +40,16 @@ from typing import Any, Literal
 
 import numpy as np
 
-from compiler import bernstein as bz
-from compiler import rotations
-from compiler.formations import edge_target
-from dsl import Scenario, geometry
-from dsl.sweep import parse_key_path
-from solvers.clearance import surface_clearance
-from solvers.rates import rate_range
-from solvers.solution import Solution
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler import rotations
+from rodplan.compiler.formations import edge_target
+from rodplan.compiler.terms.kinematics import KEY as KINEMATICS_KEY
+from rodplan.dsl import Scenario, geometry
+from rodplan.dsl.sweep import parse_key_path
+from rodplan.solvers.clearance import surface_clearance
+from rodplan.solvers.findings import Finding
+from rodplan.solvers.rates import rate_range
+from rodplan.solvers.solution import Solution
 
 TOL = 1e-6
 """Default tolerance of a certificate (relative for bounds; metres for distances)."""
@@ -299,9 +301,9 @@ def formation_entries(solution: Solution, scenario: Scenario, tol: float) -> lis
         if frames is None:
             continue
         theta = solution.sample("theta", s, [t])[:, 0]
-        angles = _angles(rotations.rotation_matrix(theta), frames)
+        angles = _angles(geometry.euler_to_matrix(theta), frames)
         imposed_theta = bz.evaluate_curve(target.attitude, s / length)
-        allowed = float(_angles(rotations.rotation_matrix(imposed_theta), frames).max()) + tol
+        allowed = float(_angles(geometry.euler_to_matrix(imposed_theta), frames).max()) + tol
         k = int(angles.argmax())
         worst = float(angles[k])
         entries.append(Entry(key, "attitude error (rad)", "max", allowed if judged else None,
@@ -328,7 +330,7 @@ def kinematic_entries(solution: Solution) -> list[Entry]:
         return bz.evaluate_surface(coefficients, unit, unit)
 
     theta = grid(fields["theta"])
-    rotation = rotations.rotation_matrix(theta)
+    rotation = geometry.euler_to_matrix(theta)
     rate = rotations.rate_entries(theta[..., 0], theta[..., 1])
     entries = []
     for name, field, axis, scale in (("r_s - R l", "l", 0, solution.length),
@@ -350,7 +352,7 @@ def _sampled_residual(solution: Solution, unit: np.ndarray, quantity: str,
     norm = np.linalg.norm(residual, axis=-1)
     i, j = np.unravel_index(int(norm.argmax()), norm.shape)
     worst = float(norm[i, j])
-    return Entry("kinematics", quantity, "max", None, worst, worst,
+    return Entry(KINEMATICS_KEY, quantity, "max", None, worst, worst,
                  float(unit[i] * solution.length), float(unit[j] * solution.horizon),
                  "sampled", None)
 
@@ -454,20 +456,29 @@ def agent_entries(solution: Solution, agents: int, tol: float) -> list[Entry]:
 # --------------------------------------------------------------------------- all
 
 
+class CannotCertify(ValueError):
+    """A plan the certificate cannot be computed for (non-finite control points, ...)."""
+
+
 def certify(solution: Solution, scenario: Scenario, agents: int | None = None,
             tol: float = TOL) -> Certificate:
-    """The certificate of ``solution`` for ``scenario`` (N = ``formation.agents`` by default)."""
+    """The certificate of ``solution`` for ``scenario`` (N = ``formation.agents`` by default).
+
+    Raises :class:`CannotCertify` for a plan it cannot be computed for and
+    :class:`~compiler.bernstein.NotDecided` for a bound its searches could not
+    decide to ``tol``.
+    """
     if not tol > 0:
-        raise ValueError(f"tol must be > 0, got {tol}")
+        raise CannotCertify(f"tol must be > 0, got {tol}")
     for name, value in (("length", solution.length), ("horizon", solution.horizon)):
         if not (math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} is {value}, not a positive number")
+            raise CannotCertify(f"{name} is {value}, not a positive number")
     for name, field in solution.fields.items():
         if not np.all(np.isfinite(field)):
-            raise ValueError(f"fields.{name} holds non-finite control points")
+            raise CannotCertify(f"fields.{name} holds non-finite control points")
     count = scenario.formation.agents if agents is None else int(agents)
     if count < 2:
-        raise ValueError(f"at least 2 agents, got {count}")
+        raise CannotCertify(f"at least 2 agents, got {count}")
     start = time.perf_counter()
     entries = [
         *bound_entries(solution, scenario, tol),
@@ -491,13 +502,13 @@ def judge(solution: Solution, certificate: Certificate, scenario: Scenario) -> S
     diagnosis = []
     for entry in sorted(certificate.failures, key=lambda item: item.margin or 0.0):
         position = scenario.position(parse_key_path(entry.key))
-        diagnosis.append({
-            "key": entry.key,
-            "constraint": f"certificate: {entry.quantity} {'<=' if entry.kind == 'max' else '>='}"
-                          f" {entry.bound:.6g}",
-            "position": None if position is None else str(position),
-            "violation": float(-(entry.margin or 0.0)),
-            "s": entry.s,
-            "t": entry.t,
-        })
+        diagnosis.append(Finding(
+            key=entry.key,
+            constraint=f"certificate: {entry.quantity} {'<=' if entry.kind == 'max' else '>='}"
+                       f" {entry.bound:.6g}",
+            position=None if position is None else str(position),
+            violation=float(-(entry.margin or 0.0)),
+            s=entry.s,
+            t=entry.t,
+        ))
     return replace(solution, status="failed", diagnosis=tuple(diagnosis))

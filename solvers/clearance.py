@@ -60,9 +60,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from compiler import bernstein as bz
-from dsl import geometry, models
-from solvers import gjk
+from rodplan.compiler import bernstein as bz
+from rodplan.dsl import geometry, models
+from rodplan.solvers import gjk
 
 __all__ = ["ClearanceResult", "PointsClearance", "points_clearance", "surface_clearance"]
 
@@ -289,7 +289,7 @@ def surface_clearance(
         Absolute (metres): the width ``upper - lower`` to reach.
     max_patches
         Patches to visit at most.  Without a proven penetration, running out
-        raises ``RuntimeError`` (never an unproven bound); with one
+        raises :class:`~compiler.bernstein.NotDecided` (never an unproven bound); with one
         (``upper < 0``), the valid bounds found so far are returned
         (``converged`` is then ``False``).
     depth_rtol
@@ -356,7 +356,7 @@ def surface_clearance(
             if best_value < 0.0:
                 converged = False
                 break
-            raise RuntimeError(
+            raise bz.NotDecided(
                 f"surface_clearance did not reach tol={tol:g} within {max_patches} patches "
                 f"(gap {best_value - lower:.3g}); raise max_patches or tol"
             )

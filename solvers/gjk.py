@@ -52,7 +52,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dsl import geometry
+from rodplan.dsl import geometry
 
 __all__ = [
     "ConvexShape",
@@ -90,7 +90,8 @@ POINT_TOLERANCE = 1e-13
 """Absolute GJK tolerance of point-to-polytope distances (finite termination)."""
 ELLIPSOID_NEWTON_STEPS = 100
 """Newton steps cap for the point-to-ellipsoid root (monotone; a point near the medial
-disc starts near the pole of the root's function and needs about 60)."""
+disc starts near the pole of the root's function, where the steps are short, and needs
+the most: fewer than this when it was chosen, see the git log of these lines)."""
 
 
 # --------------------------------------------------------------------------- support mappings
@@ -170,28 +171,34 @@ def box_support(center: ArrayLike, size: ArrayLike, rotation: ArrayLike) -> Supp
 
 
 def shape_support(shape: Any) -> Support:
-    """Support mapping of a bounded obstacle shape of :mod:`dsl.models`.
+    """Support mapping of a bounded obstacle shape of :mod:`dsl.models` (:data:`SUPPORTS`).
 
     Raises ``ValueError`` for a halfspace (unbounded: use
     :func:`halfspace_distance`) and ``TypeError`` for anything else.
     """
-    kind = _kind(shape)
-    if kind == "sphere":
-        return sphere_support(shape.center, shape.radius)
-    if kind == "ellipsoid":
-        return ellipsoid_support(shape.center, shape.semi_axes,
-                                 geometry.euler_to_matrix(shape.euler))
-    if kind == "box":
-        return box_support(shape.center, shape.size, geometry.euler_to_matrix(shape.euler))
-    if kind == "polytope":
-        return polytope_support(shape.vertices)
-    raise ValueError("a halfspace has no support mapping (it is unbounded): "
-                     "use halfspace_distance")
+    support = SUPPORTS[_kind(shape)]
+    if support is None:
+        raise ValueError("a halfspace has no support mapping (it is unbounded): "
+                         "use halfspace_distance")
+    return support(shape)
+
+
+SUPPORTS: dict[str, Any] = {
+    "sphere": lambda shape: sphere_support(shape.center, shape.radius),
+    "ellipsoid": lambda shape: ellipsoid_support(shape.center, shape.semi_axes,
+                                                 geometry.euler_to_matrix(shape.euler)),
+    "box": lambda shape: box_support(shape.center, shape.size,
+                                     geometry.euler_to_matrix(shape.euler)),
+    "polytope": lambda shape: polytope_support(shape.vertices),
+    "halfspace": None,  # unbounded: measured by its plane (``convex_shape``'s facets)
+}
+"""The support mapping of each obstacle shape, by its key (``tests/test_coverage.py``
+checks that every shape of the language is listed)."""
 
 
 def _kind(shape: Any) -> str:
     kind = getattr(type(shape), "kind", None)
-    if kind not in ("sphere", "ellipsoid", "box", "polytope", "halfspace"):
+    if kind not in SUPPORTS:
         raise TypeError(f"not an obstacle shape: {shape!r}")
     return kind
 

@@ -11,10 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from compiler import bernstein as bz
-from compiler import rotations
-from dsl import geometry
-from solvers.solution import Solution
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler import rotations
+from rodplan.dsl import geometry
+from rodplan.solvers.solution import Solution
 
 
 @dataclass(frozen=True)
@@ -44,35 +44,38 @@ def body_rate_norm(theta: np.ndarray, derivative: np.ndarray) -> np.ndarray:
 
 def motion_norms(solution: Solution, s_unit: np.ndarray,
                  t_unit: np.ndarray) -> dict[str, np.ndarray]:
-    """The four bounded norms of the motion on the grid ``s_unit x t_unit`` (in [0, 1]).
+    """The bounded quantities of the motion on the grid ``s_unit x t_unit`` (in [0, 1]).
 
     Each ``(len(s_unit), len(t_unit))``: ``speed`` norm(r_t), ``strain``
     norm(r_s), ``bending`` norm(J(theta) theta_s), ``angular_rate``
-    norm(J(theta) theta_t).
+    norm(J(theta) theta_t), ``pitch`` abs(pitch) and ``acceleration`` norm(r_tt):
+    one entry per bound of ``bounds`` (:data:`BOUND_QUANTITIES`).
     """
     def derivative(name: str, axis: int) -> np.ndarray:
         return bz.evaluate_surface(solution.derivative(name, axis), s_unit, t_unit)
 
     theta = bz.evaluate_surface(solution.fields["theta"], s_unit, t_unit)
+    second = bz.derivative_surface(bz.derivative_surface(solution.fields["r"], 1), 1)
     return {
         "speed": np.linalg.norm(derivative("r", 1), axis=-1),
         "strain": np.linalg.norm(derivative("r", 0), axis=-1),
         "bending": body_rate_norm(theta, derivative("theta", 0)),
         "angular_rate": body_rate_norm(theta, derivative("theta", 1)),
+        "pitch": np.abs(theta[..., 1]),
+        "acceleration": np.linalg.norm(bz.evaluate_surface(second, s_unit, t_unit), axis=-1)
+        / solution.horizon**2,
     }
+
+
+BOUND_QUANTITIES = ("speed", "strain", "bending", "angular_rate", "pitch", "acceleration")
+"""The key of :func:`motion_norms` for each field of ``bounds`` (the same names)."""
 
 
 def motion_margins(solution: Solution, scenario, samples: int = 201) -> list[Margin]:
     """Every bound and obstacle of ``scenario`` checked on a ``samples x samples`` grid."""
     unit = np.linspace(0.0, 1.0, samples)
     s, t = unit * solution.length, unit * solution.horizon
-    fields = solution.fields
-
-    def grid(coefficients: np.ndarray) -> np.ndarray:
-        return bz.evaluate_surface(coefficients, unit, unit)
-
-    r = grid(fields["r"])
-    theta = grid(fields["theta"])
+    r = bz.evaluate_surface(solution.fields["r"], unit, unit)
     norms = motion_norms(solution, unit, unit)
 
     def upper(key: str, values: np.ndarray, bound: float) -> Margin:
@@ -93,13 +96,10 @@ def motion_margins(solution: Solution, scenario, samples: int = 201) -> list[Mar
         lower("bounds.strain", norms["strain"], bounds.strain[0]),
         upper("bounds.bending", norms["bending"], bounds.bending),
         upper("bounds.angular_rate", norms["angular_rate"], bounds.angular_rate),
-        upper("bounds.pitch", np.abs(theta[..., 1]), bounds.pitch),
+        upper("bounds.pitch", norms["pitch"], bounds.pitch),
     ]
     if bounds.acceleration is not None:
-        second = bz.derivative_surface(bz.derivative_surface(fields["r"], 1), 1)
-        out.append(upper("bounds.acceleration",
-                         np.linalg.norm(grid(second), axis=-1) / solution.horizon**2,
-                         bounds.acceleration))
+        out.append(upper("bounds.acceleration", norms["acceleration"], bounds.acceleration))
     points = r.reshape(-1, 3)
     for index, obstacle in enumerate(scenario.obstacles):
         clearance = geometry.obstacle_distance(obstacle.shape, points).reshape(r.shape[:2])

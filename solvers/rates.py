@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from compiler import bernstein as bz
+from rodplan.compiler import bernstein as bz
 
 
 @dataclass(frozen=True)
@@ -127,7 +127,7 @@ def rate_range(theta: np.ndarray, axis: int, scale: float, tol: float = 1e-9,
             best["pruned"] = max(best["pruned"], -negative)
             continue
         if visited >= max_patches:
-            raise RuntimeError(f"rate_range did not reach tol={tol:g} within {max_patches} "
+            raise bz.NotDecided(f"rate_range did not reach tol={tol:g} within {max_patches} "
                                f"patches (gap {-negative - best['value']:.3g})")
         s0, s1, t0, t1 = box
         along = _split_axis(pa, pb_, ppb, pp)

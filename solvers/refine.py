@@ -12,10 +12,11 @@ are violated or tight:
    in s and t (de Casteljau, ``Patches.split``) the ``SPLIT_AT_MOST`` best
    patches among those scoring at least ``SELECT`` of the best;
 3. solve again on the new patches, from the scenario's own initial guess: a
-   round that failed leaves an iterate that is a poor start (measured on
-   ``baton_turn.yaml``: warm from it, 16 patches and no convergence in 84 s;
-   from the guess, 4 patches solved in 30 iterations; ``gate_between_boxes``
-   and ``tight_curl`` solve either way);
+   round that failed leaves an iterate that is a poor start (on
+   ``baton_turn.yaml``, warm from it, refinement went to the most patches and
+   did not converge, where from the guess it solved on 4 patches;
+   ``gate_between_boxes`` and ``tight_curl`` solve either way: measured when
+   this was chosen, see the git log of these lines);
 4. repeat until solved or the budget is spent: ``MAX_ROUNDS`` solves (each
    but the last at most ``ROUND_ITERATIONS`` iterations), ``MAX_PATCHES``
    patches, ``TIME_BUDGET``, and the scenario's ``solver.max_time`` for the
@@ -36,11 +37,11 @@ from typing import Any
 
 import numpy as np
 
-from compiler.compile import compile_scenario, patches_of
-from compiler.hull import Patches
-from compiler.nlp import CompiledNLP
-from dsl.models import Scenario
-from solvers.backends import RawResult, SolveOptions, solve
+from rodplan.compiler.compile import compile_scenario, patches_of
+from rodplan.compiler.hull import Patches
+from rodplan.compiler.nlp import CompiledNLP
+from rodplan.dsl.models import Scenario
+from rodplan.solvers.backends import RawResult, SolveOptions, solve
 
 MAX_ROUNDS = 4
 """Solves at most, the first included."""
@@ -51,8 +52,9 @@ MAX_PATCHES = 16
 ROUND_ITERATIONS = 300
 """The iteration limit of every round but the last (``solver.max_iter`` if smaller).
 
-The shipped scenarios that solve on their first patches take 34 to 100
-iterations; a round that needs more is better spent on finer patches."""
+The shipped scenarios that solve on their first patches take well under this
+(``bench/solve.py``, ``bench/results/solve.json``); a round that needs more is better
+spent on finer patches."""
 
 SELECT = 0.25
 """A patch may be split when its score is at least this fraction of the largest."""
@@ -167,6 +169,8 @@ def solve_refined(scenario: Scenario, options: SolveOptions,
 
     while True:
         began = time.perf_counter()
+        options.tell(f"compiling ({len(patches)} patch{'es' if len(patches) != 1 else ''}"
+                     f"{f', round {len(rounds) + 1}' if rounds else ''})")
         nlp = compile_scenario(scenario, patches=patches)
         build = time.perf_counter() - began
         capped = adaptive and len(rounds) + 1 < MAX_ROUNDS and options.max_iter > ROUND_ITERATIONS

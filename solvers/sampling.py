@@ -5,11 +5,13 @@ times is the tensor-product evaluation of four surfaces (r, r_t, theta,
 theta_t) on an N x T grid followed by trigonometry at each of the N T points.
 This module does that in blocks of :data:`BLOCK` agent-samples, written
 straight into the result arrays, so that every temporary stays in the
-processor's cache (blocks twice as large ran three to four times slower here). The
-cost is linear in N T: three tangents per sample (:func:`compiler.rotations.
-cos_sin`), about seventy element-wise operations, and writing 13 numbers.
-Threads did not help: with blocks this small numpy's dispatch holds the GIL
-for a good part of the time.
+processor's cache (larger blocks ran slower, measured when :data:`BLOCK` was
+chosen; see the git log of these lines).  The cost is linear in N T: three
+tangents per sample (:func:`compiler.rotations.cos_sin`), about seventy
+element-wise operations, and writing 13 numbers; ``bench/extract.py`` measures
+it (``bench/results/extract.json``; README, *Why it scales*).  Threads did not
+help: with blocks this small numpy's dispatch holds the GIL for a good part of
+the time.
 """
 
 from __future__ import annotations
@@ -20,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from compiler import bernstein as bz
-from compiler import rotations
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler import rotations
 
 BLOCK = 16_384
 """Agent-samples per block: about 128 kB per temporary array."""

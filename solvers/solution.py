@@ -7,10 +7,11 @@ from typing import Any
 
 import numpy as np
 
-from compiler import bernstein as bz
-from compiler.nlp import CompiledNLP
-from solvers.backends import RawResult, SolveOptions, Status
-from solvers.sampling import agent_positions, sample_agents
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler.nlp import CompiledNLP
+from rodplan.solvers.backends import RawResult, SolveOptions, Status
+from rodplan.solvers.findings import Finding
+from rodplan.solvers.sampling import agent_positions, sample_agents
 
 
 @dataclass(frozen=True)
@@ -32,7 +33,7 @@ class Solution:
     build_seconds: float
     solve_seconds: float
     setup_seconds: float = 0.0
-    diagnosis: tuple[dict[str, Any], ...] = field(default=())
+    diagnosis: tuple[Finding, ...] = field(default=())
     refinement: dict[str, Any] | None = None
 
     def sample(self, name: str, s: Any, t: Any) -> np.ndarray:
@@ -101,22 +102,22 @@ def advice(key: str, refinable: bool) -> str:
     return "; or ".join(parts)
 
 
-def _entry(nlp: CompiledNLP, block, k: int, horizon: float, **extra) -> dict[str, Any]:
+def _entry(nlp: CompiledNLP, block, k: int, horizon: float, **extra: Any) -> Finding:
     s_unit, t_unit = block.points[k]
-    return {
-        "key": block.origin.key,
-        "constraint": block.origin.label,
-        "position": block.origin.position,
+    return Finding(
+        key=block.origin.key,
+        constraint=block.origin.label,
+        position=block.origin.position,
+        s=None if np.isnan(s_unit) else float(s_unit * nlp.length),
+        t=None if np.isnan(t_unit) else float(t_unit * horizon),
+        advice=advice(block.origin.key, bool(block.patches[k] >= 0)),
         **extra,
-        "s": None if np.isnan(s_unit) else float(s_unit * nlp.length),
-        "t": None if np.isnan(t_unit) else float(t_unit * horizon),
-        "advice": advice(block.origin.key, bool(block.patches[k] >= 0)),
-    }
+    )
 
 
 def diagnose(nlp: CompiledNLP, x: np.ndarray, g: np.ndarray, horizon: float,
              worst: int = 5, tolerance: float = SolveOptions.tol,
-             lam_g: np.ndarray | None = None) -> tuple[dict[str, Any], ...]:
+             lam_g: np.ndarray | None = None) -> tuple[Finding, ...]:
     """The most violated constraint blocks, then the tightest: key, amount, (s, t), advice.
 
     Rows are scaled to order one, so violations below ``tolerance`` (the
@@ -136,7 +137,7 @@ def diagnose(nlp: CompiledNLP, x: np.ndarray, g: np.ndarray, horizon: float,
             continue
         k = int(part.argmax())
         found.append(_entry(nlp, block, k, horizon, violation=float(part[k])))
-    found.sort(key=lambda item: -item["violation"])
+    found.sort(key=lambda item: -item.violation)
     out = found[:worst]
     if lam_g is not None:
         tight = []
@@ -150,22 +151,28 @@ def diagnose(nlp: CompiledNLP, x: np.ndarray, g: np.ndarray, horizon: float,
                 k = int(weight.argmax())
                 tight.append(_entry(nlp, block, k, horizon, violation=float(violation[rows][k]),
                                     tight=True, multiplier=float(weight[k])))
-        tight.sort(key=lambda item: -item["multiplier"])
+        tight.sort(key=lambda item: -item.multiplier)
         keys: set[str] = set()
         for item in tight:  # the strongest block of each scenario key
-            if item["key"] not in keys and len(keys) < 3:
-                keys.add(item["key"])
+            if item.key not in keys and len(keys) < 3:
+                keys.add(item.key)
                 out.append(item)
     return tuple(out)
 
 
-def invert(nlp: CompiledNLP, raw: RawResult, build_seconds: float = 0.0) -> Solution:
-    """Map a backend's flat result back to named surfaces (the inverse of the layout)."""
+def invert(nlp: CompiledNLP, raw: RawResult, build_seconds: float = 0.0,
+           tol: float = SolveOptions.tol) -> Solution:
+    """Map a backend's flat result back to named surfaces (the inverse of the layout).
+
+    ``tol`` is the tolerance the solve ran with (``solver.tol``): the diagnosis
+    of a failed solve leaves out violations below it.
+    """
     values = nlp.layout.unpack(raw.x)
     horizon = float(values["horizon"][0]) if "horizon" in values else float(nlp.horizon)
     g = nlp.g_at(raw.x)
     status = raw.status
-    diagnosis = diagnose(nlp, raw.x, g, horizon, lam_g=raw.lam_g) if status != "solved" else ()
+    diagnosis = (diagnose(nlp, raw.x, g, horizon, tolerance=tol, lam_g=raw.lam_g)
+                 if status != "solved" else ())
     return Solution(
         fields=nlp.field_values(raw.x),
         length=nlp.length,

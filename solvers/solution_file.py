@@ -1,9 +1,11 @@
-"""The solution file ``rodplan.solution/1`` (``/work/shared/spec/solution-format.md``).
+"""The solution file ``rodplan.solution/1`` (``docs/solution-format.md``, every key).
 
 :func:`solution_document` turns a :class:`~solvers.solution.Solution` into the
-JSON document of the spec, plus two added keys: ``margins`` (the dense check of
-the motion, :func:`solvers.margins.motion_margins`) and ``diagnosis`` (only when
-the status is not ``solved``).  The document never holds NaN or Infinity: a
+JSON document of the format: the plan's fields and statistics, ``margins`` (the
+dense check of the motion, :func:`solvers.margins.motion_margins`),
+``refinement``, ``certificate`` (when one was computed) and ``diagnosis`` (a
+list of :class:`~solvers.findings.Finding` objects, only when the status is
+not ``solved``); :mod:`rodplan.outputs` adds ``files``.  The document never holds NaN or Infinity: a
 non-finite control point becomes 0.0 and any other non-finite number ``null``,
 the status becomes ``failed`` and ``non_finite`` lists the JSON paths replaced.
 
@@ -27,14 +29,15 @@ from typing import Any
 
 import numpy as np
 
-from compiler.surfaces import FIELDS
-from dsl.limits import MAX_DEGREE, MAX_HORIZON
-from dsl.untrusted import MAX_SOLUTION_BYTES, UntrustedFileError, read_json
-from solvers.backends import STATUSES
-from solvers.certificate import Certificate
-from solvers.files import atomic_write_text
-from solvers.margins import Margin
-from solvers.solution import Solution
+from rodplan.compiler.surfaces import FIELDS
+from rodplan.dsl.limits import MAX_DEGREE, MAX_HORIZON
+from rodplan.dsl.untrusted import MAX_SOLUTION_BYTES, UntrustedFileError, read_json
+from rodplan.solvers.backends import STATUSES
+from rodplan.solvers.certificate import Certificate
+from rodplan.solvers.files import atomic_write_text
+from rodplan.solvers.findings import Finding
+from rodplan.solvers.margins import Margin
+from rodplan.solvers.solution import Solution
 
 FORMAT = "rodplan.solution/1"
 EULER_CONVENTION = "ZYX"
@@ -108,7 +111,8 @@ def solution_document(
         None,
     )
     dense = _finite([asdict(margin) for margin in margins], "margins", replaced, None)
-    diagnosis = _finite(list(solution.diagnosis), "diagnosis", replaced, None)
+    diagnosis = _finite([item.to_dict() for item in solution.diagnosis], "diagnosis", replaced,
+                        None)
     stored_certificate = (None if certificate is None
                           else _finite(certificate.to_dict(), "certificate", replaced, None))
     status = solution.status if not replaced else "failed"
@@ -141,8 +145,8 @@ def solution_document(
     if status != "solved":
         if replaced:
             diagnosis = [
-                {"key": "solver", "constraint": "non-finite values in the solver's result",
-                 "position": None, "violation": None, "s": None, "t": None},
+                Finding(key="solver",
+                        constraint="non-finite values in the solver's result").to_dict(),
                 *diagnosis,
             ]
         document["diagnosis"] = diagnosis
@@ -361,6 +365,12 @@ def solution_from(document: dict[str, Any], path: str) -> Solution:
     if not isinstance(diagnosis, list) or not all(isinstance(item, dict) for item in diagnosis):
         raise SolutionFileError(f"{path}: diagnosis: {_describe(diagnosis)}, expected a list "
                                 "of objects")
+    findings = []
+    for k, item in enumerate(diagnosis):
+        try:
+            findings.append(Finding.from_dict(item))
+        except ValueError as error:
+            raise SolutionFileError(f"{path}: diagnosis[{k}].{error}") from None
     try:
         refinement = _refinement(document.get("refinement"))
     except ValueError as error:
@@ -382,7 +392,7 @@ def solution_from(document: dict[str, Any], path: str) -> Solution:
                                            path), "solver.solve_seconds", path),
         setup_seconds=_statistic(solver.get("setup_seconds", 0.0), "solver.setup_seconds",
                                  path),
-        diagnosis=tuple(diagnosis),
+        diagnosis=tuple(findings),
         refinement=refinement,
     )
 

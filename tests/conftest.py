@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from dsl import load_scenario
+from rodplan.dsl import load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
@@ -31,9 +31,9 @@ def case1_solved():
 
     Frozen data; tests that need a variant make one with ``dataclasses.replace``.
     """
-    from compiler.compile import compile_scenario
-    from solvers.backends import SolveOptions, solve
-    from solvers.solution import invert
+    from rodplan.compiler.compile import compile_scenario
+    from rodplan.solvers.backends import SolveOptions, solve
+    from rodplan.solvers.solution import invert
 
     scenario = load_scenario(SCENARIOS / "paper_case1_ellipse.yaml")
     scenario = scenario.model_copy(update={
@@ -58,8 +58,8 @@ def strict_rerun():
 def check_report(name: str) -> str:
     """What ``rodplan check`` prints for the scenario file ``name``, built from the library
     alone: the errors, or the summary line and the diagnostics (the golden files' text)."""
-    from dsl import ScenarioError, check
     from rodplan.commands.check import summary
+    from rodplan.dsl import ScenarioError, check
 
     try:
         scenario = load_scenario(name)

@@ -44,12 +44,12 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from compiler import bernstein as bz
-from compiler.hull import refinement_matrix
-from compiler.nlp import NLP
-from dsl import geometry
-from dsl.models import Scenario
-from solvers.backends import RawResult
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler.hull import refinement_matrix
+from rodplan.compiler.nlp import NLP
+from rodplan.dsl import geometry
+from rodplan.dsl.models import Scenario
+from rodplan.solvers.backends import RawResult
 
 __all__ = ["PerAgentNLP", "PerAgentPlan", "boundary_points", "per_agent_nlp", "plan_of",
            "sampled_check"]

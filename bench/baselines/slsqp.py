@@ -30,8 +30,8 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import Bounds, minimize
 
-from compiler.nlp import NLP
-from solvers.backends import RawResult, Status
+from rodplan.compiler.nlp import NLP
+from rodplan.solvers.backends import RawResult, Status
 
 __all__ = ["SlsqpResult", "raw_result", "solve_slsqp"]
 

@@ -1,7 +1,7 @@
 """The feasibility bounds of ``bounds.*``, in both formulations.
 
 ``certified`` (default) bounds the motion derived from the pose surfaces, so
-each bound holds at every (s, t) (design notes, section 3):
+each bound holds at every (s, t) (README, *Formulations*; ARCHITECTURE.md):
 
 * an upper bound on a vector norm puts every refined control point of the
   vector surface in the ball of that radius (the ball is convex);
@@ -24,10 +24,10 @@ from math import sin, sqrt
 import casadi as ca
 import numpy as np
 
-from compiler import bernstein as bz
-from compiler.hull import Refinement, greville, refine, refine_components, stacked
-from compiler.rows import Origin, Rows, grid_points, rows
-from compiler.surfaces import Surfaces
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler.hull import Refinement, greville, refine, refine_components, stacked
+from rodplan.compiler.rows import Origin, Rows, grid_points, rows
+from rodplan.compiler.surfaces import Surfaces
 
 
 def refined_ball(components: list[ca.SX], refinement: Refinement, refined=None):
@@ -47,8 +47,9 @@ def refined_squared_norm(components: list[ca.SX], refinement: Refinement):
 
     With a lift, the product's control points become auxiliary variables, so
     their elevation and splits are linear rows with constant Jacobians.
-    (Lifting the pairwise products too makes the rows shorter but, measured
-    on Case 1, makes MUMPS's factorization a hundred times slower.)
+    (Lifting the pairwise products too makes the rows shorter but makes
+    MUMPS's factorization far slower, measured on Case 1 when this was chosen;
+    see the git log of these lines.)
     """
     squared = bz.squared_norm_surface(components)
     if refinement.lift is not None and not refinement.identity:

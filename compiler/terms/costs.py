@@ -9,9 +9,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from compiler import bernstein as bz
-from compiler.rows import CostTerm, Origin
-from compiler.surfaces import Surfaces
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler.rows import CostTerm, Origin
+from rodplan.compiler.surfaces import Surfaces
 
 
 def _tracking(edge: list[ca.SX], target) -> ca.SX:

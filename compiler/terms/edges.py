@@ -6,7 +6,8 @@ they are not variables, those of ``D_t r`` and ``D_t theta``).  The first
 so with the collocated kinematics (R and J invertible) this makes
 ``r_t(s, edge) = 0`` and ``theta_t(s, edge) = 0`` for every s, not just at
 control points.  (Imposing those derivative edges directly, a linear row, is
-equivalent but cost Case 1 at (8, 8) 140 IPOPT iterations instead of 108.)
+equivalent but cost Case 1 at (8, 8) more IPOPT iterations, measured when this
+was chosen; see the git log of these lines.)
 """
 
 from __future__ import annotations
@@ -16,11 +17,11 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from compiler.formations import EdgeTarget
-from compiler.hull import greville
-from compiler.layout import Layout
-from compiler.rows import Origin, Rows, rows
-from compiler.surfaces import Surfaces
+from rodplan.compiler.formations import EdgeTarget
+from rodplan.compiler.hull import greville
+from rodplan.compiler.layout import Layout
+from rodplan.compiler.rows import Origin, Rows, rows
+from rodplan.compiler.surfaces import Surfaces
 
 
 def _edge(components: list[ca.SX], column: int) -> ca.SX:
@@ -43,9 +44,9 @@ class Pin:
     ``at_rest`` next to a fixed edge (``D_t r = 0`` on the edge column is
     ``r[:, 1] = r[:, 0]``) fix control points outright.  As bounds ``lbx = ubx``
     IPOPT takes them out of the problem (``fixed_variable_treatment``), where
-    equality rows would keep them in the KKT system (measured on Case 1: 105
-    of 450 rows; IPOPT 0.17 s against 0.11 s at (6, 6), 3.9 s against 2.4 s
-    at (10, 10)).
+    equality rows would keep them in the KKT system and IPOPT was slower
+    (measured on Case 1 when this was chosen; see the git log of these lines,
+    and the README, *What made it fast*).
     """
 
     key: str

@@ -13,10 +13,11 @@ decision variables: :func:`consistent_strains` gives them as the same equations
 solved for the auxiliary control points (for the cost and the outputs), and
 no kinematic rows are needed.  The ``paper`` formulation keeps them as
 variables tied to the pose by :func:`kinematics`.  (Keeping them as variables
-in the certified formulation too once halved IPOPT's iterations; with the
-convex speed rows, the direction fields and the adaptive barrier, the lean
-problem takes 51 iterations on Case 1 at (6, 6), where the lifted one took
-59 with the same barrier strategy, and each is far cheaper.)
+in the certified formulation too once took IPOPT far fewer iterations; with
+the convex speed rows, the direction fields and the adaptive barrier, the lean
+problem takes fewer iterations on Case 1 at (6, 6) than the lifted one with the
+same barrier strategy, and each is far cheaper: measured when this was chosen,
+see the git log of these lines.)
 """
 
 from __future__ import annotations
@@ -24,12 +25,14 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from compiler import rotations
-from compiler.hull import greville
-from compiler.rows import Origin, Rows, grid_points, rows
-from compiler.surfaces import Surfaces
+from rodplan.compiler import rotations
+from rodplan.compiler.hull import greville
+from rodplan.compiler.rows import Origin, Rows, grid_points, rows
+from rodplan.compiler.surfaces import Surfaces
 
 KEY = "formation"
+"""The scenario key of the kinematic equations' rows, and of the certificate's entries
+for them (the equations hold along the whole formation, the rod)."""
 
 
 def _collocation_points(surfaces: Surfaces, components: int) -> np.ndarray:

@@ -9,11 +9,11 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from compiler.hull import Patches, Refinement, refine, stacked
-from compiler.rows import Origin, Rows, rows
-from compiler.surfaces import Surfaces
-from compiler.terms.bounds import directed_lower_bound
-from dsl import geometry
+from rodplan.compiler.hull import Patches, Refinement, refine, stacked
+from rodplan.compiler.rows import Origin, Rows, rows
+from rodplan.compiler.surfaces import Surfaces
+from rodplan.compiler.terms.bounds import directed_lower_bound
+from rodplan.dsl import geometry
 
 
 def ellipsoid_rows(surfaces: Surfaces, center, frame, directions: ca.SX,

@@ -23,8 +23,8 @@ from baselines.per_agent import (  # noqa: E402
     sampled_check,
 )
 
-from compiler import bernstein as bz  # noqa: E402
-from solvers.backends import SolveOptions, solve  # noqa: E402
+from rodplan.compiler import bernstein as bz  # noqa: E402
+from rodplan.solvers.backends import SolveOptions, solve  # noqa: E402
 
 SEPARATION = 0.05  # below the 0.12 m between the three vehicles' start and end points
 

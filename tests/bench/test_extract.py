@@ -17,8 +17,8 @@ if str(BENCH) not in sys.path:
 import extract  # noqa: E402
 from harness import stream_agents, stream_positions  # noqa: E402
 
-from compiler import rotations  # noqa: E402
-from solvers.sampling import SAMPLE_FIELDS, SAMPLE_WIDTHS  # noqa: E402
+from rodplan.compiler import rotations  # noqa: E402
+from rodplan.solvers.sampling import SAMPLE_FIELDS, SAMPLE_WIDTHS  # noqa: E402
 
 
 @pytest.fixture

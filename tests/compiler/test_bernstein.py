@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from compiler import bernstein as bz
+from rodplan.compiler import bernstein as bz
 
 DEGREES = range(16)
 RTOL = 1e-10

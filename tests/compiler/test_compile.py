@@ -8,9 +8,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from compiler import table
-from compiler.compile import compile_scenario
-from dsl.models import Bounds, Cost
+from rodplan.compiler import table
+from rodplan.compiler.compile import compile_scenario
+from rodplan.dsl.models import Bounds, Cost
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
@@ -201,7 +201,7 @@ def test_scenario_numbers_are_named_parameters(load_case):
 def test_a_variable_pinned_twice_stays_a_row_and_the_problem_cannot_be_solved(load_case):
     """At degree n = 1 the column beside the initial edge is the final edge: at rest
     there and a final formation elsewhere clash, which no bound can hold."""
-    from solvers.backends import SolveOptions, solve
+    from rodplan.solvers.backends import SolveOptions, solve
 
     nlp = compile_scenario(load_case("paper_case1_ellipse", degree=(6, 1)))
     twice = [b for b in nlp.blocks if b.origin.label.endswith("(pinned twice)")]

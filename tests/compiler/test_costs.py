@@ -6,12 +6,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from compiler import bernstein as bz
-from compiler.compile import compile_scenario
-from compiler.rows import Origin
-from compiler.surfaces import Surfaces
-from compiler.terms import costs
-from dsl.models import CostTerm
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler.compile import compile_scenario
+from rodplan.compiler.rows import Origin
+from rodplan.compiler.surfaces import Surfaces
+from rodplan.compiler.terms import costs
+from rodplan.dsl.models import CostTerm
 
 NODES, WEIGHTS = np.polynomial.legendre.leggauss(16)
 X, W = 0.5 * (NODES + 1.0), 0.5 * WEIGHTS

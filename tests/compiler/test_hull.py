@@ -8,11 +8,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from compiler import bernstein as bz
-from compiler.guess import route_around
-from compiler.hull import Patches, Refinement, refine
-from compiler.rows import Origin
-from compiler.terms.bounds import (
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler.guess import route_around
+from rodplan.compiler.hull import Patches, Refinement, refine
+from rodplan.compiler.rows import Origin
+from rodplan.compiler.terms.bounds import (
     DIRECTION_DEGREE,
     directed_lower_bound,
     direction_components,

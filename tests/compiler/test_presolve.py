@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from compiler.presolve import edge_diagnostics
+from rodplan.compiler.presolve import edge_diagnostics
 
 
 def test_the_paper_scale_helix_cannot_be_held_at_degree_6(load_case):

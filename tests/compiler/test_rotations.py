@@ -6,7 +6,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from compiler import rotations
+from rodplan.compiler import rotations
+from rodplan.dsl import geometry
 
 
 def test_quaternion_from_euler_is_the_quaternion_of_the_rotation_matrix():
@@ -15,7 +16,7 @@ def test_quaternion_from_euler_is_the_quaternion_of_the_rotation_matrix():
     euler[:, 1] = rng.uniform(-1.5, 1.5, size=2000)
     euler[:5] = [[0, 0, 0], [np.pi, 0, 0], [0, 0, np.pi], [0.3, -1.2, 2.9], [-3, 1.4, -0.1]]
     fast = rotations.quaternion_from_euler(euler)
-    slow = rotations.quaternion_from_matrix(rotations.rotation_matrix(euler))
+    slow = rotations.quaternion_from_matrix(geometry.euler_to_matrix(euler))
     np.testing.assert_allclose(np.linalg.norm(fast, axis=-1), 1.0, atol=1e-12)
     assert np.all(fast[:, 3] >= 0)
     # the same rotation (q and -q agree when w = 0)

@@ -6,12 +6,12 @@ from pathlib import Path
 
 import numpy as np
 
-from compiler import bernstein as bz
-from compiler.compile import compile_scenario, warm_start
-from dsl import load_scenario
-from solvers.backends import SolveOptions, solve
-from solvers.solution import invert
-from solvers.solution_file import solution_document, write_solution
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler.compile import compile_scenario, warm_start
+from rodplan.dsl import load_scenario
+from rodplan.solvers.backends import SolveOptions, solve
+from rodplan.solvers.solution import invert
+from rodplan.solvers.solution_file import solution_document, write_solution
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 

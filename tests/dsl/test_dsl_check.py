@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from dsl import ScenarioError, check, check_or_raise, loads_scenario
+from rodplan.dsl import ScenarioError, check, check_or_raise, loads_scenario
 
 BASE = """
 formations:
@@ -152,7 +152,7 @@ def test_euler_pitch_beyond_the_bound():
 def test_solver_checks(tmp_path):
     import json
 
-    from dsl import load_scenario
+    from rodplan.dsl import load_scenario
 
     path = tmp_path / "s.yaml"
     path.write_text(BASE % {"final": LINE, "extra": "solver: {name: ipot}"})

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from dsl.expressions import ExpressionError, evaluate
+from rodplan.dsl.expressions import ExpressionError, evaluate
 
 
 @pytest.mark.parametrize(

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from dsl import geometry as g
-from dsl.models import (
+from rodplan.dsl import geometry as g
+from rodplan.dsl.models import (
     Arc,
     Bezier,
     Box,

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from dsl import Diagnostic, ScenarioError, load_scenario, loads_scenario
-from dsl.loader import TRANSLATIONS, allowed_keys
+from rodplan.dsl import Diagnostic, ScenarioError, load_scenario, loads_scenario
+from rodplan.dsl.loader import TRANSLATIONS, allowed_keys
 
 ROOT = Path(__file__).resolve().parents[2]
 INVALID = sorted((ROOT / "scenarios" / "invalid").glob("*.yaml"))
@@ -161,6 +161,6 @@ def test_allowed_keys_follow_the_models():
 
 
 def test_translations_cover_our_own_error_types():
-    from dsl.types import ERROR_TYPES
+    from rodplan.dsl.types import ERROR_TYPES
 
     assert set(ERROR_TYPES) <= set(TRANSLATIONS)

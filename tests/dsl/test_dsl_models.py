@@ -8,8 +8,8 @@ import math
 import pytest
 import yaml
 
-from dsl import ScenarioError, loads_scenario
-from dsl.models import (
+from rodplan.dsl import ScenarioError, loads_scenario
+from rodplan.dsl.models import (
     HORIZON_GUESS_FACTOR,
     Bounds,
     Cost,

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from dsl import check, load_scenario, scenario_json_schema
+from rodplan.dsl import check, load_scenario, scenario_json_schema
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = sorted((ROOT / "scenarios").glob("*.yaml"))

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from dsl import ScenarioError
-from dsl.sweep import load_sweep, parse_key_path, variants
+from rodplan.dsl import ScenarioError
+from rodplan.dsl.sweep import load_sweep, parse_key_path, variants
 
 CASE1 = Path(__file__).resolve().parents[2] / "scenarios" / "paper_case1_ellipse.yaml"
 

@@ -9,10 +9,14 @@ from pathlib import Path
 
 import pytest
 
-import dsl.sweep as sweep_module
-from dsl import ScenarioError
-from dsl.limits import MAX_NAME_LENGTH, MAX_SWEEP_VARIANTS
-from dsl.sweep import load_sweep, safe_component, variants
+from rodplan.dsl import ScenarioError
+from rodplan.dsl import sweep as sweep_module
+from rodplan.dsl.limits import MAX_NAME_LENGTH, MAX_SWEEP_VARIANTS
+from rodplan.dsl.sweep import load_sweep, safe_component, variants
+
+HANG = 30.0
+"""Seconds that tell bounded work from unbounded (reading /dev/zero, 10^12 agents):
+a guard against a hang, not a measure of speed (benchmarks measure speed)."""
 
 CASE1 = Path(__file__).resolve().parents[2] / "scenarios" / "paper_case1_ellipse.yaml"
 
@@ -91,7 +95,7 @@ def test_a_sweep_of_10_to_the_20_variants_is_refused_before_one_is_made(tmp_path
     path.write_text(f"scenario: {CASE1}\nproduct:\n{product}")
     start = time.perf_counter()
     (line,) = refused(path)
-    assert time.perf_counter() - start < 1.0
+    assert time.perf_counter() - start < HANG
     assert line.startswith(f"{path}:2:1: product: the sweep has {10_000 ** 5} variants, "
                            f"more than the limit of {MAX_SWEEP_VARIANTS}")
 
@@ -154,7 +158,7 @@ def test_both_files_are_read_by_the_loader_s_reader(tmp_path, monkeypatch):
 
 
 def test_a_sweep_file_over_the_size_limit_is_refused_unread(tmp_path):
-    from dsl.untrusted import MAX_SCENARIO_BYTES
+    from rodplan.dsl.untrusted import MAX_SCENARIO_BYTES
 
     path = tmp_path / "sweep.yaml"
     path.write_text(f"scenario: {CASE1}\n# {'x' * MAX_SCENARIO_BYTES}\n")

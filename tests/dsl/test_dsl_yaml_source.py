@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dsl.yaml_source import load_yaml
+from rodplan.dsl.yaml_source import load_yaml
 
 
 def test_positions_of_keys_and_values_are_one_based():

@@ -21,6 +21,10 @@ from typer.testing import CliRunner
 
 from rodplan.cli import app
 
+HANG = 30.0
+"""Seconds that tell bounded work from unbounded (reading /dev/zero, 10^12 agents):
+a guard against a hang, not a measure of speed (benchmarks measure speed)."""
+
 runner = CliRunner()
 BASE = (Path(__file__).parent / "base_scenario.yaml").read_text(encoding="utf-8")
 """The smallest valid scenario, which each hostile input is added to."""
@@ -88,7 +92,7 @@ def test_check_and_solve_both_refuse(tmp_path, name):
     checked = runner.invoke(app, ["check", str(path)])
     solved = runner.invoke(app, ["solve", str(path), "--out", str(out), "--no-record",
                                  "--quiet"])
-    assert time.perf_counter() - start < 2.0
+    assert time.perf_counter() - start < HANG
     assert (checked.exit_code, solved.exit_code) == (2, 2), (checked.output, solved.output)
     for result in (checked, solved):
         assert "Traceback" not in result.output

@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from compiler.compile import compile_scenario, resolve, warm_start
-from dsl import ScenarioError, check, load_scenario, loads_scenario
-from dsl.initial_guess import FIELDS, GuessError, locate, read_guess
 from rodplan.cli import app
+from rodplan.compiler.compile import compile_scenario, resolve, warm_start
+from rodplan.dsl import ScenarioError, check, load_scenario, loads_scenario
+from rodplan.dsl.initial_guess import FIELDS, GuessError, locate, read_guess
 
 runner = CliRunner()
 BASE = ((Path(__file__).parent / "base_scenario.yaml").read_text(encoding="utf-8")

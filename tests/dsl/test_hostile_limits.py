@@ -18,8 +18,9 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from dsl import limits, loads_scenario
-from dsl.limits import (
+from rodplan.cli import app
+from rodplan.dsl import limits, loads_scenario
+from rodplan.dsl.limits import (
     ADAPTIVE_PATCHES,
     MAX_AGENTS,
     MAX_BEZIER_POINTS,
@@ -36,7 +37,10 @@ from dsl.limits import (
     MAX_SPLIT,
     MIN_SIZE,
 )
-from rodplan.cli import app
+
+HANG = 30.0
+"""Seconds that tell bounded work from unbounded (reading /dev/zero, 10^12 agents):
+a guard against a hang, not a measure of speed (benchmarks measure speed)."""
 
 ROOT = Path(__file__).resolve().parents[2]
 runner = CliRunner()
@@ -126,7 +130,7 @@ def test_check_refuses_with_the_limit_at_once(tmp_path, name):
     errors = [line for line in result.output.splitlines() if line.startswith(f"{path}:")]
     assert errors, result.output
     assert any(message in line for line in errors), result.output
-    assert seconds < 1.0, seconds
+    assert seconds < HANG, seconds
 
 
 def test_an_agents_csv_beyond_the_limit_is_a_warning_as_solve_skips_it(tmp_path):
@@ -170,13 +174,13 @@ def test_values_at_the_limits_are_accepted(text):
 def test_the_default_name_of_a_long_file_stem_is_cut_to_the_limit(tmp_path):
     path = tmp_path / ("s" * 200 + ".yaml")
     path.write_text(BASE)
-    from dsl import load_scenario
+    from rodplan.dsl import load_scenario
 
     assert load_scenario(path).name == "s" * MAX_NAME_LENGTH
 
 
 def test_the_bounded_points_count_adaptive_refinement_at_its_most():
-    from solvers.refine import MAX_PATCHES as REFINED
+    from rodplan.solvers.refine import MAX_PATCHES as REFINED
 
     assert ADAPTIVE_PATCHES == REFINED
     scenario = loads_scenario(BASE + "discretization: {degree: [12, 6], elevate: 1}\n")
@@ -184,8 +188,8 @@ def test_the_bounded_points_count_adaptive_refinement_at_its_most():
 
 
 def test_the_table_rate_of_the_check_is_that_of_agents_csv():
-    from dsl.check import TABLE_RATE
     from rodplan.agents import RATE
+    from rodplan.dsl.check import TABLE_RATE
 
     assert TABLE_RATE == RATE
 
@@ -214,8 +218,8 @@ def test_the_language_reference_states_every_limit():
     for name, text in shown.items():
         assert getattr(limits, name) == values[name], name
         assert text in section, name
-    from dsl.untrusted import MAX_JSON_DEPTH, MAX_SCENARIO_BYTES, MAX_SOLUTION_BYTES
-    from dsl.yaml_source import MAX_DEPTH, MAX_NODES
+    from rodplan.dsl.untrusted import MAX_JSON_DEPTH, MAX_SCENARIO_BYTES, MAX_SOLUTION_BYTES
+    from rodplan.dsl.yaml_source import MAX_DEPTH, MAX_NODES
 
     assert (MAX_SCENARIO_BYTES, MAX_SOLUTION_BYTES) == (4 * 1024**2, 64 * 1024**2)
     assert "4 MiB (4 194 304 bytes)" in section

@@ -19,8 +19,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from dsl import ScenarioError, check, load_scenario, loads_scenario
-from dsl.solver_options import (
+from rodplan.cli import app
+from rodplan.dsl import ScenarioError, check, load_scenario, loads_scenario
+from rodplan.dsl.solver_options import (
     BLOCKSQP,
     IPOPT,
     OPTIONS,
@@ -29,7 +30,6 @@ from dsl.solver_options import (
     InvalidOptions,
     validate_options,
 )
-from rodplan.cli import app
 
 ROOT = Path(__file__).resolve().parents[2]
 runner = CliRunner()
@@ -182,8 +182,8 @@ def test_an_unknown_backend_is_an_error_in_check_as_in_solve(tmp_path):
 
 
 def test_the_backends_refuse_what_is_not_allowed_before_casadi_sees_it():
-    from compiler.compile import compile_scenario
-    from solvers.backends import Blocksqp, Ipopt, SolveOptions
+    from rodplan.compiler.compile import compile_scenario
+    from rodplan.solvers.backends import Blocksqp, Ipopt, SolveOptions
 
     scenario = loads_scenario(BASE + "discretization: {degree: [2, 2]}\n", filename="b.yaml")
     nlp = compile_scenario(scenario)
@@ -209,7 +209,7 @@ def test_the_shipped_scenarios_and_the_readme_options_still_work():
 
 
 def test_rodplans_own_ipopt_settings_are_on_the_list():
-    from solvers.backends import IPOPT_DEFAULTS, IPOPT_WARM
+    from rodplan.solvers.backends import IPOPT_DEFAULTS, IPOPT_WARM
 
     assert validate_options("ipopt", {**IPOPT_DEFAULTS, **IPOPT_WARM})
 
@@ -279,7 +279,7 @@ def test_options_ipopt_requires_in_order_are_checked_in_order():
 
 
 def test_the_language_reference_lists_every_option():
-    from dsl.solver_options import reference_tables
+    from rodplan.dsl.solver_options import reference_tables
 
     reference = (ROOT / "docs" / "scenario-language.md").read_text()
     assert reference_tables() in reference  # regenerate the tables if this fails

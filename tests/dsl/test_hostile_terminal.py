@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from dsl import Diagnostic, ScenarioError, check, loads_scenario, safe_text
 from rodplan.cli import app
+from rodplan.dsl import Diagnostic, ScenarioError, check, loads_scenario, safe_text
 
 runner = CliRunner()
 BASE = (Path(__file__).parent / "base_scenario.yaml").read_text(encoding="utf-8")

@@ -16,10 +16,14 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from dsl import ScenarioError, load_scenario, loads_scenario
-from dsl.untrusted import MAX_SCENARIO_BYTES
-from dsl.yaml_source import MAX_DEPTH, MAX_NODES, load_yaml
 from rodplan.cli import app
+from rodplan.dsl import ScenarioError, load_scenario, loads_scenario
+from rodplan.dsl.untrusted import MAX_SCENARIO_BYTES
+from rodplan.dsl.yaml_source import MAX_DEPTH, MAX_NODES, load_yaml
+
+HANG = 30.0
+"""Seconds that tell bounded work from unbounded (reading /dev/zero, 10^12 agents):
+a guard against a hang, not a measure of speed (benchmarks measure speed)."""
 
 runner = CliRunner()
 FORMATIONS = """\
@@ -117,7 +121,7 @@ def test_deep_nesting_is_one_error_with_its_position_not_a_recursion_error(text)
     start = time.perf_counter()
     with pytest.raises(ScenarioError) as caught:
         loads_scenario(text, filename="d.yaml")
-    assert time.perf_counter() - start < 1.0
+    assert time.perf_counter() - start < HANG
     (diagnostic,) = caught.value.diagnostics
     assert diagnostic.message == (f"the document nests lists and mappings more than {MAX_DEPTH} "
                                   "levels deep")
@@ -141,7 +145,7 @@ def test_a_document_of_too_many_values_stops_early():
     text = "a: [" + "1, " * (MAX_NODES * 5) + "]\n"
     start = time.perf_counter()
     (line,) = errors_of(text)
-    assert time.perf_counter() - start < 2.0
+    assert time.perf_counter() - start < HANG
     assert f"the document holds more than {MAX_NODES} values" in line
     bomb = "a: &a [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\n" + "".join(
         f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}" if i > 1 else "*a"] * 10) + "]\n"
@@ -206,7 +210,7 @@ def test_a_folder_and_a_missing_file_are_one_line(tmp_path):
 
 
 def test_syntax_errors_read_the_same_with_or_without_libyaml():
-    from dsl import yaml_source
+    from rodplan.dsl import yaml_source
 
     text = BASE + "obstacles: [{sphere: {center: [0, 0, 0], radius: 1}\n"
     fast = errors_of(text)

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from dsl.untrusted import (
+from rodplan.dsl.untrusted import (
     MAX_JSON_DEPTH,
     UntrustedFileError,
     decode_utf8,

@@ -135,3 +135,49 @@ def test_hostile_values_from_python_are_refused_as_in_a_file(change, key):
     with pytest.raises(rodplan.ScenarioError) as caught:
         rodplan.plan(rodplan.scenario({**SMALL, **change}), max_time=1.0)
     assert key in str(caught.value)
+
+
+@pytest.mark.parametrize("fmt", ["csv", "json", "npz", "bernstein"])
+def test_export_writes_each_format_of_the_command(case1_solved, tmp_path, fmt):
+    solution, _ = case1_solved
+    target = tmp_path / ("agents" if fmt == "bernstein" else f"agents.{fmt}")
+    written = rodplan.export(solution, target, agents=4, times=[0.0, solution.horizon],
+                             format=fmt)
+    assert written == target
+    if fmt == "csv":
+        assert len(target.read_text().splitlines()) == 1 + 4 * 2
+    elif fmt == "json":
+        assert [item["agent"] for item in json.loads(target.read_text())] == [0, 1, 2, 3]
+    elif fmt == "npz":
+        with np.load(target, allow_pickle=False) as data:
+            assert data["position"].shape == (4, 2, 3)
+    else:
+        assert sorted(p.name for p in target.iterdir()) == [f"agent-{i}.json" for i in range(4)]
+    with pytest.raises(ValueError, match="format must be one of"):
+        rodplan.export(solution, tmp_path / "x", agents=4, format="xlsx")
+    with pytest.raises(ValueError, match="times must lie in"):
+        rodplan.export(solution, tmp_path / "x.csv", agents=4, times=[-1.0])
+
+
+def test_solve_into_writes_the_set_and_names_each_stage(tmp_path):
+    scenario = rodplan.with_overrides(rodplan.load(CASE1), degree=(4, 4))
+    stages: list[str] = []
+    saved = rodplan.solve_into(scenario, tmp_path / "run", record=False, stage=stages.append)
+    assert saved.plan.solution.status == "solved"
+    assert sorted(p.name for p in saved.written) == ["agents.csv", "solution.json"]
+    assert set_problems(tmp_path / "run") == []
+    assert stages == ["compiling (1 patch)", "deriving (CasADi builds the derivatives)",
+                      "solving (IPOPT)", "certifying", "writing"] or \
+        stages == ["compiling (1 patch)", "solving (IPOPT)", "certifying", "writing"]  # cached
+
+
+def test_solve_into_refuses_a_folder_it_cannot_use_before_solving(tmp_path):
+    from rodplan.outputs import OutputError
+
+    (tmp_path / "file").write_text("a user's file\n")
+    scenario = rodplan.with_overrides(rodplan.load(CASE1), degree=(4, 4))
+    stages: list[str] = []
+    with pytest.raises(OutputError):
+        rodplan.solve_into(scenario, tmp_path / "file", stage=stages.append)
+    assert stages == []
+    assert (tmp_path / "file").read_text() == "a user's file\n"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -205,3 +206,59 @@ def test_as_a_subprocess_valid_files_exit_0():
         timeout=120,
     )
     assert completed.returncode == 0, completed.stdout + completed.stderr
+
+
+README_SWEEP = """\
+scenario: {base}
+product:
+  discretization.degree: [[4, 4], [6, 6]]
+  obstacles[0].sphere.radius: {{start: 0.02, stop: 0.05, num: 4}}
+zip:
+  bounds.speed: [0.3, 0.35]
+  bounds.angular_rate: [2.0, 2.5]
+random:
+  count: 20
+  seed: 1
+  obstacles[0].sphere.center[0]: {{uniform: [0.05, 0.15]}}
+"""
+
+
+def test_check_counts_a_sweeps_variants_first_and_checks_each(tmp_path):
+    """The README's sweep: 320 variants, said before any is made."""
+    sweep = tmp_path / "study.yaml"
+    sweep.write_text(README_SWEEP.format(base=ROOT / "scenarios" / "paper_case1_ellipse.yaml"))
+    result = invoke("check", str(sweep))
+    first, second, *errors = result.output.splitlines()
+    assert first == (f"{sweep}: a sweep of 320 variants (product 8 x zip 2 x random 20) of "
+                     f"{ROOT / 'scenarios' / 'paper_case1_ellipse.yaml'}")
+    # the largest spheres, drawn far enough along x, reach into the final formation
+    valid, invalid = (int(n) for n in re.fullmatch(r"  (\d+) valid, (\d+) invalid",
+                                                     second).groups())
+    assert valid + invalid == 320
+    assert len(errors) == invalid > 0
+    assert all("in variant" in line and "inside sphere obstacles[0]" in line for line in errors)
+    assert result.exit_code == 2
+
+
+def test_check_reports_a_sweeps_invalid_variants_at_their_lines(tmp_path):
+    sweep = tmp_path / "bad.yaml"
+    sweep.write_text(f"scenario: {ROOT / 'scenarios' / 'paper_case1_ellipse.yaml'}\n"
+                     "product:\n  bounds.speed: [0.35, -1.0]\n")
+    result = invoke("check", str(sweep))
+    assert result.exit_code == 2
+    lines = result.output.splitlines()
+    assert lines[1] == "  1 valid, 1 invalid"
+    assert lines[2].startswith(f"{sweep}:3:")
+    assert "in variant 1" in lines[2]
+    report = json.loads(invoke("check", "--json", str(sweep)).output)
+    assert report["valid"] is False
+    assert report["files"][0]["sweep"] == {"variants": 2, "valid": 1, "invalid": 1}
+
+
+def test_a_scenario_with_a_key_named_scenario_is_still_a_scenario(tmp_path):
+    """Only ``scenario`` with ``product``, ``zip`` or ``random`` makes a sweep file."""
+    odd = tmp_path / "odd.yaml"
+    odd.write_text("scenario: x\n")
+    result = invoke("check", str(odd))
+    assert result.exit_code == 2
+    assert "a sweep of" not in result.output

@@ -16,7 +16,7 @@ from rodplan import recording
 from rodplan.agents import sample_times
 from rodplan.cli import app
 from rodplan.commands import replay as replay_module
-from solvers.solution_file import read_solution
+from rodplan.solvers.solution_file import read_solution
 
 ROOT = Path(__file__).resolve().parents[2]
 CASE1 = str(ROOT / "scenarios" / "paper_case1_ellipse.yaml")

@@ -46,3 +46,12 @@ def test_the_console_script_imports_only_the_command_it_runs():
     result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                             check=True)
     assert result.stdout.strip().splitlines()[-1] == "check"
+
+
+def test_dash_h_is_help_for_the_root_and_every_command():
+    from rodplan.cli import COMMANDS
+
+    for args in ([], *([name] for name in COMMANDS)):
+        short, long = runner.invoke(app, [*args, "-h"]), runner.invoke(app, [*args, "--help"])
+        assert short.exit_code == 0, (args, short.output)
+        assert short.output == long.output

@@ -8,6 +8,8 @@ import dataclasses
 import json
 import os
 import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,8 +19,9 @@ from typer.testing import CliRunner
 from rodplan import pipeline as pipeline_module
 from rodplan.agents import AGENT_COLUMNS, sample_times
 from rodplan.cli import app
-from solvers import refine as refine_module
-from solvers.solution_file import read_solution
+from rodplan.compiler.bernstein import NotDecided
+from rodplan.solvers import refine as refine_module
+from rodplan.solvers.solution_file import read_solution
 
 ROOT = Path(__file__).resolve().parents[2]
 CASE1 = str(ROOT / "scenarios" / "paper_case1_ellipse.yaml")
@@ -54,7 +57,7 @@ def invoke(*args: str):
 @pytest.fixture(scope="module")
 def solved(tmp_path_factory):
     out = tmp_path_factory.mktemp("case1")
-    result = invoke("solve", CASE1, "--degree", "4,4", "--out", str(out), "--quiet")
+    result = invoke("solve", CASE1, "--degree", "4,4", "--out", str(out))
     return result, out
 
 
@@ -93,7 +96,7 @@ def test_sample_times_end_exactly_at_the_horizon():
 
 def test_agents_option_and_default_out_folder(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    result = invoke("solve", CASE1, "--degree", "4,4", "--agents", "3", "--quiet")
+    result = invoke("solve", CASE1, "--degree", "4,4", "--agents", "3")
     assert result.exit_code == 0, result.output
     out = tmp_path / "runs" / "paper_case1_ellipse"
     rows = (out / "agents.csv").read_text().splitlines()
@@ -129,10 +132,10 @@ def test_a_provably_infeasible_scenario_exits_2_before_the_solve(tmp_path, monke
         raise AssertionError("the solver must not run")
 
     monkeypatch.setattr(pipeline_module, "plan", no_solve)
-    monkeypatch.setattr("rodplan.commands.solve.plan", no_solve)
+    monkeypatch.setattr("rodplan.api.plan_scenario", no_solve)
     out = tmp_path / "out"
     result = invoke("solve", str(ROOT / "scenarios" / "paper_case2_helix.yaml"), "--out",
-                    str(out), "--quiet")
+                    str(out))
     assert result.exit_code == 2, result.output
     assert "formations.final.helix: with fit: project at degree 6" in result.output
     assert not out.exists()
@@ -144,7 +147,7 @@ def test_an_infeasible_scenario_exits_3_with_a_diagnosis(tmp_path):
     out = tmp_path / "out"
     (out).mkdir()
     (out / "agents.csv").write_text("stale\n")
-    result = invoke("solve", str(scenario), "--out", str(out), "--quiet", "--max-time", "30")
+    result = invoke("solve", str(scenario), "--out", str(out), "--max-time", "30")
     assert result.exit_code == 3, result.output
     # the failed plan is still recorded, to be looked at; agents.csv is not written
     assert sorted(p.name for p in out.iterdir()) == ["recording.rrd", "solution.json"]
@@ -283,21 +286,21 @@ def test_export_rate_default_and_bad_inputs(solved, tmp_path):
 def test_export_refuses_an_unsolved_solution(tmp_path):
     scenario = tmp_path / "too_fast_turn.yaml"
     scenario.write_text(TOO_FAST_TURN)
-    invoke("solve", str(scenario), "--out", str(tmp_path / "out"), "--quiet")
+    invoke("solve", str(scenario), "--out", str(tmp_path / "out"))
     result = export(tmp_path / "out" / "solution.json", "--agents", "2")
     assert result.exit_code == 3
     assert "not solved" in result.output
 
 
 def test_a_certificate_not_decided_fails_the_plan_but_keeps_the_file(tmp_path, monkeypatch):
-    from solvers import certificate as certificate_module
+    from rodplan.solvers import certificate as certificate_module
 
     def undecided(*args, **kwargs):
-        raise RuntimeError("rate_range did not reach tol=1e-06 within 10 patches")
+        raise NotDecided("rate_range did not reach tol=1e-06 within 10 patches")
 
     monkeypatch.setattr(certificate_module, "rate_range", undecided)
     out = tmp_path / "out"
-    result = invoke("solve", CASE1, "--degree", "4,4", "--out", str(out), "--quiet",
+    result = invoke("solve", CASE1, "--degree", "4,4", "--out", str(out),
                     "--no-record")
     assert result.exit_code == 3
     document = json.loads((out / "solution.json").read_text())
@@ -311,7 +314,7 @@ def test_a_certificate_not_decided_fails_the_plan_but_keeps_the_file(tmp_path, m
 def test_a_plan_with_non_finite_values_is_written_but_not_recorded(case1_solved, tmp_path):
     from rodplan.outputs import Outputs, write_set
     from rodplan.pipeline import Plan
-    from solvers.solution_file import solution_document
+    from rodplan.solvers.solution_file import solution_document
 
     solution, scenario = case1_solved
     broken = dataclasses.replace(solution, status="failed", fields={
@@ -327,10 +330,29 @@ def test_a_plan_with_non_finite_values_is_written_but_not_recorded(case1_solved,
 @pytest.mark.parametrize(("value", "code"), [("auto", 0), ("1,1", 0), ("aut", 2), ("0,1", 2)])
 def test_split_on_the_command_line(tmp_path, value, code):
     result = invoke("solve", CASE1, "--degree", "4,4", "--split", value, "--out",
-                    str(tmp_path / "out"), "--no-record", "--quiet")
+                    str(tmp_path / "out"), "--no-record")
     assert result.exit_code == code, result.output
     if code == 0:
         document = json.loads((tmp_path / "out" / "solution.json").read_text())
         assert document["refinement"]["split"] == ("auto" if value == "auto" else "fixed")
     else:
         assert "--split" in result.output
+
+
+def test_quiet_prints_the_result_line_only(tmp_path):
+    result = runner.invoke(app, ["solve", CASE1, "--degree", "4,4", "--out", str(tmp_path),
+                                 "-q", "--no-record"], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    line, = result.output.splitlines()
+    assert line.startswith("status: solved (certified), horizon ")
+    assert line.endswith(f": wrote {tmp_path}")
+
+
+def test_off_a_terminal_each_stage_is_one_line_and_no_iteration_is_shown(tmp_path):
+    completed = subprocess.run([sys.executable, "-m", "rodplan", "solve", CASE1, "--degree",
+                                "4,4", "--out", str(tmp_path), "--no-record"],
+                               capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert completed.returncode == 0, completed.stderr
+    assert completed.stderr.splitlines() == [
+        "compiling (1 patch)", "deriving (CasADi builds the derivatives)", "solving (IPOPT)",
+        "certifying", "writing"]

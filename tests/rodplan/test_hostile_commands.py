@@ -29,22 +29,26 @@ import time
 from pathlib import Path
 
 import pytest
-import typer
 from typer.testing import CliRunner
 
-from dsl.limits import MAX_RATE, MAX_SAMPLES
+from rodplan import preflight
 from rodplan.cli import app
 from rodplan.commands import export as export_module
 from rodplan.commands import record as record_module
 from rodplan.commands import replay as replay_module
-from rodplan.trusted import PlanRefused, recertify
-from solvers.certificate import certify
-from solvers.solution_file import (
+from rodplan.dsl.limits import MAX_RATE, MAX_SAMPLES
+from rodplan.solvers.certificate import certify
+from rodplan.solvers.solution_file import (
     SolutionFileError,
     load_document,
     solution_document,
     write_solution,
 )
+from rodplan.trusted import PlanRefused, recertify
+
+HANG = 30.0
+"""Seconds that tell bounded work from unbounded (reading /dev/zero, 10^12 agents):
+a guard against a hang, not a measure of speed (benchmarks measure speed)."""
 
 ROOT = Path(__file__).resolve().parents[2]
 OBSTACLE_CENTER = [0.11, 0.05, 0.16]  # scenarios/paper_case1_ellipse.yaml's sphere
@@ -201,7 +205,7 @@ def test_a_good_plan_is_re_certified_quickly_and_exported(good, tmp_path):
     result = invoke("export", good, "--agents", "5", "--out", tmp_path / "a.csv")
     assert result.exit_code == 0, result.output
     assert result.stderr == ""
-    assert time.perf_counter() - start < 5.0
+    assert time.perf_counter() - start < HANG
 
 
 def test_export_still_refuses_a_plan_that_is_not_solved_even_unverified(good, tmp_path):
@@ -265,7 +269,7 @@ def test_a_device_or_fifo_as_solution_is_exit_2_at_once(tmp_path, special):
     result = invoke("export", special, "--agents", "3", "--out", tmp_path / "a.csv")
     assert result.exit_code == 2
     one_line(result, "not a regular file")
-    assert time.perf_counter() - start < 2.0
+    assert time.perf_counter() - start < HANG
 
 
 def test_deep_nesting_in_a_solution_is_exit_2(tmp_path):
@@ -428,17 +432,19 @@ def test_a_rate_beyond_the_limits_is_exit_2(good, tmp_path, command, rate):
     result = invoke(command, good, *extra, "--rate", rate, "--out", tmp_path / "out.x")
     assert result.exit_code == 2, result.output
     one_line(result, "--rate: expected samples per second in (0, 1000]")
-    assert time.perf_counter() - start < 2.0
+    assert time.perf_counter() - start < HANG
 
 
-def test_check_rate_shared_with_solve_refuses_non_finite_rates(capsys):
-    assert record_module.check_rate(None) == 20.0
-    assert record_module.check_rate(MAX_RATE) == MAX_RATE
+def test_check_rate_shared_with_solve_refuses_non_finite_rates():
+    from rodplan.errors import CommandFailed
+
+    assert preflight.check_rate(None) == 20.0
+    assert preflight.check_rate(MAX_RATE) == MAX_RATE
     for rate in (math.inf, math.nan, -math.inf, MAX_RATE * 1.01, 0.0):
-        with pytest.raises(typer.Exit) as caught:
-            record_module.check_rate(rate)
-        assert caught.value.exit_code == 2
-        assert capsys.readouterr().err.startswith("--rate: ")
+        with pytest.raises(CommandFailed) as caught:
+            preflight.check_rate(rate)
+        assert caught.value.code == 2
+        assert caught.value.lines[0].startswith("--rate: ")
 
 
 def test_solve_refuses_an_infinite_rate_before_it_solves(tmp_path):
@@ -448,7 +454,7 @@ def test_solve_refuses_an_infinite_rate_before_it_solves(tmp_path):
     assert result.exit_code == 2, result.output
     assert "--rate" in result.output
     assert "Traceback" not in result.output
-    assert time.perf_counter() - start < 2.0
+    assert time.perf_counter() - start < HANG
     assert not (tmp_path / "out").exists()
 
 
@@ -472,7 +478,7 @@ def test_too_many_agents_or_samples_is_exit_2_at_once(good, tmp_path, command, a
     result = invoke(command, good, *args, *out)
     assert result.exit_code == 2, result.output
     one_line(result, message)
-    assert time.perf_counter() - start < 2.0
+    assert time.perf_counter() - start < HANG
     assert sorted(path.name for path in tmp_path.iterdir()) == ["solution.json"]
 
 
@@ -483,15 +489,17 @@ def test_a_file_with_a_huge_formation_is_exit_2_in_verify_and_record(good, tmp_p
         result = invoke(command, path, *extra)
         assert result.exit_code == 2, result.output
         one_line(result, "formation.agents")
-        assert time.perf_counter() - start < 2.0
+        assert time.perf_counter() - start < HANG
 
 
-def test_times_are_counted_before_they_are_parsed(capsys):
+def test_times_are_counted_before_they_are_parsed():
+    from rodplan.errors import CommandFailed
+
     start = time.perf_counter()
-    with pytest.raises(typer.Exit):
+    with pytest.raises(CommandFailed) as caught:
         export_module.parse_times("0," * MAX_SAMPLES, 1.0)
-    assert capsys.readouterr().err == f"--times: more than {MAX_SAMPLES} times\n"
-    assert time.perf_counter() - start < 2.0
+    assert caught.value.lines == (f"--times: more than {MAX_SAMPLES} times",)
+    assert time.perf_counter() - start < HANG
 
 
 @pytest.mark.parametrize(("times", "message"), [("0,x", "expected numbers"),

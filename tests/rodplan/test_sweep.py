@@ -12,12 +12,12 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from dsl.sweep import load_sweep, variants
 from rodplan import sweep as sweep_module
 from rodplan.cli import app
+from rodplan.dsl.sweep import load_sweep, variants
 from rodplan.recording import as_scenario
-from solvers.certificate import certify
-from solvers.solution_file import read_solution
+from rodplan.solvers.certificate import certify
+from rodplan.solvers.solution_file import read_solution
 
 CASE1 = Path(__file__).resolve().parents[2] / "scenarios" / "paper_case1_ellipse.yaml"
 TWELVE = """\
@@ -285,7 +285,7 @@ def test_resume_keeps_warm_started_variants(tmp_path):
 
 def test_a_relative_warm_start_of_the_base_is_found_from_any_folder(tmp_path, monkeypatch,
                                                                      case1_solved):
-    from solvers.solution_file import solution_document, write_solution
+    from rodplan.solvers.solution_file import solution_document, write_solution
 
     solution, scenario = case1_solved
     base_folder = tmp_path / "base"

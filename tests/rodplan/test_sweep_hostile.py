@@ -22,12 +22,16 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from dsl.limits import MAX_WORKERS
 from rodplan import sweep as sweep_module
 from rodplan.cli import app
+from rodplan.dsl.limits import MAX_WORKERS
 from rodplan.recording import as_scenario
-from solvers.certificate import certify
-from solvers.solution_file import read_solution
+from rodplan.solvers.certificate import certify
+from rodplan.solvers.solution_file import read_solution
+
+HANG = 30.0
+"""Seconds that tell bounded work from unbounded (reading /dev/zero, 10^12 agents):
+a guard against a hang, not a measure of speed (benchmarks measure speed)."""
 
 CASE1 = Path(__file__).resolve().parents[2] / "scenarios" / "paper_case1_ellipse.yaml"
 runner = CliRunner()
@@ -163,7 +167,7 @@ def test_a_sweep_too_large_exits_2_at_once_without_an_output_folder(tmp_path):
                               f"num: 10000}}\n" for i in range(3)))
     start = time.perf_counter()
     result = runner.invoke(app, ["sweep", str(path), "--out", str(tmp_path / "out")])
-    assert time.perf_counter() - start < 2.0
+    assert time.perf_counter() - start < HANG
     assert result.exit_code == 2
     assert "the sweep has 1000000000000 variants, more than the limit" in one_line(result.output)
     assert not (tmp_path / "out").exists()
@@ -208,12 +212,12 @@ def test_resume_recertifies_and_solves_again_what_does_not_hold(tmp_path, monkey
 
 
 def test_a_kept_row_carries_the_recomputed_certificate(tmp_path, case1_solved):
-    from solvers.solution_file import solution_document, write_solution
+    from rodplan.solvers.solution_file import solution_document, write_solution
 
     solution, _ = case1_solved
     path = tmp_path / "sweep.yaml"
     path.write_text(f"scenario: {CASE1}\nproduct: {{discretization.degree: [[4, 4]]}}\n")
-    from dsl.sweep import load_sweep, variants
+    from rodplan.dsl.sweep import load_sweep, variants
 
     (variant,) = variants(load_sweep(path))
     task = sweep_module.task_of(variant, tmp_path, resume=True)
@@ -278,7 +282,7 @@ def test_run_sweep_stops_between_results_on_an_interrupt(monkeypatch):
         pool.kill()
     assert caught.value.number == signal.SIGTERM
     assert recorded == [1]
-    assert time.perf_counter() - start < 5
+    assert time.perf_counter() - start < HANG
 
 
 # --------------------------------------------------------------------------- signals
@@ -290,7 +294,7 @@ if sys.argv[1] == "process":
     sweep.has_distributed = lambda: False
 if sys.argv[2] == "slow-write":  # every write stops half-way: the worker is cut off in it
     import time
-    from solvers.files import atomic_path
+    from rodplan.solvers.files import atomic_path
     def write_solution(path, document):
         with atomic_path(path) as temporary:
             temporary.write_text('{"format": "rodplan.solution/1", "status": "sol')

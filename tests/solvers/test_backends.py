@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from compiler.compile import compile_scenario
-from solvers.backends import (
+from rodplan.compiler.compile import compile_scenario
+from rodplan.solvers.backends import (
     BACKENDS,
     Ipopt,
     SolveOptions,
@@ -16,7 +16,7 @@ from solvers.backends import (
     solve,
     structure_key,
 )
-from solvers.solution import invert
+from rodplan.solvers.solution import invert
 
 
 def test_every_backend_is_listed_under_its_name():
@@ -104,7 +104,7 @@ def test_the_cache_keeps_only_its_size():
 def test_a_primal_dual_warm_start_resolves_other_numbers_in_few_iterations(load_case):
     import dataclasses
 
-    from solvers.backends import WarmStart
+    from rodplan.solvers.backends import WarmStart
 
     base = load_case("paper_case1_ellipse", degree=(4, 4))
     first_nlp, second_nlp = compile_scenario(base), compile_scenario(_numbers_changed(base))
@@ -124,8 +124,8 @@ def test_a_primal_dual_warm_start_resolves_other_numbers_in_few_iterations(load_
 
 def test_a_stop_request_ends_the_solve_at_the_next_iteration(load_case):
     """What an interrupt handler does where CasADi swallows its KeyboardInterrupt."""
-    from compiler.compile import compile_scenario
-    from solvers.backends import STOP, SolveOptions, solve
+    from rodplan.compiler.compile import compile_scenario
+    from rodplan.solvers.backends import STOP, SolveOptions, solve
 
     nlp = compile_scenario(load_case("paper_case1_ellipse", degree=(4, 4)))
     STOP.set()

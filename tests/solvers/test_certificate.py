@@ -10,13 +10,14 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from compiler import bernstein as bz
 from rodplan.cli import app
-from solvers.certificate import Certificate, _pair_minimum, certify, judge
-from solvers.clearance import surface_clearance
-from solvers.margins import body_rate_norm, motion_margins
-from solvers.rates import rate_range
-from solvers.solution_file import (
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler.bernstein import NotDecided
+from rodplan.solvers.certificate import Certificate, _pair_minimum, certify, judge
+from rodplan.solvers.clearance import surface_clearance
+from rodplan.solvers.margins import body_rate_norm, motion_margins
+from rodplan.solvers.rates import rate_range
+from rodplan.solvers.solution_file import (
     load_document,
     read_certificate,
     read_solution,
@@ -138,10 +139,10 @@ def test_a_shrunk_horizon_fails_on_the_speed_bound_exactly(case1):
     judged = judge(short, certificate, scenario)
     assert judged.status == "failed"
     assert judged.return_status == solution.return_status
-    assert judged.diagnosis[0]["key"] == "bounds.speed"
-    assert judged.diagnosis[0]["violation"] == pytest.approx(speed.upper - 0.35)
+    assert judged.diagnosis[0].key == "bounds.speed"
+    assert judged.diagnosis[0].violation == pytest.approx(speed.upper - 0.35)
     # where the bound is written: the scenario file's line of ``speed: 0.35``
-    assert judged.diagnosis[0]["position"].endswith("paper_case1_ellipse.yaml:38:10")
+    assert judged.diagnosis[0].position.endswith("paper_case1_ellipse.yaml:38:10")
 
 
 def test_the_certificate_round_trips_through_the_solution_file(case1, tmp_path):
@@ -218,10 +219,10 @@ def test_verify_refuses_a_tolerance_below_rounding_and_reports_an_undecided_one(
     result = runner.invoke(app, ["verify", str(good), "--tol", "1e-300"])
     assert result.exit_code == 2
     assert "expected a tolerance in [1e-12, 1]" in result.output
-    from solvers import certificate as module
+    from rodplan.solvers import certificate as module
 
     def undecided(*args, **kwargs):
-        raise RuntimeError("surface_range did not reach tol=1e-12 within 10 patches")
+        raise NotDecided("surface_range did not reach tol=1e-12 within 10 patches")
 
     monkeypatch.setattr(module, "rate_range", undecided)
     result = runner.invoke(app, ["verify", str(good)])

@@ -16,11 +16,11 @@ import math
 import numpy as np
 import pytest
 
-from compiler import bernstein as bz
-from dsl import geometry
-from dsl.models import Box, Ellipsoid, Halfspace, Obstacle, Polytope, Sphere
-from solvers import gjk
-from solvers.clearance import DEFAULT_DEPTH_RTOL, points_clearance, surface_clearance
+from rodplan.compiler import bernstein as bz
+from rodplan.dsl import geometry
+from rodplan.dsl.models import Box, Ellipsoid, Halfspace, Obstacle, Polytope, Sphere
+from rodplan.solvers import gjk
+from rodplan.solvers.clearance import DEFAULT_DEPTH_RTOL, points_clearance, surface_clearance
 
 TOL = 1e-6
 DEPTH_RTOL = DEFAULT_DEPTH_RTOL

@@ -23,9 +23,9 @@ import math
 import numpy as np
 import pytest
 
-from dsl import geometry
-from dsl.models import Box, Ellipsoid, Halfspace, Obstacle, Polytope, Sphere
-from solvers import gjk
+from rodplan.dsl import geometry
+from rodplan.dsl.models import Box, Ellipsoid, Halfspace, Obstacle, Polytope, Sphere
+from rodplan.solvers import gjk
 
 KINDS = ("sphere", "ellipsoid", "box", "polytope")
 TOL = 1e-9

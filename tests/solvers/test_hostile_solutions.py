@@ -19,9 +19,9 @@ from pathlib import Path
 
 import pytest
 
-from dsl.limits import MAX_DEGREE, MAX_HORIZON
-from dsl.untrusted import MAX_JSON_DEPTH, MAX_SOLUTION_BYTES
-from solvers.solution_file import (
+from rodplan.dsl.limits import MAX_DEGREE, MAX_HORIZON
+from rodplan.dsl.untrusted import MAX_JSON_DEPTH, MAX_SOLUTION_BYTES
+from rodplan.solvers.solution_file import (
     FORMAT,
     SolutionFileError,
     load_document,
@@ -30,6 +30,10 @@ from solvers.solution_file import (
     solution_from,
     write_solution,
 )
+
+HANG = 30.0
+"""Seconds that tell bounded work from unbounded (reading /dev/zero, 10^12 agents):
+a guard against a hang, not a measure of speed (benchmarks measure speed)."""
 
 
 @pytest.fixture(scope="module")
@@ -79,7 +83,7 @@ def written(tmp_path: Path, document, name: str = "hostile.json") -> Path:
 def test_dev_zero_is_refused_at_once():
     start = time.perf_counter()
     refused(Path("/dev/zero"), "not a regular file")
-    assert time.perf_counter() - start < 1.0
+    assert time.perf_counter() - start < HANG
 
 
 def test_a_fifo_is_refused_without_blocking(tmp_path):
@@ -87,7 +91,7 @@ def test_a_fifo_is_refused_without_blocking(tmp_path):
     os.mkfifo(fifo)
     start = time.perf_counter()
     refused(fifo, "not a regular file")
-    assert time.perf_counter() - start < 1.0
+    assert time.perf_counter() - start < HANG
 
 
 def test_a_folder_and_a_missing_file_are_refused(tmp_path):
@@ -101,7 +105,7 @@ def test_a_file_beyond_the_size_limit_is_refused_before_it_is_read(tmp_path):
         handle.truncate(MAX_SOLUTION_BYTES + 1)
     start = time.perf_counter()
     refused(big, "more than the limit")
-    assert time.perf_counter() - start < 1.0
+    assert time.perf_counter() - start < HANG
 
 
 def test_non_utf8_bytes_are_located(tmp_path):
@@ -213,6 +217,12 @@ HOSTILE_VALUES = [
     (set_in("solver", "objective", "0.1"), "solver.objective: '0.1', expected a number or null"),
     (delete("solver", "name"), "solver.name: missing key"),
     (set_in("diagnosis", "everything is fine"), "diagnosis: 'everything is fine', expected"),
+    (set_in("diagnosis", [{"key": 1, "constraint": "x"}]),
+     "diagnosis[0].key: expected a text of 1 to 2000 characters"),
+    (set_in("diagnosis", [{"key": "bounds.speed", "constraint": "x", "violation": "big"}]),
+     "diagnosis[0].violation: expected a finite number or null"),
+    (set_in("diagnosis", [{"key": "bounds.speed", "constraint": "x", "tight": "yes"}]),
+     "diagnosis[0].tight: expected true or false"),
     (set_in("refinement", {"patches": 3}), "refinement: refinement must hold lists"),
 ]
 

@@ -7,13 +7,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from compiler.compile import compile_scenario, patches_of
-from compiler.hull import Patches
+from rodplan.compiler.compile import compile_scenario, patches_of
+from rodplan.compiler.hull import Patches
 from rodplan.pipeline import plan
-from solvers import refine
-from solvers.backends import SolveOptions
-from solvers.certificate import certify
-from solvers.refine import patch_scores, refine_patches, solve_refined
+from rodplan.solvers import refine
+from rodplan.solvers.backends import SolveOptions
+from rodplan.solvers.certificate import certify
+from rodplan.solvers.refine import patch_scores, refine_patches, solve_refined
 
 
 def test_only_the_highest_scoring_patches_are_halved():

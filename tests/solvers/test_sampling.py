@@ -7,10 +7,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from compiler import bernstein as bz
-from compiler import rotations
-from solvers import sampling
-from solvers.sampling import SAMPLE_FIELDS, SAMPLE_WIDTHS, sample_agents
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler import rotations
+from rodplan.dsl import geometry
+from rodplan.solvers import sampling
+from rodplan.solvers.sampling import SAMPLE_FIELDS, SAMPLE_WIDTHS, sample_agents
 
 LENGTH, HORIZON = 3.0, 7.0
 
@@ -37,7 +38,7 @@ def direct(fields, agents, times):
         "s": s * LENGTH,
         "position": at(fields["r"]),
         "velocity": at(bz.derivative_surface(fields["r"], 1)) / HORIZON,
-        "quaternion": rotations.quaternion_from_matrix(rotations.rotation_matrix(theta)),
+        "quaternion": rotations.quaternion_from_matrix(geometry.euler_to_matrix(theta)),
         "body_rate": np.stack(rate, axis=-1),
     }
 

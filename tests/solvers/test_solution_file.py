@@ -11,13 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compiler.compile import compile_scenario
-from dsl import load_scenario
-from solvers.backends import SolveOptions, solve
-from solvers.files import atomic_write_bytes, atomic_write_text
-from solvers.margins import motion_margins
-from solvers.solution import invert
-from solvers.solution_file import (
+from rodplan.compiler.compile import compile_scenario
+from rodplan.dsl import load_scenario
+from rodplan.solvers.backends import SolveOptions, solve
+from rodplan.solvers.files import atomic_write_bytes, atomic_write_text
+from rodplan.solvers.margins import motion_margins
+from rodplan.solvers.solution import invert
+from rodplan.solvers.solution_file import (
     FORMAT,
     SolutionFileError,
     dumps,
@@ -138,7 +138,7 @@ def test_an_interrupted_write_keeps_the_old_file(tmp_path, monkeypatch):
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("solvers.files.os.replace", interrupted)
+    monkeypatch.setattr("rodplan.solvers.files.os.replace", interrupted)
     with pytest.raises(KeyboardInterrupt):
         atomic_write_text(target, "new\n")
     assert target.read_text() == "old\n"

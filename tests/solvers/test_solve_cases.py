@@ -9,15 +9,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from compiler import bernstein as bz
-from compiler.compile import compile_scenario
-from compiler.formations import edge_target
-from dsl import geometry
-from solvers.backends import SolveOptions, solve
-from solvers.certificate import certify, judge
-from solvers.margins import motion_margins
-from solvers.solution import invert
-from solvers.solution_file import solution_document, write_solution
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler.compile import compile_scenario
+from rodplan.compiler.formations import edge_target
+from rodplan.dsl import geometry
+from rodplan.solvers.backends import SolveOptions, solve
+from rodplan.solvers.certificate import certify, judge
+from rodplan.solvers.margins import motion_margins
+from rodplan.solvers.solution import invert
+from rodplan.solvers.solution_file import solution_document, write_solution
 
 
 def solved(scenario):
@@ -92,12 +92,12 @@ def test_case2_at_the_papers_degree_is_infeasible_and_the_diagnosis_says_why(loa
     _, _, solution = solved(load_case("paper_case2_helix"))
     assert solution.status == "infeasible"
     # the formations fix their edges (bounds, not rows): what breaks is the strain there
-    violated = [item for item in solution.diagnosis if not item.get("tight")]
-    assert "bounds.strain" in {item["key"] for item in violated}
-    assert all(item["s"] is not None for item in violated)
-    assert all(item["violation"] > 1e-6 for item in violated)  # no solver noise
-    tight = [item for item in solution.diagnosis if item.get("tight")]
-    assert all(item["multiplier"] > 1e-6 and item["advice"] for item in tight)
+    violated = [item for item in solution.diagnosis if not item.tight]
+    assert "bounds.strain" in {item.key for item in violated}
+    assert all(item.s is not None for item in violated)
+    assert all(item.violation > 1e-6 for item in violated)  # no solver noise
+    tight = [item for item in solution.diagnosis if item.tight]
+    assert all(item.multiplier > 1e-6 and item.advice for item in tight)
 
 
 @pytest.mark.slow
@@ -156,7 +156,7 @@ def test_the_infeasible_detour_is_reported_with_the_constraints_that_clash(load_
     """
     _, _, solution = solved(load_case("infeasible_detour"))
     assert solution.status in ("infeasible", "not_converged")
-    assert solution.diagnosis[0]["key"] in ("formations.final", "bounds.speed", "obstacles[0]")
+    assert solution.diagnosis[0].key in ("formations.final", "bounds.speed", "obstacles[0]")
 
 
 @pytest.mark.slow

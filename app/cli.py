@@ -70,13 +70,16 @@ def build_app(names: tuple[str, ...] = tuple(COMMANDS)) -> typer.Typer:
             "so the problem does not grow with the number of agents."
         ),
         no_args_is_help=True,
+        context_settings={"help_option_names": ["-h", "--help"]},
         add_completion=False,
         pretty_exceptions_enable=False,
     )
+    from rodplan.errors import exits
+
     app.callback()(_root_callback())
-    for name in names:
+    for name in names:  # each command's user errors become their exit status in one place
         module, function = COMMANDS[name].split(":")
-        app.command(name)(getattr(importlib.import_module(module), function))
+        app.command(name)(exits(getattr(importlib.import_module(module), function)))
     return app
 
 

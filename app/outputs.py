@@ -6,9 +6,10 @@ runs.  :class:`Outputs` makes them one unit:
 
 1. :meth:`Outputs.open` checks the output folder *before* any solving (it is a
    folder or can be made one, and can be written), takes an exclusive lock on
-   it (``.rodplan.lock``: a second run into the same folder is refused at
-   once, not interleaved), completes a commit an earlier run was killed in the
-   middle of, and removes the staging folders of runs that never committed.
+   it (``flock`` on the folder itself, no lock file: a second run into the
+   same folder is refused at once, not interleaved), completes a commit an
+   earlier run was killed in the middle of, and removes the staging folders of
+   runs that never committed.
 2. The run writes its files into a fresh staging folder inside the output
    folder (same file system, so renames are atomic); every write is checked
    (a full disk is an ``OSError`` here, not a short file later).
@@ -42,7 +43,7 @@ from contextlib import contextmanager, suppress
 from pathlib import Path
 from types import TracebackType
 
-from solvers.files import sync_folder
+from rodplan.solvers.files import sync_folder
 
 SET = ("solution.json", "agents.csv", "recording.rrd")
 """The names one ``rodplan solve`` run owns in its output folder."""
@@ -337,7 +338,7 @@ def set_problems(folder: Path) -> list[str]:
     there (it would belong to another run).  A folder with none of the set is
     consistent (nothing written yet).
     """
-    from dsl.untrusted import MAX_SOLUTION_BYTES, UntrustedFileError, read_json
+    from rodplan.dsl.untrusted import MAX_SOLUTION_BYTES, UntrustedFileError, read_json
 
     present = [name for name in SET if (folder / name).exists()]
     if not present:
@@ -378,8 +379,8 @@ def write_set(outputs: Outputs, plan, scenario, agents: int, rate: float,
     notes for the summary (what was not written, and why).
     """
     from rodplan.agents import TableTooLarge, agents_csv, agents_table, check_table, sample_times
-    from solvers.files import atomic_write_text
-    from solvers.solution_file import write_solution
+    from rodplan.solvers.files import atomic_write_text
+    from rodplan.solvers.solution_file import write_solution
 
     solution, document = plan.solution, plan.document
     notes: list[str] = []
@@ -416,7 +417,7 @@ def write_set(outputs: Outputs, plan, scenario, agents: int, rate: float,
 
 def read_status(folder: Path) -> str | None:
     """The ``status`` of the folder's current ``solution.json``, or ``None`` if unreadable."""
-    from dsl.untrusted import MAX_SOLUTION_BYTES, UntrustedFileError, read_json
+    from rodplan.dsl.untrusted import MAX_SOLUTION_BYTES, UntrustedFileError, read_json
 
     try:
         document = read_json(folder / "solution.json", MAX_SOLUTION_BYTES)

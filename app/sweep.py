@@ -50,17 +50,19 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydantic import ValidationError
 
-from compiler.compile import resolve
-from dsl import Scenario
-from dsl.limits import MAX_WORKERS
-from dsl.sweep import Variant, component_rule, safe_component
+from rodplan.compiler.bernstein import NotDecided
+from rodplan.compiler.compile import resolve
+from rodplan.dsl import Scenario
+from rodplan.dsl.limits import MAX_WORKERS
+from rodplan.dsl.sweep import Variant, component_rule, safe_component
 from rodplan.interrupts import INTERRUPT_CODES
 from rodplan.outputs import OutputError
 from rodplan.pipeline import plan
-from solvers.certificate import certify
-from solvers.files import atomic_write_text
-from solvers.solution_file import (
+from rodplan.solvers.certificate import CannotCertify, certify
+from rodplan.solvers.files import atomic_write_text
+from rodplan.solvers.solution_file import (
     SolutionFileError,
     load_document,
     solution_from,
@@ -285,8 +287,8 @@ def finished_row(task: Task) -> dict[str, Any] | None:
             return None
         with np.errstate(all="ignore"):  # huge control points overflow: then they fail
             certificate = certify(solution, Scenario.model_validate(task.scenario))
-    except (SolutionFileError, ValueError, TypeError, KeyError, RuntimeError, OSError,
-            ArithmeticError, RecursionError, MemoryError):  # malformed, or not decided
+    except (SolutionFileError, ValidationError, CannotCertify, NotDecided, OSError,
+            RecursionError, MemoryError):  # malformed, or not decided: solved again
         return None
     if not certificate.passed:
         return None
@@ -579,7 +581,7 @@ def _local_cluster(workers: int) -> Any:
     Dask spawns its workers (fork and exec): a Python handler does not survive
     the exec, "ignore" does.  So SIGINT is ignored here while the cluster is
     built in a helper thread, but only until its worker processes have been
-    spawned (watched in ``/proc``; about 50 ms), so that a Ctrl-C during the
+    spawned (watched in ``/proc``), so that a Ctrl-C during the
     rest of the start-up is not lost; a worker the nanny starts again later
     ignores it by the ``preload`` (:func:`dask_setup`).
     """
@@ -766,98 +768,126 @@ def run_sweep(
     progress.solved = sum(row["status"] == "solved" for row in rows)
     progress.failed = sum(row["status"] != "solved" for row in rows)
     progress.started, progress.kept = time.perf_counter(), 0
-    pending = sorted(tasks, key=lambda task: not task.resume)
-    suspects: list[Task] = []  # in flight when a pool broke: run alone, one at a time
-    solved_tasks: list[Task] = []
-    spans = spans_of(tasks)
-    running: dict[futures.Future, tuple[Task, futures.Executor, bool]] = {}
-    crashes: dict[int, int] = {}
-    capacity = max(1, workers) * (1 if warm_start else 2)
-    state = {"pool": submit_to}
+    loop = _Loop(tasks, rows, record, submit_to, warm_start, report, retries, progress,
+                 capacity=max(1, workers) * (1 if warm_start else 2))
+    try:
+        while loop.pending or loop.running or loop.suspects:
+            loop.fill()
+            done, _ = futures.wait(list(loop.running), timeout=POLL_SECONDS,
+                                   return_when=futures.FIRST_COMPLETED)
+            number = interrupted() if interrupted is not None else None
+            if number is not None:
+                loop.keep_what_is_back()
+                raise SweepInterrupted(number)
+            for future in done:
+                loop.collect(future)
+    except BaseException:
+        for future in loop.running:
+            future.cancel()
+        if loop.pool is not submit_to:  # a pool this loop made: its owner is the loop
+            _stop(loop.pool)
+        raise
+    if loop.pool is not submit_to:
+        loop.pool.shutdown(wait=True)
+    return rows
 
-    def rebuild(broken: futures.Executor) -> None:
-        if broken is state["pool"]:
-            state["pool"] = _rebuilt(broken, shut=broken is not submit_to)
 
-    def submit(task: Task, alone: bool) -> None:
-        if warm_start and task.warm_start is None:
-            neighbour = nearest(task, solved_tasks, spans)
+class _Loop:
+    """The state of :func:`run_sweep`: what is pending, running and suspect, and the pool.
+
+    A task in flight when its pool broke is a *suspect*: it is run again alone,
+    one at a time, and only a task that breaks the pool alone is charged a crash.
+    """
+
+    def __init__(self, tasks: list[Task], rows: list[dict[str, Any]],
+                 record: Callable[[list[dict[str, Any]]], None], pool: futures.Executor,
+                 warm_start: bool, report: Callable[[Progress, dict[str, Any] | None], None]
+                 | None, retries: int, progress: Progress, capacity: int) -> None:
+        self.rows, self.record, self.report = rows, record, report
+        self.given = self.pool = pool
+        self.warm_start, self.retries, self.progress = warm_start, retries, progress
+        self.capacity = capacity
+        self.pending = sorted(tasks, key=lambda task: not task.resume)  # resumed go first
+        self.suspects: list[Task] = []
+        self.solved: list[Task] = []
+        self.spans = spans_of(tasks)
+        self.running: dict[futures.Future, tuple[Task, futures.Executor, bool]] = {}
+        self.crashes: dict[int, int] = {}
+
+    def fill(self) -> None:
+        """Submit what may run now (a suspect alone, else pending tasks up to capacity)."""
+        if self.suspects and not self.running:
+            self.submit(self.suspects.pop(0), alone=True)
+        while not self.suspects and self.pending and len(self.running) < self.capacity:
+            self.submit(self.pending.pop(0), alone=False)
+        self.progress.running = len(self.running)
+        if self.report is not None:
+            self.report(self.progress, None)
+
+    def rebuild(self, broken: futures.Executor) -> None:
+        if broken is self.pool:
+            self.pool = _rebuilt(broken, shut=broken is not self.given)
+
+    def submit(self, task: Task, alone: bool) -> None:
+        if self.warm_start and task.warm_start is None:
+            neighbour = nearest(task, self.solved, self.spans)
             if neighbour is not None:
                 task = replace(task, warm_start=str(Path(neighbour.folder) / SOLUTION))
         for _ in range(2):
-            pool = state["pool"]
+            pool = self.pool
             try:
-                running[pool.submit(run_task, task)] = (task, pool, alone)
+                self.running[pool.submit(run_task, task)] = (task, pool, alone)
                 return
             except BrokenProcessPool:  # a worker died since the last wait
-                rebuild(pool)
+                self.rebuild(pool)
         raise RuntimeError("the process pool keeps breaking")
 
-    def finish(task: Task, row: dict[str, Any]) -> None:
+    def finish(self, task: Task, row: dict[str, Any]) -> None:
+        progress = self.progress
         progress.kept += bool(row.pop(KEPT, False))
-        rows.append(row)
+        self.rows.append(row)
         progress.done += 1
         if row["status"] == "solved":
             progress.solved += 1
-            solved_tasks.append(task)
+            self.solved.append(task)
         else:
             progress.failed += 1
-        record(rows)
+        self.record(self.rows)
 
-    def crashed(task: Task, alone: bool) -> dict[str, Any] | None:
+    def crashed(self, task: Task, alone: bool) -> dict[str, Any] | None:
         """A task whose pool broke: a suspect if it was not alone, else charged a crash."""
         if not alone:
-            suspects.append(task)
+            self.suspects.append(task)
             return None
-        crashes[task.index] = crashes.get(task.index, 0) + 1
-        if crashes[task.index] <= retries:
-            suspects.append(task)
+        self.crashes[task.index] = self.crashes.get(task.index, 0) + 1
+        if self.crashes[task.index] <= self.retries:
+            self.suspects.append(task)
             return None
         return failed_row(task.index, task.name, task.values, "failed",
                           "the worker process died", task.warm_start)
 
-    try:
-        while pending or running or suspects:
-            if suspects and not running:
-                submit(suspects.pop(0), alone=True)
-            while not suspects and pending and len(running) < capacity:
-                submit(pending.pop(0), alone=False)
-            progress.running = len(running)
-            if report is not None:
-                report(progress, None)
-            done, _ = futures.wait(list(running), timeout=POLL_SECONDS,
-                                   return_when=futures.FIRST_COMPLETED)
-            number = interrupted() if interrupted is not None else None
-            if number is not None:
-                for future in list(running):  # what is back is kept; the rest is lost
-                    if future.done() and not future.cancelled() and \
-                            future.exception() is None:
-                        finish(running.pop(future)[0], future.result())
-                raise SweepInterrupted(number)
-            for future in done:
-                task, used, alone = running.pop(future)
-                try:
-                    row = future.result()
-                except BrokenProcessPool:
-                    rebuild(used)
-                    row = crashed(task, alone)
-                    if row is None:
-                        continue
-                except Exception as error:  # KilledWorker and the like: the task is lost
-                    row = failed_row(task.index, task.name, task.values, "failed",
-                                     f"{type(error).__name__}: {error}", task.warm_start)
-                finish(task, row)
-                if report is not None:
-                    report(progress, row)
-    except BaseException:
-        for future in running:
-            future.cancel()
-        if state["pool"] is not submit_to:  # a pool this loop made: its owner is the loop
-            _stop(state["pool"])
-        raise
-    if state["pool"] is not submit_to:
-        state["pool"].shutdown(wait=True)
-    return rows
+    def collect(self, future: futures.Future) -> None:
+        """The row of a finished future (a lost task is a failed row, a crash a suspect)."""
+        task, used, alone = self.running.pop(future)
+        try:
+            row = future.result()
+        except BrokenProcessPool:
+            self.rebuild(used)
+            row = self.crashed(task, alone)
+            if row is None:
+                return
+        except Exception as error:  # KilledWorker and the like: the task is lost
+            row = failed_row(task.index, task.name, task.values, "failed",
+                             f"{type(error).__name__}: {error}", task.warm_start)
+        self.finish(task, row)
+        if self.report is not None:
+            self.report(self.progress, row)
+
+    def keep_what_is_back(self) -> None:
+        """On an interrupt: the results already back are kept; the rest is lost."""
+        for future in list(self.running):
+            if future.done() and not future.cancelled() and future.exception() is None:
+                self.finish(self.running.pop(future)[0], future.result())
 
 
 def _stop(pool: futures.Executor) -> None:

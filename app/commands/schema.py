@@ -6,7 +6,7 @@ import json
 
 import typer
 
-from dsl import scenario_json_schema
+from rodplan.dsl import scenario_json_schema
 
 
 def schema_text() -> str:

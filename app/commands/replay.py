@@ -31,7 +31,8 @@ from urllib.parse import quote
 import typer
 
 from rodplan.agents import RATE, sample_count
-from rodplan.commands.record import RECORDING_NAME, check_samples, write_recording
+from rodplan.errors import CommandFailed, cannot_write
+from rodplan.preflight import check_samples
 from rodplan.trusted import load_plan
 
 LOCAL = "127.0.0.1"
@@ -200,24 +201,28 @@ def replay_command(
     when stopped by SIGINT, SIGTERM or SIGHUP (the viewer is stopped first).
     """
     if not web and not has_display():
-        typer.echo("no display to open the viewer on: use `rodplan replay --web FILE` and open "
-                   "the address it prints in a browser", err=True)
-        raise typer.Exit(code=1)
+        raise CommandFailed("no display to open the viewer on: use `rodplan replay --web FILE` "
+                            "and open the address it prints in a browser", code=1)
     path = Path(file)
     if path.suffix == ".rrd":
         if not path.is_file():
-            typer.echo(f"{file}: no such recording", err=True)
-            raise typer.Exit(code=2)
+            raise CommandFailed(f"{file}: no such recording")
         code = _view(path, web, web_port, grpc_port, bind)
     else:
         plan = load_plan(file, unverified=unverified, use="replay")
         solution, scenario = plan.solution, plan.scenario
-        if math.isfinite(solution.horizon):  # else write_recording says it cannot be drawn
+        if math.isfinite(solution.horizon):  # else record says it cannot be drawn (exit 3)
             check_samples(scenario.formation.agents, sample_count(solution.horizon, RATE),
                           f"{file}: formation.agents")
+        from rodplan.recording import record
+
         with tempfile.TemporaryDirectory(prefix="rodplan-replay-") as folder:
-            recorded = write_recording(solution, scenario, Path(folder) / RECORDING_NAME,
-                                       None, RATE, certificate=plan.certificate)
+            target = Path(folder) / "recording.rrd"
+            try:
+                recorded = record(solution, scenario, target, rate=RATE,
+                                  certificate=plan.certificate)
+            except OSError as error:  # a full temporary folder
+                raise cannot_write(target, error) from None
             code = _view(recorded, web, web_port, grpc_port, bind)
     if code:
         raise typer.Exit(code=code)

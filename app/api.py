@@ -23,22 +23,23 @@ returned plan, never an exception.  Nothing here prints.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from compiler.presolve import edge_diagnostics
-from dsl import Diagnostic, Scenario, ScenarioError, load_scenario, loads_scenario
-from dsl import check as check_language
-from dsl.loader import validate_data
-from dsl.yaml_source import SourceMap
+from rodplan.compiler.presolve import edge_diagnostics
+from rodplan.dsl import Diagnostic, Scenario, ScenarioError, load_scenario, loads_scenario
+from rodplan.dsl import check as check_language
+from rodplan.dsl.loader import validate_data
+from rodplan.dsl.yaml_source import SourceMap
 from rodplan.interrupts import interrupt_flag
 from rodplan.pipeline import Plan
 from rodplan.pipeline import plan as plan_scenario
-from solvers.certificate import TOL, Certificate, certify
-from solvers.solution import Solution
+from rodplan.solvers.certificate import TOL, Certificate, certify
+from rodplan.solvers.solution import Solution
 
 PYTHON_SOURCE = "<python>"
 """The file name of a scenario built in Python, as its diagnostics show it."""
@@ -108,13 +109,15 @@ def check(scenario: Scenario) -> list[Diagnostic]:
 
 def plan(scenario: Scenario, *, agents: int | None = None,
          progress: Callable[[dict[str, float]], None] | None = None,
+         stage: Callable[[str], None] | None = None,
          **overrides: Any) -> Plan:
     """Compile, solve and certify ``scenario`` (with :func:`with_overrides` ``overrides``).
 
     Raises :class:`ScenarioError` for a scenario that :func:`check` refuses;
     a solve that fails is ``plan.solution.status`` with its diagnosis.
     ``progress`` is called with ``iteration``, ``objective``, ``violation``
-    and ``elapsed`` after each solver iteration.  Ctrl-C or SIGTERM (in the
+    and ``elapsed`` after each solver iteration, ``stage`` with a few words as each
+    stage begins (compiling, deriving, solving, certifying).  Ctrl-C or SIGTERM (in the
     main thread) stops the solver at its next iteration and raises
     ``KeyboardInterrupt`` once it has returned (:mod:`rodplan.interrupts`).
     """
@@ -124,7 +127,8 @@ def plan(scenario: Scenario, *, agents: int | None = None,
     if errors:
         raise ScenarioError(errors)
     with interrupt_flag() as flag:
-        result = plan_scenario(scenario, scenario.source_file, agents=agents, progress=progress)
+        result = plan_scenario(scenario, scenario.source_file, agents=agents, progress=progress,
+                               stage=stage)
     if flag["interrupted"]:
         raise KeyboardInterrupt
     return result
@@ -188,6 +192,123 @@ def save(result: Plan, scenario: Scenario, folder: str | os.PathLike[str], *,
     return written
 
 
+@dataclass(frozen=True)
+class Saved:
+    """What :func:`solve_into` made: the plan, the files written and what to know of them
+    (a failed plan kept apart from the solved one, a recording not written ...)."""
+
+    plan: Plan
+    folder: Path
+    written: tuple[Path, ...]
+    notes: tuple[str, ...]
+
+
+class NotSaved(Exception):
+    """The output set could not be written (a full disk, a folder taken away): the folder is
+    as it was; ``plan`` is the plan made, if the solve got that far."""
+
+    def __init__(self, reason: str, folder: Path, plan: Plan | None) -> None:
+        super().__init__(reason)
+        self.reason, self.folder, self.plan = reason, folder, plan
+
+
+class Stopped(KeyboardInterrupt):
+    """SIGINT or SIGTERM during :func:`solve_into`: ``signal`` is its number, ``committed``
+    whether the run's files had been written (else the folder is as it was)."""
+
+    def __init__(self, signal: int, committed: bool, folder: Path) -> None:
+        super().__init__(signal)
+        self.signal, self.committed, self.folder = signal, committed, folder
+
+
+def solve_into(scenario: Scenario, folder: str | os.PathLike[str], *,
+               agents: int | None = None, rate: float | None = None, record: bool = True,
+               progress: Callable[[dict[str, float]], None] | None = None,
+               stage: Callable[[str], None] | None = None,
+               diagnostics: Sequence[Diagnostic] | None = None) -> Saved:
+    """What ``rodplan solve`` does: check, plan, and write the output set into ``folder``.
+
+    The folder is opened (and locked) before the solve, so a folder that
+    cannot take the files is refused before any work
+    (:class:`~rodplan.outputs.OutputError`); the files are then written as
+    one unit (:mod:`rodplan.outputs`).  ``diagnostics`` are the scenario's
+    :func:`check` findings when the caller has them (they are not computed
+    again); an error among them is a :class:`ScenarioError`.  Raises
+    :class:`NotSaved` when the files cannot be written and :class:`Stopped`
+    after SIGINT or SIGTERM; a solve that fails is the plan's status.
+    """
+    from rodplan.agents import RATE
+    from rodplan.outputs import OutputError, Outputs, write_set
+    from rodplan.solvers.backends import UnknownBackend, backend
+
+    errors = [d for d in (check(scenario) if diagnostics is None else diagnostics)
+              if d.is_error]
+    if errors:
+        raise ScenarioError(errors)
+    try:
+        backend(scenario.solver.name)
+    except UnknownBackend as error:
+        where = scenario.position(("solver", "name"))
+        raise ScenarioError([Diagnostic(
+            "error", str(error), ("solver", "name"), where.file if where else PYTHON_SOURCE,
+            where.line if where else None, where.column if where else None)]) from None
+    folder = Path(folder)
+    count = agents if agents is not None else scenario.formation.agents
+    outputs = Outputs.open(folder)
+    planned: Plan | None = None
+    with outputs, interrupt_flag() as flag:
+        try:
+            planned = plan_scenario(scenario, scenario.source_file, agents=count,
+                                    progress=progress, stage=stage)
+            if flag["interrupted"]:
+                raise KeyboardInterrupt
+            if stage is not None:
+                stage("writing")
+            written, notes = write_set(outputs, planned, scenario, count,
+                                       RATE if rate is None else rate, record=record)
+        except KeyboardInterrupt:
+            raise Stopped(flag["signal"], outputs.committed, folder) from None
+        except (OutputError, OSError) as error:
+            reason = str(error) if isinstance(error, OutputError) else \
+                f"{folder}: cannot write: {error.strerror or error}"
+            raise NotSaved(reason, folder, planned) from None
+    return Saved(planned, folder, tuple(written), tuple(notes))
+
+
+def export(solution: Solution, path: str | os.PathLike[str], *, agents: int,
+           rate: float | None = None, times: Any = None, format: str = "csv") -> Path:
+    """Write ``agents`` agents' trajectories to ``path`` as ``rodplan export`` does.
+
+    ``format`` is ``csv``, ``json``, ``npz`` (one file, at ``times`` seconds or
+    ``rate`` samples per second; default 20) or ``bernstein`` (a folder of
+    ``agent-<i>.json``, each the exact Bezier curve of one agent).  Sizes are
+    checked before anything is sampled.  The plan is not re-certified here: a
+    plan from :func:`plan` carries its certificate, one from :func:`read` was
+    re-certified on reading.
+    """
+    from rodplan.agents import RATE, check_table, sample_count, sample_times
+    from rodplan.exports import FORMATS, write_agents, write_bernstein
+
+    if format not in FORMATS:
+        raise ValueError(f"format must be one of {', '.join(FORMATS)}, not {format!r}")
+    path = Path(path)
+    if format == "bernstein":
+        check_table(int(agents), solution.degree[1] + 1)
+        write_bernstein(path, solution, int(agents))
+        return path
+    if times is None:
+        per_second = RATE if rate is None else float(rate)
+        check_table(int(agents), sample_count(solution.horizon, per_second))
+        times = sample_times(solution.horizon, per_second)
+    times = np.atleast_1d(np.asarray(times, dtype=float))
+    check_table(int(agents), times.size)
+    if times.size and (not np.all(np.isfinite(times)) or times.min() < 0
+                       or times.max() > solution.horizon):
+        raise ValueError(f"times must lie in [0, {solution.horizon:g}] s")
+    write_agents(path, solution, int(agents), times, format)
+    return path
+
+
 def record(solution: Solution, scenario: Scenario, path: str | os.PathLike[str], *,
            agents: int | None = None, rate: float | None = None,
            certificate: Certificate | None = None) -> Path:
@@ -199,5 +320,6 @@ def record(solution: Solution, scenario: Scenario, path: str | os.PathLike[str],
                        rate=RATE if rate is None else rate, certificate=certificate)
 
 
-__all__ = ["PYTHON_SOURCE", "Plan", "check", "load", "loads", "plan", "read", "record",
-           "sample", "save", "scenario", "verify", "with_overrides"]
+__all__ = ["PYTHON_SOURCE", "NotSaved", "Plan", "Saved", "Stopped", "check", "export", "load",
+           "loads", "plan", "read", "record", "sample", "save", "scenario", "solve_into",
+           "verify", "with_overrides"]

@@ -16,13 +16,13 @@ from typing import Annotated, Any
 
 import typer
 
-from dsl.limits import MAX_RATE
-from rodplan.agents import RATE, TableTooLarge, check_table, sample_count
-from rodplan.preflight import bad_option, check_file_target
-from rodplan.trusted import SavedPlan, load_plan, read_plan
-from solvers.certificate import Certificate
-from solvers.solution import Solution
-from solvers.solution_file import SolutionFileError, read_certificate, write_solution
+from rodplan.agents import sample_count
+from rodplan.errors import cannot_write
+from rodplan.preflight import check_agents, check_file_target, check_rate, check_samples
+from rodplan.solvers.certificate import Certificate
+from rodplan.solvers.solution import Solution
+from rodplan.solvers.solution_file import write_solution
+from rodplan.trusted import SavedPlan, load_plan
 
 RECORDING_NAME = "recording.rrd"
 """The recording's file name next to ``solution.json``."""
@@ -33,66 +33,18 @@ class Colour(str, Enum):
     time = "time"
 
 
-def check_rate(rate: float | None) -> float:
-    """``--rate`` as samples per second (default :data:`rodplan.agents.RATE`): a finite
-    number in ``(0, MAX_RATE]``, else one line on stderr and exit 2."""
-    if rate is None:
-        return RATE
-    if not (math.isfinite(rate) and 0 < rate <= MAX_RATE):
-        raise bad_option("--rate", f"expected samples per second in (0, {MAX_RATE:g}], "
-                                   f"found {rate:g}")
-    return rate
-
-
-def check_agents(agents: int | None) -> None:
-    """``--agents`` within :data:`dsl.limits.MAX_AGENTS` (else one line and exit 2)."""
-    if agents is None:
-        return
-    try:
-        check_table(agents, 1)
-    except TableTooLarge as error:
-        raise bad_option("--agents", str(error)) from None
-
-
-def check_samples(agents: int, samples: int, source: str) -> None:
-    """Exit 2 with one line when ``agents`` x ``samples`` exceeds the limits; ``source`` names
-    where the agents come from (``--agents`` or ``FILE: formation.agents``)."""
-    try:
-        check_table(agents, samples)
-    except TableTooLarge as error:
-        typer.echo(f"{source}: {error}", err=True)
-        raise typer.Exit(code=2) from None
-
-
-def load(solution_file: str) -> tuple[Solution, Any, Certificate | None]:
-    """The solution, its scenario model and its stored certificate, from one reading of
-    the file, validated but not re-certified (:func:`rodplan.trusted.load_plan` is what
-    uses a plan); a bad file exits 2 with a one-line message."""
-    try:
-        plan = read_plan(solution_file)
-        certificate = read_certificate(plan.document, solution_file)
-    except SolutionFileError as error:
-        typer.echo(str(error), err=True)
-        raise typer.Exit(code=2) from None
-    return plan.solution, plan.scenario, certificate
-
-
 def write_recording(solution: Solution, scenario: Any, target: Path, agents: int | None,
                     rate: float, colour: str = "speed",
                     certificate: Certificate | None = None) -> Path:
-    """:func:`rodplan.recording.record`; exits 3 for a solution that cannot be drawn, 2 when
-    the file cannot be written."""
-    from rodplan.recording import RecordingError, record
+    """:func:`rodplan.recording.record` (a plan that cannot be drawn is a
+    ``RecordingError``, exit 3), a file that cannot be written one line and exit 2."""
+    from rodplan.recording import record
 
     try:
         return record(solution, scenario, target, agents=agents, rate=rate, colour=colour,
                       certificate=certificate)
-    except RecordingError as error:
-        typer.echo(f"{target}: {error}", err=True)
-        raise typer.Exit(code=3) from None
     except OSError as error:
-        typer.echo(f"{target}: cannot write: {error.strerror}", err=True)
-        raise typer.Exit(code=2) from None
+        raise cannot_write(target, error) from None
 
 
 def record_command(
@@ -147,7 +99,7 @@ def _record_into_set(plan: SavedPlan, folder: Path, agents: int | None, rate: fl
                      colour: str) -> Path:
     """Replace the set's recording as one unit with ``solution.json``'s ``files`` entry,
     so the set stays consistent (:mod:`rodplan.outputs`); ``agents.csv`` is kept."""
-    from rodplan.outputs import OutputError, Outputs, file_entry
+    from rodplan.outputs import Outputs, file_entry
 
     try:
         with Outputs.open(folder) as outputs:
@@ -159,9 +111,6 @@ def _record_into_set(plan: SavedPlan, folder: Path, agents: int | None, rate: fl
             files[RECORDING_NAME] = file_entry(outputs.path(RECORDING_NAME))
             write_solution(outputs.path("solution.json"), {**plan.document, "files": files})
             outputs.commit(keep=("agents.csv",))  # never removed: at worst not named
-    except (OutputError, OSError) as error:
-        message = str(error) if isinstance(error, OutputError) else \
-            f"{folder / RECORDING_NAME}: cannot write: {error.strerror or error}"
-        typer.echo(message, err=True)
-        raise typer.Exit(code=2) from None
+    except OSError as error:  # an OutputError is the boundary's (rodplan.errors)
+        raise cannot_write(folder / RECORDING_NAME, error) from None
     return folder / RECORDING_NAME

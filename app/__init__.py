@@ -23,20 +23,23 @@ from typing import TYPE_CHECKING
 
 from rodplan._version import __version__
 
-API = ("Plan", "check", "load", "loads", "plan", "read", "record", "sample", "save",
-       "scenario", "verify", "with_overrides")
+API = ("NotSaved", "Plan", "Saved", "Stopped", "check", "export", "load", "loads", "plan",
+       "read", "record", "sample", "save", "scenario", "solve_into", "verify", "with_overrides")
 """The names of :mod:`rodplan.api` offered here."""
 
-ERRORS = {"ScenarioError": "dsl", "SolutionFileError": "solvers.solution_file",
+ERRORS = {"ScenarioError": "rodplan.dsl", "SolutionFileError": "rodplan.solvers.solution_file",
           "PlanRefused": "rodplan.trusted"}
 """The exceptions a caller may catch: a scenario's mistakes, a malformed solution file,
 and a plan whose recomputed certificate fails."""
 
 if TYPE_CHECKING:
-    from dsl import ScenarioError
     from rodplan.api import (
+        NotSaved,
         Plan,
+        Saved,
+        Stopped,
         check,
+        export,
         load,
         loads,
         plan,
@@ -45,11 +48,13 @@ if TYPE_CHECKING:
         sample,
         save,
         scenario,
+        solve_into,
         verify,
         with_overrides,
     )
+    from rodplan.dsl import ScenarioError
+    from rodplan.solvers.solution_file import SolutionFileError
     from rodplan.trusted import PlanRefused
-    from solvers.solution_file import SolutionFileError
 
 
 def __getattr__(name: str):
@@ -65,6 +70,6 @@ def __getattr__(name: str):
     return value
 
 
-__all__ = ["Plan", "PlanRefused", "ScenarioError", "SolutionFileError", "__version__", "check",
-           "load", "loads", "plan", "read", "record", "sample", "save", "scenario", "verify",
-           "with_overrides"]
+__all__ = ["NotSaved", "Plan", "PlanRefused", "Saved", "ScenarioError", "SolutionFileError",
+           "Stopped", "__version__", "check", "export", "load", "loads", "plan", "read", "record",
+           "sample", "save", "scenario", "solve_into", "verify", "with_overrides"]

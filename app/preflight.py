@@ -2,7 +2,7 @@
 
 ``rodplan export``, ``record``, ``verify`` and ``replay`` refuse a bad option
 value (``--rate inf``, ``--agents 1e20``) as ``OPTION: message`` on one line of
-stderr and exit 2 (:func:`bad_option`), before a file is read.
+stderr and exit 2 (:func:`rodplan.errors.bad_option`), before a file is read.
 
 They also only ever replace the files they name, so the path they write to
 (given or next to the solution) is checked before anything is read or
@@ -15,22 +15,48 @@ computed only to be lost.
 
 from __future__ import annotations
 
+import math
 import os
 import stat
 from pathlib import Path
 
-import typer
+from rodplan.agents import RATE, TableTooLarge, check_table
+from rodplan.dsl.limits import MAX_RATE
+from rodplan.errors import CommandFailed, bad_option
 
 
-def bad_option(option: str, message: str) -> typer.Exit:
-    """Print ``OPTION: message`` on one line of stderr; returns the exit (2) to raise."""
-    typer.echo(f"{option}: {message}", err=True)
-    return typer.Exit(code=2)
+def check_rate(rate: float | None) -> float:
+    """``--rate`` as samples per second (default :data:`rodplan.agents.RATE`): a finite
+    number in ``(0, MAX_RATE]``, else one line on stderr and exit 2."""
+    if rate is None:
+        return RATE
+    if not (math.isfinite(rate) and 0 < rate <= MAX_RATE):
+        raise bad_option("--rate", f"expected samples per second in (0, {MAX_RATE:g}], "
+                                   f"found {rate:g}")
+    return rate
+
+
+def check_agents(agents: int | None) -> None:
+    """``--agents`` within :data:`dsl.limits.MAX_AGENTS` (else one line and exit 2)."""
+    if agents is None:
+        return
+    try:
+        check_table(agents, 1)
+    except TableTooLarge as error:
+        raise bad_option("--agents", str(error)) from None
+
+
+def check_samples(agents: int, samples: int, source: str) -> None:
+    """Exit 2 with one line when ``agents`` x ``samples`` exceeds the limits; ``source`` names
+    where the agents come from (``--agents`` or ``FILE: formation.agents``)."""
+    try:
+        check_table(agents, samples)
+    except TableTooLarge as error:
+        raise CommandFailed(f"{source}: {error}") from None
 
 
 def _fail(message: str) -> None:
-    typer.echo(message, err=True)
-    raise typer.Exit(code=2)
+    raise CommandFailed(message)
 
 
 def _parent(path: Path) -> Path:
@@ -106,4 +132,5 @@ def check_names_in(folder: Path, names: list[str]) -> None:
                 _fail(f"{folder / entry.name}: exists and is not a file: it is not replaced")
 
 
-__all__ = ["bad_option", "check_file_target", "check_folder_target", "check_names_in"]
+__all__ = ["check_agents", "check_file_target", "check_folder_target", "check_names_in",
+           "check_rate", "check_samples"]

@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-from dsl.limits import MAX_AGENTS, MAX_HORIZON, MAX_RATE, MAX_SAMPLES
-from solvers.solution import Solution
+from rodplan.dsl.limits import MAX_AGENTS, MAX_HORIZON, MAX_RATE, MAX_SAMPLES
+from rodplan.solvers.solution import Solution
 
 AGENT_COLUMNS = ("agent", "s", "t", "x", "y", "z", "qx", "qy", "qz", "qw",
                  "vx", "vy", "vz", "wx", "wy", "wz")

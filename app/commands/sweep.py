@@ -22,9 +22,9 @@ from typing import Annotated, Any
 
 import typer
 
-from dsl import ScenarioError
-from dsl.sweep import load_sweep, variants
-from rodplan.outputs import OutputError, locked
+from rodplan.dsl.sweep import load_sweep, variants
+from rodplan.errors import NOT_SOLVED, CommandFailed, bad_option
+from rodplan.outputs import locked
 from rodplan.sweep import (
     INTERRUPT_CODES,
     SOLUTION,
@@ -67,14 +67,12 @@ def _output_folder(folder: Path) -> None:
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except FileExistsError:
-        typer.echo(f"{folder}: --out is a file (or a broken link), not a folder", err=True)
-        raise typer.Exit(code=2) from None
+        raise CommandFailed(f"{folder}: --out is a file (or a broken link), not a "
+                            "folder") from None
     except OSError as error:
-        typer.echo(f"{folder}: --out cannot be made ({error.strerror})", err=True)
-        raise typer.Exit(code=2) from None
+        raise CommandFailed(f"{folder}: --out cannot be made ({error.strerror})") from None
     if not os.access(folder, os.W_OK | os.X_OK):
-        typer.echo(f"{folder}: --out cannot be written (permission denied)", err=True)
-        raise typer.Exit(code=2)
+        raise CommandFailed(f"{folder}: --out cannot be written (permission denied)")
 
 
 def sweep_command(
@@ -100,20 +98,13 @@ def sweep_command(
     """
     try:
         kind, _ = parse_scheduler(scheduler)
-        loaded = load_sweep(sweep_file)
     except SchedulerError as error:
         raise typer.BadParameter(str(error), param_hint="--scheduler") from None
-    except ScenarioError as error:
-        typer.echo(str(error), err=True)
-        raise typer.Exit(code=2) from None
+    loaded = load_sweep(sweep_file)
     folder = Path(out) if out is not None else Path("runs") / Path(sweep_file).stem
     _output_folder(folder)
-    try:
-        with locked(folder):
-            _sweep(loaded, folder, sweep_file, scheduler, kind, resume, warm_start, quiet)
-    except OutputError as error:  # another sweep or solve is writing the folder
-        typer.echo(str(error), err=True)
-        raise typer.Exit(code=2) from None
+    with locked(folder):  # another sweep or solve writing the folder: an OutputError
+        _sweep(loaded, folder, sweep_file, scheduler, kind, resume, warm_start, quiet)
 
 
 def _sweep(loaded, folder: Path, sweep_file: str, scheduler: str, kind: str, resume: bool,
@@ -123,16 +114,12 @@ def _sweep(loaded, folder: Path, sweep_file: str, scheduler: str, kind: str, res
     rows: list[dict[str, Any]] = []
     tasks = []
     invalid = []
-    try:
-        for variant in built:
-            if not variant.valid:
-                invalid.append(variant)
-                continue
-            task = task_of(variant, folder)
-            tasks.append(replace(task, resume=resume and (Path(task.folder) / SOLUTION).exists()))
-    except OutputError as error:  # a link or a file where a variant's folder would be
-        typer.echo(str(error), err=True)
-        raise typer.Exit(code=2) from None
+    for variant in built:  # a link or a file where a variant's folder would be: OutputError
+        if not variant.valid:
+            invalid.append(variant)
+            continue
+        task = task_of(variant, folder)
+        tasks.append(replace(task, resume=resume and (Path(task.folder) / SOLUTION).exists()))
     for variant in invalid:
         for diagnostic in variant.diagnostics:
             typer.echo(diagnostic.render(), err=True)
@@ -164,21 +151,20 @@ def _sweep(loaded, folder: Path, sweep_file: str, scheduler: str, kind: str, res
                     write_table(folder, rows, sweep_file)
     except OSError as error:  # the table cannot be written (a full disk), or comms failed
         where = error.filename if error.filename else folder
-        typer.echo(f"{where}: the sweep stopped: {error.strerror or error}", err=True)
-        raise typer.Exit(code=2) from None
+        raise CommandFailed(f"{where}: the sweep stopped: {error.strerror or error}") from None
     if show:
         sys.stderr.write("\n")
     if stopped is not None:
         name = signal.Signals(stopped.number).name
-        typer.echo(f"interrupted ({name}): {len(rows)} of {len(built)} results kept in "
-                   f"{folder / 'results.csv'}; --resume runs the rest", err=True)
-        raise typer.Exit(code=INTERRUPT_CODES.get(stopped.number, 130))
+        raise CommandFailed(f"interrupted ({name}): {len(rows)} of {len(built)} results kept "
+                            f"in {folder / 'results.csv'}; --resume runs the rest",
+                            code=INTERRUPT_CODES.get(stopped.number, 130))
     solved = sum(row["status"] == "solved" for row in rows)
     kept_text = f" ({progress.kept} kept from an earlier run)" if resume else ""
     typer.echo(f"{solved} of {len(rows)} variants solved{kept_text}; wrote "
                f"{folder / 'results.csv'}, {folder / 'results.json'}")
     if solved != len(rows):
-        raise typer.Exit(code=3)
+        raise typer.Exit(code=NOT_SOLVED)
 
 
 def _run(tasks: list, rows: list[dict[str, Any]], folder: Path, sweep_file: str,
@@ -190,11 +176,9 @@ def _run(tasks: list, rows: list[dict[str, Any]], folder: Path, sweep_file: str,
         try:
             pool, workers, kind = stack.enter_context(executor(scheduler))
         except SchedulerError as error:
-            typer.echo(f"--scheduler: {error}", err=True)
-            raise typer.Exit(code=2) from None
+            raise bad_option("--scheduler", str(error)) from None
         except OSError as error:
-            typer.echo(f"--scheduler {scheduler}: cannot connect ({error})", err=True)
-            raise typer.Exit(code=2) from None
+            raise CommandFailed(f"--scheduler {scheduler}: cannot connect ({error})") from None
         typer.echo(f"running on {workers} {kind} worker(s)", err=True)
         run_sweep(tasks, rows, throttled(lambda r: write_table(folder, r, sweep_file)), pool,
                   workers, warm_start=warm_start, report=_printer(show),

@@ -11,9 +11,10 @@ everything that reads a solution to use its plan (``rodplan export``,
    shapes, finite numbers, degree and horizon within :mod:`dsl.limits`) and
    its scenario is validated as a scenario model;
 2. the certificate is recomputed from the control points against the
-   document's own scenario (:func:`solvers.certificate.certify`; Case 1 takes
-   a few hundredths of a second), and a plan whose certificate fails, or
-   cannot be computed, is refused with the failing keys.
+   document's own scenario (:func:`solvers.certificate.certify`; its time is
+   measured by ``bench/certify.py``, ``bench/results/certify.json``), and a
+   plan whose certificate fails, or cannot be computed, is refused with the
+   failing keys.
 
 :func:`load_plan` is the commands' form: one line on stderr and exit 2 for a
 malformed file, 3 for a refused plan, unless ``--unverified`` (then one
@@ -28,17 +29,19 @@ from typing import Any
 
 import numpy as np
 
-from dsl import Scenario
-from solvers.certificate import TOL, Certificate, Entry, certify
-from solvers.solution import Solution
-from solvers.solution_file import SolutionFileError, load_document, solution_from
+from rodplan.compiler.bernstein import NotDecided
+from rodplan.dsl import Scenario
+from rodplan.solvers.certificate import TOL, CannotCertify, Certificate, Entry, certify
+from rodplan.solvers.solution import Solution
+from rodplan.solvers.solution_file import SolutionFileError, load_document, solution_from
 
 RECERTIFY_AGENTS = 2
 """Agents of the recomputed certificate.  The distances between agents are
 reported, never judged (the language has no separation bound), so the verdict
-does not depend on the count; two keep the all-pairs check from costing
-seconds for a large ``formation.agents``.  Should a separation bound ever be
-judged, this must become the number of agents actually used."""
+does not depend on the count; two keep the all-pairs check, whose cost grows with
+the square of the count (measured by ``bench/certify.py``), cheap for a large
+``formation.agents``.  Should a separation bound ever be judged, this must become
+the number of agents actually used."""
 
 
 @dataclass(frozen=True)
@@ -165,10 +168,10 @@ def _certified(plan: SavedPlan, path: str, tol: float = TOL,
     try:
         with np.errstate(all="ignore"):  # huge control points overflow to inf: then they fail
             certificate = certify(plan.solution, plan.scenario, agents=agents, tol=tol)
-    except RuntimeError as error:  # the branch and bound ran out of patches
+    except NotDecided as error:  # the branch and bound ran out of patches
         raise PlanRefused(path, f"certificate: not decided to tol {tol:g} "
                           f"({_printable(str(error))})", plan, ("certificate",)) from None
-    except (ValueError, ArithmeticError) as error:
+    except CannotCertify as error:
         raise PlanRefused(path, f"certificate: cannot be computed ({_printable(str(error))})",
                           plan, ("certificate",)) from None
     plan = SavedPlan(plan.solution, plan.scenario, plan.document, certificate)
@@ -182,31 +185,30 @@ def load_plan(path: str, *, unverified: bool = False, require_solved: bool = Fal
               use: str = "use") -> SavedPlan:
     """For the commands: read, validate and re-certify the solution file ``path``.
 
-    A malformed file exits 2 and a refused plan 3, each with one line on
-    stderr; ``require_solved`` refuses (3) a plan whose status is not
-    ``solved`` even when ``unverified`` (it holds no plan to ``use``).  With
-    ``unverified``, a plan whose certificate fails is used all the same after
-    one warning line on stderr.
+    A malformed file is a :class:`SolutionFileError` (exit 2) and a refused
+    plan a :class:`~rodplan.errors.CommandFailed` of exit 3, each one line;
+    ``require_solved`` refuses (3) a plan whose status is not ``solved`` even
+    when ``unverified`` (it holds no plan to ``use``).  With ``unverified``, a
+    plan whose certificate fails is used all the same after one warning line
+    on stderr.
     """
     import typer
 
+    from rodplan.errors import NOT_SOLVED, CommandFailed
+
+    plan = _validated(load_document(path), path)
+    if require_solved and plan.solution.status != "solved":
+        raise CommandFailed(f"{path}: status: {plan.solution.status}, not solved: no plan "
+                            f"to {use}", code=NOT_SOLVED)
     try:
-        plan = _validated(load_document(path), path)
-        if require_solved and plan.solution.status != "solved":
-            typer.echo(f"{path}: status: {plan.solution.status}, not solved: no plan to {use}",
-                       err=True)
-            raise typer.Exit(code=3)
         return _certified(plan, path)
-    except SolutionFileError as error:
-        typer.echo(str(error), err=True)
-        raise typer.Exit(code=2) from None
     except PlanRefused as error:
         if unverified and error.plan is not None:
             typer.echo(f"{error.path}: warning: {error.detail}; used anyway (--unverified)",
                        err=True)
             return error.plan
-        typer.echo(f"{error}: not used (--unverified to {use} it anyway)", err=True)
-        raise typer.Exit(code=3) from None
+        raise CommandFailed(f"{error}: not used (--unverified to {use} it anyway)",
+                            code=NOT_SOLVED) from None
 
 
 __all__ = ["RECERTIFY_AGENTS", "PlanRefused", "SavedPlan", "failure_summary", "load_plan",

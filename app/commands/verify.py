@@ -8,14 +8,18 @@ option beyond :mod:`dsl.limits` (``--agents`` at most ``MAX_AGENTS``).
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 import typer
 
-from rodplan.commands.record import check_agents, check_samples, load
-from rodplan.preflight import bad_option
-from solvers.certificate import TOL, Certificate, Entry, certify
+from rodplan.compiler.bernstein import NotDecided
+from rodplan.errors import NOT_SOLVED, CommandFailed, bad_option
+from rodplan.preflight import check_agents, check_samples
+from rodplan.solvers.certificate import TOL, CannotCertify, Certificate, Entry, certify
+from rodplan.solvers.solution import Solution
+from rodplan.solvers.solution_file import read_certificate
+from rodplan.trusted import read_plan
 
 MIN_TOL = 1e-12
 """The finest tolerance accepted: below it, rounding decides, not the control points."""
@@ -49,6 +53,15 @@ def certificate_lines(certificate: Certificate) -> list[str]:
     return lines
 
 
+def load(solution_file: str) -> tuple[Solution, Any, Certificate | None]:
+    """The solution, its scenario model and its stored certificate, from one reading of
+    the file, validated but not re-certified (:func:`rodplan.trusted.load_plan` is what
+    uses a plan); a bad file exits 2 with a one-line message."""
+    plan = read_plan(solution_file)
+    certificate = read_certificate(plan.document, solution_file)
+    return plan.solution, plan.scenario, certificate
+
+
 def verify_command(
     solution_file: Annotated[str, typer.Argument(help="A solution.json.", metavar="SOLUTION")],
     agents: Annotated[int | None, typer.Option(
@@ -72,13 +85,12 @@ def verify_command(
     try:
         with np.errstate(all="ignore"):  # huge control points overflow to inf: then they fail
             certificate = certify(solution, scenario, agents=agents, tol=tol)
-    except (ValueError, ArithmeticError) as error:
-        typer.echo(f"{solution_file}: cannot certify: {error}", err=True)
-        raise typer.Exit(code=2) from None
-    except RuntimeError as error:  # the branch and bound ran out of patches
-        typer.echo(f"{solution_file}: not decided to tol {tol:g}: {error}", err=True)
-        raise typer.Exit(code=3) from None
+    except CannotCertify as error:
+        raise CommandFailed(f"{solution_file}: cannot certify: {error}") from None
+    except NotDecided as error:  # the branch and bound ran out of patches
+        raise CommandFailed(f"{solution_file}: not decided to tol {tol:g}: {error}",
+                            code=NOT_SOLVED) from None
     for line in certificate_lines(certificate):
         typer.echo(line)
     if not certificate.passed:
-        raise typer.Exit(code=3)
+        raise typer.Exit(code=NOT_SOLVED)

@@ -14,29 +14,43 @@ Static:
   for spheres and ellipsoids, Boxes3D, Mesh3D for a polytope's hull, a large
   translucent square for a halfspace);
 * ``world/formation/initial``, ``world/formation/final``: the target curves,
-  black; ``world/formation/achieved_final``: the solved edge r(s, T);
+  black, wider (:data:`TARGET_RADIUS`) than the rod and the achieved edge,
+  which lie on them at t = 0 and t = T, so that they show around those, and
+  between the agents (larger, their labels hidden); ``world/formation/
+  achieved_final``: the solved edge r(s, T), orange;
 * ``world/surface``: the swept surface r(s, t) as a Mesh3D coloured by the
   speed ratio norm(r_t) / v_max (red above 1) or by t / T;
 * ``world/trajectories``: every agent's path, one colour per agent;
 * ``world/certificate`` (when a certificate is given): where each judged
-  constraint is tightest, labelled with its margin, green if it holds, red if
-  not;
+  constraint is tightest, green if it holds, red if not; each point is labelled
+  with its row of the table ``certificate`` and its margin, but the labels are
+  hidden (they overlap where constraints are tightest at one point): hover a
+  point, or turn them on in the viewer;
+* ``certificate`` (when a certificate is given): the whole certificate as a
+  markdown table (a TextDocument, in its own view), one row per entry, its
+  margin ``bound - worst`` for a maximum, ``worst - bound`` for a minimum
+  (>= 0 holds), as :attr:`solvers.certificate.Entry.margin`;
 * ``bounds/surfaces/<speed|angular_rate|strain|bending>``: the norm over the
   unit square (s / L, t / T) as a Mesh3D whose height is norm / bound, and
   under ``.../bound`` the bound as the flat plane z = 1 (for the strain also
-  nu_min / nu_max below it), under ``.../axes`` the three axes, labelled.
+  nu_min / nu_max below it: the strain holds between the two), under
+  ``.../axes`` the three axes, labelled; each view's camera frames the whole
+  surface (:func:`surface_eye`), z up.
 
 On the timeline ``time`` (a duration, seconds), one row per sample time:
 
-* ``world/rod``: the centreline, :data:`ROD_SAMPLES` points;
-* ``world/agents``: the agents (Points3D; labels, colours and radii static);
+* ``world/rod``: the centreline, :data:`ROD_SAMPLES` points (its radius static);
+* ``world/agents``: the agents (Points3D; labels, hidden, colours and radii static);
 * ``world/agents/frames``: each agent's directors d1, d2, d3 (the columns of
   R(theta)) as red, green and blue arrows (colours static);
 * ``bounds/<name>`` (Scalars): the largest ratio over s of the motion to its
-  bound, ``speed`` norm(r_t) / v_max, ``angular_rate`` norm(w) / w_max,
-  ``bending`` norm(h) / mu_max, ``strain_max`` norm(r_s) / nu_max, the smallest
-  ``strain_min`` norm(r_s) / nu_min (when nu_min > 0), ``limit`` the constant 1;
-  ``bounds/clearance/<obstacle>`` the smallest distance (m) from the rod to it.
+  bound, in one convention, at or below 1 where it holds: ``speed`` norm(r_t) /
+  v_max, ``angular_rate`` norm(w) / w_max, ``bending`` norm(h) / mu_max,
+  ``strain_max`` norm(r_s) / nu_max, ``strain_min`` nu_min / norm(r_s) (when
+  nu_min > 0: the lower bound over the smallest strain), ``limit`` the
+  constant 1; ``bounds/clearance/<obstacle>`` the smallest distance (m) from
+  the rod to it (at or above 0 where it holds).  Each series' name
+  (:data:`SERIES_NAMES`) says what it plots.
 
 The rates are those of the motion itself, as in :mod:`solvers.margins`:
 w = J(theta) theta_t and h = J(theta) theta_s, not the auxiliary fields.  Bulk
@@ -49,6 +63,7 @@ import hashlib
 import math
 import os
 import uuid
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -61,15 +76,15 @@ os.environ.setdefault("RUST_LOG", "error")
 import rerun as rr
 import rerun.blueprint as rrb
 
-from compiler import bernstein as bz
-from compiler import rotations
-from compiler.surfaces import FIELDS
-from dsl import Scenario, geometry
 from rodplan.agents import RATE, sample_times
-from solvers import margins
-from solvers.certificate import Certificate
-from solvers.files import atomic_write_bytes
-from solvers.solution import Solution
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler import rotations
+from rodplan.compiler.surfaces import FIELDS
+from rodplan.dsl import Scenario, geometry
+from rodplan.solvers import margins
+from rodplan.solvers.certificate import Certificate
+from rodplan.solvers.files import atomic_write_bytes
+from rodplan.solvers.solution import Solution
 
 APPLICATION_ID = "rodplan"
 TIMELINE = "time"
@@ -93,8 +108,20 @@ PASSED = (30, 160, 60, 255)
 DIRECTORS = np.array([[230, 40, 40, 255], [40, 180, 40, 255], [40, 80, 230, 255]], np.uint8)
 _VIRIDIS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]],
                     dtype=float)
-LABELS_SHOWN = 50
-"""Agents' labels are drawn when there are at most this many agents (always recorded)."""
+LARGE_AGENTS = 50
+"""Up to this many agents are drawn :data:`AGENT_RADIUS` large, more at half of it."""
+AGENT_RADIUS = 6.0
+"""Radius (UI points) of the agents, when there are at most :data:`LARGE_AGENTS`."""
+TARGET_RADIUS = 3.0
+"""Radius (UI points) of the black target curves: wider than the achieved edge
+(:data:`EDGE_RADIUS`) and the rod (:data:`ROD_RADIUS`), which lie on the final curve at
+t = T and would hide it, so that it shows around them and between the agents."""
+EDGE_RADIUS = 1.0
+"""Radius (UI points) of the achieved final edge, drawn inside the final target curve."""
+ROD_RADIUS = 1.0
+"""Radius (UI points) of the centreline ``world/rod``."""
+FOV_Y = math.radians(55.0)
+"""The vertical field of view of rerun's 3-D views (its default), for :func:`surface_eye`."""
 
 
 class RecordingError(ValueError):
@@ -170,7 +197,11 @@ def directors(theta: np.ndarray, length: float) -> np.ndarray:
 
 def bound_series(solution: Solution, scenario: Scenario,
                  times: np.ndarray) -> dict[str, np.ndarray]:
-    """``bounds/<name>`` at ``times``: extremes over s of the motion's ratios to its bounds."""
+    """``bounds/<name>`` at ``times``: the largest ratios over s of the motion to its bounds.
+
+    Every one holds at or below 1: ``strain_min`` is nu_min / norm(r_s) (its
+    largest over s is nu_min over the smallest strain).
+    """
     s_unit = np.linspace(0.0, 1.0, CURVE_SAMPLES)
     norms = motion_norms(solution, s_unit, times / solution.horizon)
     bounds = scenario.bounds
@@ -179,9 +210,12 @@ def bound_series(solution: Solution, scenario: Scenario,
         "angular_rate": norms["angular_rate"].max(axis=1) / bounds.angular_rate,
         "bending": norms["bending"].max(axis=1) / bounds.bending,
         "strain_max": norms["strain"].max(axis=1) / bounds.strain[1],
+        "pitch": norms["pitch"].max(axis=1) / bounds.pitch,
     }
-    if bounds.strain[0] > 0:
-        series["strain_min"] = norms["strain"].min(axis=1) / bounds.strain[0]
+    if bounds.strain[0] > 0:  # inverted, so that it too holds at or below 1
+        series["strain_min"] = bounds.strain[0] / norms["strain"].min(axis=1)
+    if bounds.acceleration is not None:
+        series["acceleration"] = norms["acceleration"].max(axis=1) / bounds.acceleration
     series["limit"] = np.ones(len(times))
     return series
 
@@ -260,34 +294,50 @@ def _quaternion(euler: Any) -> rr.Quaternion:
 
 
 def obstacle_archetype(shape: Any, centre: np.ndarray, extent: float) -> Any:
-    """The archetype of one obstacle shape; a halfspace is a square of half-side ``extent``.
+    """The archetype of one obstacle shape (:data:`ARCHETYPES`); a halfspace is a square of
+    half-side ``extent`` in its boundary plane, centred on the foot of ``centre`` (the
+    middle of the drawn scene)."""
+    draw = ARCHETYPES.get(getattr(shape, "kind", None))
+    if draw is None:
+        raise TypeError(f"not an obstacle shape: {shape!r}")
+    return draw(shape, centre, extent)
 
-    The square lies in the halfspace's boundary plane, centred on the foot of
-    ``centre`` (the middle of the drawn scene).
-    """
-    solid = rr.components.FillMode.Solid
-    kind = shape.kind
-    if kind == "sphere":
-        return rr.Ellipsoids3D(centers=[shape.center], half_sizes=[[shape.radius] * 3],
-                               colors=[OBSTACLE], fill_mode=solid)
-    if kind == "ellipsoid":
-        return rr.Ellipsoids3D(centers=[shape.center], half_sizes=[shape.semi_axes],
-                               quaternions=[_quaternion(shape.euler)], colors=[OBSTACLE],
-                               fill_mode=solid)
-    if kind == "box":
-        return rr.Boxes3D(centers=[shape.center], half_sizes=[np.asarray(shape.size) / 2.0],
-                          quaternions=[_quaternion(shape.euler)], colors=[OBSTACLE],
-                          fill_mode=solid)
-    if kind == "polytope":
-        return polytope_mesh(shape.vertices)
-    if kind == "halfspace":
-        normal, point = np.asarray(shape.normal, float), np.asarray(shape.point, float)
-        foot = centre - ((centre - point) @ normal) * normal
-        e1, e2 = geometry.plane_basis(normal, None)
-        return rr.Mesh3D(vertex_positions=_square(foot, e1, e2, extent),
-                         vertex_normals=np.tile(normal, (4, 1)),
-                         triangle_indices=SQUARE_TRIANGLES, albedo_factor=HALFSPACE)
-    raise TypeError(f"not an obstacle shape: {shape!r}")
+
+def _sphere(shape: Any, centre: np.ndarray, extent: float) -> Any:
+    return rr.Ellipsoids3D(centers=[shape.center], half_sizes=[[shape.radius] * 3],
+                           colors=[OBSTACLE], fill_mode=rr.components.FillMode.Solid)
+
+
+def _ellipsoid(shape: Any, centre: np.ndarray, extent: float) -> Any:
+    return rr.Ellipsoids3D(centers=[shape.center], half_sizes=[shape.semi_axes],
+                           quaternions=[_quaternion(shape.euler)], colors=[OBSTACLE],
+                           fill_mode=rr.components.FillMode.Solid)
+
+
+def _box(shape: Any, centre: np.ndarray, extent: float) -> Any:
+    return rr.Boxes3D(centers=[shape.center], half_sizes=[np.asarray(shape.size) / 2.0],
+                      quaternions=[_quaternion(shape.euler)], colors=[OBSTACLE],
+                      fill_mode=rr.components.FillMode.Solid)
+
+
+def _halfspace(shape: Any, centre: np.ndarray, extent: float) -> Any:
+    normal, point = np.asarray(shape.normal, float), np.asarray(shape.point, float)
+    foot = centre - ((centre - point) @ normal) * normal
+    e1, e2 = geometry.plane_basis(normal, None)
+    return rr.Mesh3D(vertex_positions=_square(foot, e1, e2, extent),
+                     vertex_normals=np.tile(normal, (4, 1)),
+                     triangle_indices=SQUARE_TRIANGLES, albedo_factor=HALFSPACE)
+
+
+ARCHETYPES: dict[str, Any] = {
+    "sphere": _sphere,
+    "ellipsoid": _ellipsoid,
+    "box": _box,
+    "polytope": lambda shape, centre, extent: polytope_mesh(shape.vertices),
+    "halfspace": _halfspace,
+}
+"""How each obstacle shape is drawn, by its key (``tests/test_coverage.py`` checks that
+every shape of the language is listed)."""
 
 
 # --------------------------------------------------------------------------- logging
@@ -301,11 +351,12 @@ def _log_world(rec: rr.RecordingStream, solution: Solution, scenario: Scenario,
     for key in ("initial", "final"):
         points = geometry.formation_points(getattr(scenario.formations, key), s, length)
         rec.log(f"world/formation/{key}",
-                rr.LineStrips3D([points], colors=[BLACK], radii=rr.Radius.ui_points(1.5)),
+                rr.LineStrips3D([points], colors=[BLACK],
+                                radii=rr.Radius.ui_points(TARGET_RADIUS)),
                 static=True)
     edge = solution.sample("r", s, [solution.horizon])[:, 0]
     rec.log("world/formation/achieved_final",
-            rr.LineStrips3D([edge], colors=[ACHIEVED], radii=rr.Radius.ui_points(1.5)),
+            rr.LineStrips3D([edge], colors=[ACHIEVED], radii=rr.Radius.ui_points(EDGE_RADIUS)),
             static=True)
 
     unit = np.linspace(0.0, 1.0, GRID_SAMPLES)
@@ -327,18 +378,46 @@ def _log_world(rec: rr.RecordingStream, solution: Solution, scenario: Scenario,
                 static=True)
 
 
+SURFACE_NAMES = {"speed": "speed / v_max", "angular_rate": "angular rate / w_max",
+                 "strain": "strain / nu_max", "bending": "bending / mu_max"}
+"""What each bound surface's height is (its z axis' label)."""
+
+
+def surface_ratios(scenario: Scenario, norms: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The heights of ``bounds/surfaces/<key>``: each norm over its (upper) bound."""
+    bounds = scenario.bounds
+    limits = {"speed": bounds.speed, "angular_rate": bounds.angular_rate,
+              "strain": bounds.strain[1], "bending": bounds.bending}
+    return {key: norms[key] / limits[key] for key in SURFACE_BOUNDS}
+
+
+def surface_eye(top: float) -> rrb.EyeControls3D:
+    """A camera that frames a bound surface whole: the box [0, 1] x [0, 1] x [0, top].
+
+    It looks at the box's centre from the side of small t and large s, above it,
+    z up, from far enough that the box's bounding sphere fits the vertical field
+    of view (:data:`FOV_Y`) with a tenth to spare.
+    """
+    top = max(float(top), 1.0) if math.isfinite(top) else 1.0
+    centre = np.array([0.5, 0.5, top / 2.0])
+    radius = 0.5 * math.sqrt(2.0 + top * top)
+    direction = np.array([0.8, -1.4, 0.9])
+    direction /= np.linalg.norm(direction)
+    distance = 1.1 * radius / math.sin(FOV_Y / 2.0)
+    return rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, position=centre + distance * direction,
+                             look_target=centre, eye_up=[0.0, 0.0, 1.0])
+
+
 def _log_bound_surfaces(rec: rr.RecordingStream, scenario: Scenario,
                         norms: dict[str, np.ndarray]) -> None:
     """``bounds/surfaces/<key>``: height norm / bound over (s / L, t / T); the plane z = 1."""
     unit = np.linspace(0.0, 1.0, GRID_SAMPLES)
     bounds = scenario.bounds
-    limits = {"speed": bounds.speed, "angular_rate": bounds.angular_rate,
-              "strain": bounds.strain[1], "bending": bounds.bending}
     s_grid, t_grid = np.meshgrid(unit, unit)  # (t, s), like the norms
     triangles = grid_triangles(GRID_SAMPLES, GRID_SAMPLES)
-    for key in SURFACE_BOUNDS:
-        ratio = norms[key] / limits[key]
+    for key, ratio in surface_ratios(scenario, norms).items():
         vertices = np.stack([s_grid, t_grid, ratio], axis=-1).reshape(-1, 3)
+        rec.log(f"bounds/surfaces/{key}", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         rec.log(f"bounds/surfaces/{key}",
                 rr.Mesh3D(vertex_positions=vertices, triangle_indices=triangles,
                           vertex_colors=colour_map(ratio.reshape(-1))), static=True)
@@ -353,7 +432,7 @@ def _log_bound_surfaces(rec: rr.RecordingStream, scenario: Scenario,
                               [SQUARE_TRIANGLES + 4 * k for k in range(len(planes))]),
                           albedo_factor=BOUND_PLANE), static=True)
         rec.log(f"bounds/surfaces/{key}/axes",
-                rr.Arrows3D(vectors=np.eye(3), labels=["s / L", "t / T", f"{key} / bound"],
+                rr.Arrows3D(vectors=np.eye(3), labels=["s / L", "t / T", SURFACE_NAMES[key]],
                             colors=[BLACK]), static=True)
 
 
@@ -365,19 +444,26 @@ def _log_rod(rec: rr.RecordingStream, solution: Solution, times: np.ndarray) -> 
     """``world/rod``: the centreline r(., t) at :data:`ROD_SAMPLES` points, one strip a time."""
     s_unit = np.linspace(0.0, 1.0, ROD_SAMPLES)
     rod = evaluate(solution.fields["r"], s_unit, times / solution.horizon).astype(np.float32)
+    rec.log("world/rod", rr.LineStrips3D.from_fields(radii=rr.Radius.ui_points(ROD_RADIUS)),
+            static=True)
     rec.send_columns("world/rod", indexes=_index(times),
                      columns=rr.LineStrips3D.columns(strips=rod), strict=True)
 
 
 def _log_agents(rec: rr.RecordingStream, positions: np.ndarray, times: np.ndarray) -> None:
-    """``world/agents`` at ``positions`` ``(T, N, 3)``; labels, colours and radii static."""
+    """``world/agents`` at ``positions`` ``(T, N, 3)``; labels, colours and radii static.
+
+    The labels (each agent's index) are recorded but hidden: drawn, they would cover
+    the target curve the agents sit on at t = 0 and t = T (hover an agent to see it).
+    """
     agents = positions.shape[1]
-    shown = agents <= LABELS_SHOWN
+    large = agents <= LARGE_AGENTS
     rec.log("world/agents",
             rr.Points3D.from_fields(labels=[str(i) for i in range(agents)],
                                     colors=hues(np.linspace(0.0, 1.0, agents)),
-                                    radii=rr.Radius.ui_points(3.0 if shown else 1.5),
-                                    show_labels=shown), static=True)
+                                    radii=rr.Radius.ui_points(AGENT_RADIUS if large
+                                                              else AGENT_RADIUS / 2),
+                                    show_labels=False), static=True)
     rec.send_columns("world/agents", indexes=_index(times),
                      columns=rr.Points3D.columns(positions=positions.reshape(-1, 3))
                      .partition(np.full(len(times), agents)), strict=True)
@@ -422,8 +508,13 @@ def _log_motion(rec: rr.RecordingStream, solution: Solution, agents: int,
 SERIES_NAMES = {
     "speed": "speed / v_max", "angular_rate": "angular rate / w_max",
     "bending": "bending / mu_max", "strain_max": "strain / nu_max",
-    "strain_min": "strain / nu_min (min)", "limit": "bound",
+    "strain_min": "nu_min / strain", "pitch": "abs(pitch) / pitch_max",
+    "acceleration": "acceleration / a_max", "limit": "bound",
 }
+"""The name of each ``bounds/<name>`` series: what it plots (each holds at or below 1)."""
+BOUNDS_TITLE = "largest motion / bound over s (<= 1 holds)"
+CLEARANCE_TITLE = "obstacle clearance (m, >= 0 holds)"
+CERTIFICATE_TITLE = "certificate (margin >= 0 holds)"
 
 
 def _log_bounds(rec: rr.RecordingStream, solution: Solution, scenario: Scenario,
@@ -441,50 +532,117 @@ def _log_bounds(rec: rr.RecordingStream, solution: Solution, scenario: Scenario,
                          columns=rr.Scalars.columns(scalars=values), strict=True)
 
 
-def blueprint(scenario: Scenario) -> rrb.Blueprint:
+def surface_title(key: str, scenario: Scenario) -> str:
+    """The name of the view of ``bounds/surfaces/<key>``."""
+    below = (" (nu_min / nu_max: the lower plane)"
+             if key == "strain" and scenario.bounds.strain[0] > 0 else "")
+    return f"{SURFACE_NAMES[key]} over (s / L, t / T){below}"
+
+
+def blueprint(scenario: Scenario, *, certificate: bool = False,
+              tops: Mapping[str, float] | None = None) -> rrb.Blueprint:
     """The default layout: the 3-D world large, the bounds' time series beside it, and a
-    second tab with the four bound surfaces."""
+    second tab with the four bound surfaces.
+
+    ``certificate``: the table ``certificate`` goes under the 3-D world and the series.
+    ``tops``: the highest point of each bound surface (default 1), which its
+    view's camera frames (:func:`surface_eye`).
+    """
     series: list[Any] = [rrb.TimeSeriesView(
-        name="motion / bound (<= 1 holds)", origin="bounds",
+        name=BOUNDS_TITLE, origin="bounds",
         contents=["+ $origin/**", "- $origin/clearance/**", "- $origin/surfaces/**"])]
     if scenario.obstacles:
-        series.append(rrb.TimeSeriesView(name="obstacle clearance (m)",
-                                         origin="bounds/clearance"))
-    plan = rrb.Horizontal(
+        series.append(rrb.TimeSeriesView(name=CLEARANCE_TITLE, origin="bounds/clearance"))
+    plan: Any = rrb.Horizontal(
         rrb.Spatial3DView(name="formation", origin="world",
                           background=rrb.components.BackgroundKind.GradientBright),
-        rrb.Vertical(*series),
-        column_shares=[3, 1], name="plan")
-    surfaces = rrb.Grid(*(rrb.Spatial3DView(name=f"{key} / bound over (s / L, t / T)",
-                                            origin=f"bounds/surfaces/{key}")
+        rrb.Vertical(*series), column_shares=[3, 1], name=None if certificate else "plan")
+    if certificate:
+        plan = rrb.Vertical(plan, rrb.TextDocumentView(name=CERTIFICATE_TITLE,
+                                                       origin="certificate"),
+                            row_shares=[3, 1], name="plan")
+    tops = tops or {}
+    surfaces = rrb.Grid(*(rrb.Spatial3DView(name=surface_title(key, scenario),
+                                            origin=f"bounds/surfaces/{key}",
+                                            eye_controls=surface_eye(tops.get(key, 1.0)))
                           for key in SURFACE_BOUNDS), name="bound surfaces")
     return rrb.Blueprint(rrb.Tabs(plan, surfaces), rrb.TimePanel(timeline=TIMELINE),
                          collapse_panels=False)
 
 
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def certificate_table(certificate: Certificate) -> str:
+    """The certificate as markdown: a line saying whether it holds, then one table row per
+    entry, numbered as the labels of ``world/certificate``.
+
+    Each row: whether it holds (``reported`` for what is not judged), the
+    constraint's key, the quantity (``max`` or ``min``), the margin (``bound -
+    worst`` for a maximum, ``worst - bound`` for a minimum: >= 0 holds), the
+    certified worst value (``upper`` for a maximum, ``lower`` for a minimum), the
+    bound, and where it is tightest (s in m, t in s).
+    """
+    failures = len(certificate.failures)
+    verdict = "holds" if not failures else (
+        f"fails ({failures} {'entry does' if failures == 1 else 'entries do'} not hold)")
+    lines = [
+        f"**The certificate {verdict}** (tolerance {certificate.tol:g}, "
+        f"{certificate.agents} agents).  Margin: bound - worst for a maximum, "
+        "worst - bound for a minimum; **>= 0 holds**.",
+        "",
+        "| # | holds | constraint | quantity | margin | worst | bound | at (s, t) |",
+        "|---:|---|---|---|---:|---:|---:|---|",
+    ]
+    for number, entry in enumerate(certificate.entries, start=1):
+        bound = "–" if entry.bound is None else f"{entry.bound:.6g}"
+        margin = "–" if entry.margin is None else f"{entry.margin:+.3g}"
+        where = ("–" if entry.s is None or entry.t is None
+                 else f"{entry.s:.4g}, {entry.t:.4g}")
+        verdict = {True: "yes", False: "**NO**", None: "reported"}[entry.passed]
+        cells = [str(number), verdict, entry.key, f"{entry.kind} {entry.quantity}", margin,
+                 f"{entry.worst:.6g}", bound, where]
+        lines.append("| " + " | ".join(_cell(cell) for cell in cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def _log_certificate(rec: rr.RecordingStream, solution: Solution,
                      certificate: Certificate) -> None:
-    """``world/certificate``: where each judged constraint is tightest, green if it holds."""
-    entries = [entry for entry in certificate.entries
-               if entry.passed is not None and entry.s is not None and entry.t is not None]
-    if not entries:
+    """``certificate``: the table; ``world/certificate``: where each judged constraint is
+    tightest, green if it holds, its labels (row number, key, margin) hidden."""
+    rec.log("certificate", rr.TextDocument(certificate_table(certificate),
+                                           media_type=rr.MediaType.MARKDOWN), static=True)
+    marked = [(number, entry) for number, entry in enumerate(certificate.entries, start=1)
+              if entry.passed is not None and entry.s is not None and entry.t is not None]
+    if not marked:
         return
-    points = np.array([solution.sample("r", [entry.s], [entry.t])[0, 0] for entry in entries])
-    labels = [f"{entry.key} {entry.quantity}: margin {entry.margin:+.3g}" for entry in entries]
-    colours = [PASSED if entry.passed else OVER for entry in entries]
+    points = np.array([solution.sample("r", [entry.s], [entry.t])[0, 0] for _, entry in marked])
+    labels = [f"{number}. {entry.key} {entry.kind} {entry.quantity}: margin {entry.margin:+.3g}"
+              for number, entry in marked]
+    colours = [PASSED if entry.passed else OVER for _, entry in marked]
     rec.log("world/certificate", rr.Points3D(points, labels=labels, colors=colours,
-                                             radii=rr.Radius.ui_points(6.0)), static=True)
+                                             radii=rr.Radius.ui_points(6.0),
+                                             show_labels=False), static=True)
+
+
+def grid_norms(solution: Solution) -> dict[str, np.ndarray]:
+    """:func:`motion_norms` on the :data:`GRID_SAMPLES` x :data:`GRID_SAMPLES` grid, (t, s)."""
+    unit = np.linspace(0.0, 1.0, GRID_SAMPLES)
+    return motion_norms(solution, unit, unit)
 
 
 def log_solution(rec: rr.RecordingStream, solution: Solution, scenario: Scenario, agents: int,
                  times: np.ndarray, colour: str = "speed",
-                 certificate: Certificate | None = None) -> None:
-    """Log everything of :mod:`rodplan.recording`'s contract into ``rec``."""
+                 certificate: Certificate | None = None,
+                 norms: dict[str, np.ndarray] | None = None) -> None:
+    """Log everything of :mod:`rodplan.recording`'s contract into ``rec`` (``norms``: those
+    of :func:`grid_norms`, computed if not given)."""
     rec.send_recording_name(scenario.name)
     if certificate is not None:
         _log_certificate(rec, solution, certificate)
-    unit = np.linspace(0.0, 1.0, GRID_SAMPLES)
-    norms = motion_norms(solution, unit, unit)  # (t, s), for the surfaces
+    if norms is None:
+        norms = grid_norms(solution)  # (t, s), for the surfaces
     _log_world(rec, solution, scenario, colour, norms)
     _log_bound_surfaces(rec, scenario, norms)
     _log_bounds(rec, solution, scenario, times)
@@ -521,7 +679,8 @@ def record(
         ``"speed"`` or ``"time"``: what colours ``world/surface``.
     certificate
         When given, ``world/certificate`` marks where each judged constraint
-        is tightest (green if it holds, red if not).
+        is tightest (green if it holds, red if not), and ``certificate`` holds
+        it as a table, in a view of its own under the 3-D world.
 
     Raises
     ------
@@ -545,8 +704,15 @@ def record(
     # recording is streamed to memory and written here, where every write is checked
     stream = rec.binary_stream()
     try:
-        rec.send_blueprint(blueprint(scenario), make_active=False, make_default=True)
-        log_solution(rec, solution, scenario, count, samples, colour, certificate)
+        norms = grid_norms(solution)
+        tops = {key: float(np.max(ratio, where=np.isfinite(ratio), initial=1.0))
+                for key, ratio in surface_ratios(scenario, norms).items()}
+        # active, not only the default: a viewer that already shows a layout for the app
+        # (the web viewer has made one from heuristics by the time the file's blueprint
+        # arrives) keeps that one otherwise, and never shows this one's tabs
+        rec.send_blueprint(blueprint(scenario, certificate=certificate is not None, tops=tops),
+                           make_active=True, make_default=True)
+        log_solution(rec, solution, scenario, count, samples, colour, certificate, norms)
         data = stream.read(flush=True, flush_timeout_sec=60.0) or b""
     finally:
         rec.disconnect()

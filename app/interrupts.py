@@ -18,7 +18,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
-from solvers.backends import STOP
+from rodplan.solvers.backends import STOP
 
 INTERRUPT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
 """Exit status after an interrupt: 128 + the signal's number, as a shell reports it."""

@@ -11,13 +11,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
-from dsl import Scenario
-from solvers.backends import SolveOptions
-from solvers.certificate import Certificate, certify, judge
-from solvers.margins import Margin, motion_margins
-from solvers.refine import solve_refined
-from solvers.solution import Solution, invert
-from solvers.solution_file import solution_document
+from rodplan.compiler.bernstein import NotDecided
+from rodplan.dsl import Scenario
+from rodplan.solvers.backends import SolveOptions
+from rodplan.solvers.certificate import Certificate, certify, judge
+from rodplan.solvers.findings import Finding
+from rodplan.solvers.margins import Margin, motion_margins
+from rodplan.solvers.refine import solve_refined
+from rodplan.solvers.solution import Solution, invert
+from rodplan.solvers.solution_file import solution_document
 
 
 @dataclass(frozen=True)
@@ -32,7 +34,8 @@ class Plan:
 
 
 def plan(scenario: Scenario, scenario_path: str | None = None, agents: int | None = None,
-         progress: Callable[[dict[str, float]], None] | None = None) -> Plan:
+         progress: Callable[[dict[str, float]], None] | None = None,
+         stage: Callable[[str], None] | None = None) -> Plan:
     """Compile, solve, invert and certify ``scenario``.
 
     ``agents`` (default ``formation.agents``) is the N of the certificate's
@@ -46,18 +49,19 @@ def plan(scenario: Scenario, scenario_path: str | None = None, agents: int | Non
         tol=scenario.solver.tol,
         options=dict(scenario.solver.options),
         progress=progress,
+        stage=stage,
     )
     refined = solve_refined(scenario, options)
-    solution = replace(invert(refined.nlp, refined.raw, refined.build_seconds),
+    solution = replace(invert(refined.nlp, refined.raw, refined.build_seconds, options.tol),
                        refinement=refined.to_dict())
     certificate = None
     if solution.status == "solved":
+        options.tell("certifying")
         try:
             certificate = certify(solution, scenario, agents=agents)
-        except RuntimeError as error:  # a bound not decided within its patch budget
-            solution = replace(solution, status="failed", diagnosis=({
-                "key": "certificate", "constraint": f"not decided: {error}",
-                "position": None, "violation": None, "s": None, "t": None},))
+        except NotDecided as error:  # a bound not decided within its patch budget
+            solution = replace(solution, status="failed", diagnosis=(
+                Finding(key="certificate", constraint=f"not decided: {error}"),))
         else:
             solution = judge(solution, certificate, scenario)
     margins = motion_margins(solution, scenario)
