@@ -276,18 +276,22 @@ def solve_into(scenario: Scenario, folder: str | os.PathLike[str], *,
 
 
 def export(solution: Solution, path: str | os.PathLike[str], *, agents: int,
-           rate: float | None = None, times: Any = None, format: str = "csv") -> Path:
+           rate: float | None = None, times: Any = None, format: str = "csv",
+           tol: float = 1e-4, yaw_tol: float = 1e-3, max_pieces: int = 31) -> Path:
     """Write ``agents`` agents' trajectories to ``path`` as ``rodplan export`` does.
 
     ``format`` is ``csv``, ``json``, ``npz`` (one file, at ``times`` seconds or
     ``rate`` samples per second; default 20) or ``bernstein`` (a folder of
-    ``agent-<i>.json``, each the exact Bezier curve of one agent).  Sizes are
-    checked before anything is sampled.  The plan is not re-certified here: a
+    ``agent-<i>.json``, each the exact Bezier curve of one agent) or
+    ``crazyswarm`` (a folder of Crazyswarm tables within the proved ``tol`` m and
+    ``yaw_tol`` rad, in at most ``max_pieces`` pieces; :mod:`rodplan.crazyswarm`,
+    whose ``TooManyPieces`` says when they cannot be met).  Sizes are checked
+    before anything is sampled.  The plan is not re-certified here: a
     plan from :func:`plan` carries its certificate, one from :func:`read` was
     re-certified on reading.
     """
     from rodplan.agents import RATE, check_table, sample_count, sample_times
-    from rodplan.exports import FORMATS, write_agents, write_bernstein
+    from rodplan.exports import FORMATS, write_agents, write_bernstein, write_crazyswarm
 
     if format not in FORMATS:
         raise ValueError(f"format must be one of {', '.join(FORMATS)}, not {format!r}")
@@ -295,6 +299,10 @@ def export(solution: Solution, path: str | os.PathLike[str], *, agents: int,
     if format == "bernstein":
         check_table(int(agents), solution.degree[1] + 1)
         write_bernstein(path, solution, int(agents))
+        return path
+    if format == "crazyswarm":
+        check_table(int(agents), int(max_pieces) * 33)
+        write_crazyswarm(path, solution, int(agents), tol, yaw_tol, int(max_pieces))
         return path
     if times is None:
         per_second = RATE if rate is None else float(rate)

@@ -3,9 +3,10 @@
 ``csv`` (columns ``agent,s,t,x,y,z,qx,qy,qz,qw,vx,vy,vz,wx,wy,wz``), ``json``
 (a list of agents, each with its arrays), ``npz`` (arrays ``s``, ``t``,
 ``position``, ``quaternion``, ``velocity``, ``body_rate``; no pickled objects)
-and ``bernstein`` (one JSON file per agent in a folder: the exact Bezier
-control points of its position in ``t / duration`` and the duration).  Every
-file is written atomically, and only the files named are replaced.
+``bernstein`` (one JSON file per agent in a folder: the exact Bezier control
+points of its position in ``t / duration`` and the duration) and
+``crazyswarm`` (a folder of Crazyswarm tables, :mod:`rodplan.crazyswarm`).
+Every file is written atomically, and only the files named are replaced.
 """
 
 from __future__ import annotations
@@ -25,8 +26,9 @@ from rodplan.compiler import bernstein as bz
 from rodplan.solvers.files import atomic_write_bytes, atomic_write_text
 from rodplan.solvers.solution import Solution
 
-FORMATS = ("csv", "json", "npz", "bernstein")
-"""The export formats (``bernstein`` writes a folder, the others one file)."""
+FORMATS = ("csv", "json", "npz", "bernstein", "crazyswarm")
+"""The export formats (``bernstein`` and ``crazyswarm`` write a folder, the others one
+file)."""
 
 BERNSTEIN_FORMAT = "rodplan.bernstein/1"
 
@@ -142,10 +144,45 @@ def write_bernstein(folder: Path, solution: Solution, agents: int) -> list[str]:
         for document in bernstein_documents(solution, agents, which):
             _replace_text(folder / names[document["agent"]],
                           json.dumps(document, allow_nan=False) + "\n", mode)
-    if os.name == "posix":  # make the renames durable
+    _sync(folder)
+    return names
+
+
+CRAZYSWARM_POSITIONS = "initial_positions.yaml"
+"""The start positions beside the tables of ``--format crazyswarm``."""
+
+
+def crazyswarm_names(agents: int) -> list[str]:
+    """The table of each agent, ``agent-<i>.csv`` (``i`` zero-padded to one width)."""
+    return [name.removesuffix(".json") + ".csv" for name in bernstein_names(agents)]
+
+
+def write_crazyswarm(folder: Path, solution: Solution, agents: int, tol: float,
+                     yaw_tol: float, max_pieces: int):
+    """Write each agent's Crazyswarm table ``agent-<i>.csv`` and :data:`CRAZYSWARM_POSITIONS`
+    into ``folder`` (made if missing), each replaced atomically; nothing else there is
+    touched.  Returns the :class:`~rodplan.crazyswarm.Pieces` written (their proved error);
+    raises :class:`~rodplan.crazyswarm.TooManyPieces` before writing anything."""
+    from rodplan.crazyswarm import fit_pieces, initial_positions, table
+
+    pieces = fit_pieces(solution, agents, tol=tol, yaw_tol=yaw_tol, max_pieces=max_pieces)
+    names = crazyswarm_names(agents)
+    folder.mkdir(exist_ok=True)
+    mode = _file_mode()
+    for agent, name in enumerate(names):
+        _replace_text(folder / name, table(pieces, agent), mode)
+    robots = [name.removesuffix(".csv") for name in names]
+    _replace_text(folder / CRAZYSWARM_POSITIONS, initial_positions(solution, agents, robots),
+                  mode)
+    _sync(folder)
+    return pieces
+
+
+def _sync(folder: Path) -> None:
+    """Make the renames into ``folder`` durable."""
+    if os.name == "posix":
         descriptor = os.open(folder, os.O_RDONLY)
         try:
             os.fsync(descriptor)
         finally:
             os.close(descriptor)
-    return names

@@ -30,6 +30,7 @@ their Jacobians sparse.
 from __future__ import annotations
 
 import heapq
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
@@ -55,11 +56,13 @@ __all__ = [
     "evaluate_surface",
     "integral_curve",
     "integral_surface",
+    "monomial_matrix",
     "pairwise_products",
     "product_curve",
     "product_matrices",
     "product_surface",
     "project_curve",
+    "reduction_matrix",
     "restriction_matrix",
     "self_product_operators",
     "split_matrices",
@@ -446,6 +449,65 @@ def subdivide_surface(surface: Any, p: int, q: int) -> Any:
     trailing = stacked.shape[2:]
     blocks = stacked.reshape((p, m + 1, q, n + 1, *trailing))
     return np.moveaxis(blocks, 2, 1)
+
+
+# --------------------------------------------------------------------------
+# Power basis and degree reduction
+# --------------------------------------------------------------------------
+
+
+@cache
+def monomial_matrix(n: int) -> np.ndarray:
+    """Bernstein to power basis: ``a = M @ c`` with ``c(x) = sum_k a_k x^k``.
+
+    ``M[k, i] = C(n, k) C(k, i) (-1)^(k-i)`` for ``i <= k`` (lower triangular),
+    from expanding ``(1 - x)^(n-i)`` in ``B_i^n(x) = C(n, i) x^i (1 - x)^(n-i)``.
+    """
+    if n < 0:
+        raise ValueError(f"degree must be >= 0, got {n}")
+    matrix = np.zeros((n + 1, n + 1))
+    for k in range(n + 1):
+        for i in range(k + 1):
+            matrix[k, i] = comb(n, k) * comb(k, i) * (-1.0) ** (k - i)
+    return _frozen(matrix)
+
+
+def _end_derivatives(n: int, orders: int) -> np.ndarray:
+    """Rows giving the derivatives of orders ``0 .. orders-1`` at x = 0, then at x = 1, of a
+    degree-``n`` curve from its control points: ``(2 orders, n+1)``."""
+    power = monomial_matrix(n)
+    at_zero = [math.factorial(j) * power[j] for j in range(orders)]
+    at_one = [sum(math.factorial(k) / math.factorial(k - j) * power[k]
+                  for k in range(j, n + 1)) for j in range(orders)]
+    return np.array(at_zero + at_one)
+
+
+@cache
+def reduction_matrix(n: int, p: int, orders: int) -> np.ndarray:
+    """Degree reduction from ``n`` to ``p < n`` keeping both ends to ``orders`` derivatives.
+
+    ``d = R @ c`` (``R`` is ``(p+1, n+1)``): the degree-``p`` curve whose values
+    and first ``orders - 1`` derivatives at x = 0 and x = 1 equal those of ``c``
+    (so pieces reduced this way join with the continuity the original had) and
+    whose elevation to degree ``n`` is closest to ``c`` in the least-squares
+    sense of the control points.  The error is not estimated here: elevate
+    ``d`` back to ``n`` and take the hull of the difference, which bounds it.
+    Needs ``2 orders <= p + 1``.
+    """
+    if not 0 <= p < n:
+        raise ValueError(f"need 0 <= p < n, got p={p}, n={n}")
+    if not 0 <= 2 * orders <= p + 1:
+        raise ValueError(f"degree {p} cannot keep {orders} derivatives at both ends")
+    elevate = elevation_matrix(p, n - p)
+    keep_d, keep_c = _end_derivatives(p, orders), _end_derivatives(n, orders)
+    # minimize ||E d - c||^2 subject to K_d d = K_c c: the KKT system, solved for every c
+    size, rows = p + 1, 2 * orders
+    kkt = np.zeros((size + rows, size + rows))
+    kkt[:size, :size] = 2.0 * elevate.T @ elevate
+    kkt[:size, size:] = keep_d.T
+    kkt[size:, :size] = keep_d
+    right = np.vstack([2.0 * elevate.T, keep_c])
+    return _frozen(np.linalg.solve(kkt, right)[:size])
 
 
 # --------------------------------------------------------------------------

@@ -3,8 +3,10 @@
 Formats: ``csv`` (columns ``agent,s,t,x,y,z,qx,qy,qz,qw,vx,vy,vz,wx,wy,wz``),
 ``json`` (a list of agents, each with its arrays), ``npz`` (arrays ``s``,
 ``t``, ``position``, ``quaternion``, ``velocity``, ``body_rate``; no pickled
-objects) and ``bernstein`` (one JSON file per agent in a folder: the exact
-Bezier control points of its position in ``t / duration`` and the duration).
+objects), ``bernstein`` (one JSON file per agent in a folder: the exact
+Bezier control points of its position in ``t / duration`` and the duration)
+and ``crazyswarm`` (one Crazyswarm polynomial table per agent and the start
+positions, :mod:`rodplan.crazyswarm`).
 
 Every file is written atomically, and only the files named are replaced:
 ``--format bernstein`` writes its ``agent-<i>.json`` into the folder (made if
@@ -17,6 +19,7 @@ and refused (exit 3) when its certificate fails, unless ``--unverified``.
 
 from __future__ import annotations
 
+import math
 from enum import Enum
 from pathlib import Path
 from typing import Annotated
@@ -25,9 +28,17 @@ import numpy as np
 import typer
 
 from rodplan.agents import sample_count, sample_times
+from rodplan.crazyswarm import MAX_PIECES, TooManyPieces
 from rodplan.dsl.limits import MAX_SAMPLES
-from rodplan.errors import bad_option, cannot_write
-from rodplan.exports import bernstein_names, write_agents, write_bernstein
+from rodplan.errors import CommandFailed, bad_option, cannot_write
+from rodplan.exports import (
+    CRAZYSWARM_POSITIONS,
+    bernstein_names,
+    crazyswarm_names,
+    write_agents,
+    write_bernstein,
+    write_crazyswarm,
+)
 from rodplan.preflight import (
     check_agents,
     check_file_target,
@@ -44,6 +55,7 @@ class Format(str, Enum):
     json = "json"
     npz = "npz"
     bernstein = "bernstein"
+    crazyswarm = "crazyswarm"
 
 
 def parse_times(text: str, horizon: float) -> np.ndarray:
@@ -77,6 +89,24 @@ def _others(folder: Path, names: list[str]) -> int:
     return sum(1 for path in folder.glob("agent-*.json") if path.name not in written)
 
 
+def _crazyswarm(target: Path, solution, agents: int, tol: float, yaw_tol: float,
+                max_pieces: int) -> None:
+    check_samples(agents, MAX_PIECES * 33, "--agents")
+    names = [*crazyswarm_names(agents), CRAZYSWARM_POSITIONS]
+    check_names_in(target, names)
+    try:
+        pieces = write_crazyswarm(target, solution, agents, tol, yaw_tol, max_pieces)
+    except TooManyPieces as error:
+        raise CommandFailed(f"--format crazyswarm: {error}") from None
+    except OSError as error:
+        raise cannot_write(target, error) from None
+    how = "exact" if pieces.exact else \
+        f"within {pieces.position_error:.3g} m and {pieces.yaw_error:.3g} rad of the plan (proved)"
+    typer.echo(f"wrote {agents} Crazyswarm trajectories ({pieces.count} piece"
+               f"{'s' if pieces.count != 1 else ''} of {pieces.duration:.6g} s each, {how}) "
+               f"and {CRAZYSWARM_POSITIONS} to {target}")
+
+
 def export_command(
     solution_file: Annotated[str, typer.Argument(help="A solution.json.", metavar="SOLUTION")],
     agents: Annotated[int, typer.Option("--agents", min=2, help="Number of agents.")],
@@ -87,12 +117,22 @@ def export_command(
         "--times", help="Sample times in seconds, comma separated.", metavar="T1,T2,...")] = None,
     output_format: Annotated[Format, typer.Option("--format", help="Output format.")] = Format.csv,
     out: Annotated[str | None, typer.Option(
-        "--out", help="Output file (a folder for --format bernstein, made if missing; only "
-                      "its agent files are replaced); default next to SOLUTION.",
+        "--out", help="Output file (a folder for --format bernstein and crazyswarm, made if "
+                      "missing; only its agent files are replaced); default next to SOLUTION.",
         metavar="FILE")] = None,
     unverified: Annotated[bool, typer.Option(
         "--unverified", help="Export the plan even when its recomputed certificate fails "
                              "(with a warning).")] = False,
+    tol: Annotated[float, typer.Option(
+        "--tol", help="crazyswarm: the largest deviation of a degree-7 piece from the plan "
+                      "(m), proved.", metavar="M")] = 1e-4,
+    yaw_tol: Annotated[float, typer.Option(
+        "--yaw-tol", help="crazyswarm: the largest deviation of the yaw (rad), proved.",
+        metavar="RAD")] = 1e-3,
+    max_pieces: Annotated[int, typer.Option(
+        "--max-pieces", min=1, max=MAX_PIECES,
+        help=f"crazyswarm: pieces per agent at most (the firmware holds {MAX_PIECES}).")
+    ] = MAX_PIECES,
 ) -> None:
     """Export agents' trajectories from a solution file.
 
@@ -106,8 +146,11 @@ def export_command(
     check_agents(agents)
     fmt = output_format.value
     folder = Path(solution_file).parent
-    if fmt == "bernstein":
-        target = Path(out) if out else folder / f"bernstein-{agents}"
+    if not (math.isfinite(tol) and tol > 0 and math.isfinite(yaw_tol) and yaw_tol > 0):
+        raise bad_option("--tol" if not (math.isfinite(tol) and tol > 0) else "--yaw-tol",
+                         "expected a tolerance > 0")
+    if fmt in ("bernstein", "crazyswarm"):
+        target = Path(out) if out else folder / f"{fmt}-{agents}"
         check_folder_target(target)
     else:
         target = Path(out) if out else folder / f"agents-{agents}.{fmt}"
@@ -127,6 +170,9 @@ def export_command(
         if others:
             typer.echo(f"{target}: note: {others} other agent-*.json files in the folder are "
                        "not of this export (left as they are)", err=True)
+        return
+    if fmt == "crazyswarm":
+        _crazyswarm(target, solution, agents, tol, yaw_tol, max_pieces)
         return
     if times is not None:
         samples = parse_times(times, solution.horizon)

@@ -543,3 +543,36 @@ def test_self_product_operators_give_the_square_with_each_pair_once(degrees, rng
     square = np.zeros((2 * m + 1) * (2 * n + 1))
     np.add.at(square, rows, weights * flat[first] * flat[second])
     assert close(square.reshape(2 * m + 1, 2 * n + 1), bz.product_surface(c, c), rtol=1e-13)
+
+
+@pytest.mark.parametrize("n", [0, 1, 3, 7, 10])
+def test_the_power_basis_evaluates_as_the_bernstein_form(n, rng):
+    c = rng.normal(size=(n + 1, 3))
+    x = np.linspace(0.0, 1.0, 13)
+    power = bz.monomial_matrix(n) @ c
+    direct = sum(np.outer(x**k, power[k]) for k in range(n + 1))
+    assert close(direct, bz.evaluate_curve(c, x), rtol=1e-9)
+
+
+@pytest.mark.parametrize(("n", "p", "orders"), [(8, 7, 3), (10, 7, 3), (12, 7, 2), (9, 5, 3)])
+def test_a_reduced_curve_keeps_its_ends_and_the_hull_bounds_its_error(n, p, orders, rng):
+    c = rng.normal(size=(n + 1, 2))
+    d = bz.reduction_matrix(n, p, orders) @ c
+    for j in range(orders):  # the ends, to `orders` derivatives
+        dc, dd = c, d
+        for _ in range(j):
+            dc, dd = bz.derivative_curve(dc), bz.derivative_curve(dd)
+        assert close(bz.evaluate_curve(dd, [0.0, 1.0]), bz.evaluate_curve(dc, [0.0, 1.0]),
+                     rtol=1e-8)
+    difference = bz.elevate_curve(d, n - p) - c
+    bound = np.linalg.norm(difference, axis=1).max()
+    x = np.linspace(0.0, 1.0, 2001)
+    error = np.linalg.norm(bz.evaluate_curve(d, x) - bz.evaluate_curve(c, x), axis=1).max()
+    assert error <= bound + 1e-12
+    assert error > 0  # a degree-n curve is not a degree-p one
+
+
+def test_reduction_is_exact_for_a_curve_of_the_lower_degree(rng):
+    d = rng.normal(size=(8, 3))
+    c = bz.elevate_curve(d, 3)
+    assert close(bz.reduction_matrix(10, 7, 3) @ c, d, rtol=1e-8)

@@ -137,7 +137,7 @@ def test_hostile_values_from_python_are_refused_as_in_a_file(change, key):
     assert key in str(caught.value)
 
 
-@pytest.mark.parametrize("fmt", ["csv", "json", "npz", "bernstein"])
+@pytest.mark.parametrize("fmt", ["csv", "json", "npz", "bernstein", "crazyswarm"])
 def test_export_writes_each_format_of_the_command(case1_solved, tmp_path, fmt):
     solution, _ = case1_solved
     target = tmp_path / ("agents" if fmt == "bernstein" else f"agents.{fmt}")
@@ -151,8 +151,11 @@ def test_export_writes_each_format_of_the_command(case1_solved, tmp_path, fmt):
     elif fmt == "npz":
         with np.load(target, allow_pickle=False) as data:
             assert data["position"].shape == (4, 2, 3)
-    else:
+    elif fmt == "bernstein":
         assert sorted(p.name for p in target.iterdir()) == [f"agent-{i}.json" for i in range(4)]
+    else:
+        assert sorted(p.name for p in target.iterdir()) == [
+            *(f"agent-{i}.csv" for i in range(4)), "initial_positions.yaml"]
     with pytest.raises(ValueError, match="format must be one of"):
         rodplan.export(solution, tmp_path / "x", agents=4, format="xlsx")
     with pytest.raises(ValueError, match="times must lie in"):
