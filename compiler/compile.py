@@ -37,6 +37,7 @@ from rodplan.compiler.table import (
     plane_block,
     soft_edge_costs,
 )
+from rodplan.compiler.terms import separation
 from rodplan.compiler.terms.bounds import direction_guess, direction_shape
 from rodplan.compiler.terms.edges import Pin
 from rodplan.compiler.terms.kinematics import consistent_strains
@@ -107,7 +108,18 @@ def layout_of(scenario: Scenario, patches: Patches | None = None) -> Layout:
             shapes[plane_block(index)] = (len(patches), 4)
         elif needs_directions(obstacle.shape):
             shapes[direction_block(index)] = direction_shape(len(patches))
+    for gap in _separation_gaps(scenario):
+        shapes[separation.separation_block(gap)] = direction_shape(len(patches))
     return Layout.of(shapes)
+
+
+def _separation_gaps(scenario: Scenario) -> list[int]:
+    """The chords of ``formation.separation`` that have rows (none without one)."""
+    scales = scenario.formation.separation_scales()
+    if scales is None:
+        return []
+    return separation.chord_gaps(scenario.formation.agents, scenario.bounds.strain[0],
+                                 scenario.length, scales)
 
 
 def _guess_fields(scenario: Scenario, initial: EdgeTarget, final: EdgeTarget,
@@ -306,4 +318,8 @@ def _guess_separations(scenario: Scenario, r: np.ndarray, patches: Patches,
         elif needs_directions(obstacle.shape):
             center, matrix = obstacle_frame(obstacle.shape, scenario.obstacle_margin(obstacle))
             out[direction_block(index)] = direction_guess((r - center) @ matrix.T, patches)
+    for gap in _separation_gaps(scenario):
+        operator = separation.chord_operator(r.shape[0] - 1, scenario.formation.agents, gap)
+        chord = separation.chord_surface(r, operator) / scenario.formation.separation_scales()
+        out[separation.separation_block(gap)] = direction_guess(chord, patches)
     return out

@@ -20,7 +20,7 @@ from rodplan.compiler.layout import Layout
 from rodplan.compiler.lifting import Lifting
 from rodplan.compiler.rows import CostTerm, Origin, Rows
 from rodplan.compiler.surfaces import Surfaces
-from rodplan.compiler.terms import bounds, costs, edges, kinematics, obstacles
+from rodplan.compiler.terms import bounds, costs, edges, kinematics, obstacles, separation
 from rodplan.dsl import geometry
 
 
@@ -188,8 +188,28 @@ def edge_rows(scenario, ctx: Context) -> list[Rows]:
     return out
 
 
+def separation_rows(scenario, ctx: Context) -> list[Rows]:
+    """``formation.separation``: the chords of the agents close along the rod
+    (:mod:`compiler.terms.separation`)."""
+    rod = scenario.formation
+    scales = rod.separation_scales()
+    if scales is None:
+        return []
+    value = ctx.parameter("formation.separation", scales)
+    out: list[Rows] = []
+    for gap in separation.chord_gaps(rod.agents, scenario.bounds.strain[0], scenario.length,
+                                     scales):
+        apart = "neighbours" if gap == 1 else f"agents {gap} apart"
+        origin = ctx.origin(("formation", "separation"), f"separation of {apart} (chord)")
+        out.extend(separation.separation_certified(
+            ctx.surfaces, value, rod.agents, gap, ctx.directions(separation.separation_block(gap)),
+            ctx.refinement(origin), origin))
+    return out
+
+
 CONSTRAINTS: tuple[tuple[str, Callable[[Any, Context], list[Rows]]], ...] = (
     ("formation", kinematics_rows),
+    ("formation.separation", separation_rows),
     ("formations", edge_rows),
     ("bounds.strain", strain_rows),
     ("bounds.bending", bending_rows),

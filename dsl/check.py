@@ -75,6 +75,7 @@ def check(scenario: Scenario) -> list[Diagnostic]:
         formation: Formation = getattr(scenario.formations, key)
         _check_formation(scenario, key, formation, s, report)
     _check_obstacles(scenario, s, report)
+    _check_separation(scenario, report)
     _check_solver(scenario, report)
     _check_outputs(scenario, report)
     if not scenario.cost.terms():
@@ -385,6 +386,51 @@ def _check_obstacles(scenario: Scenario, s: np.ndarray, report: _Reporter) -> No
                     ),
                     expected=f"clearance >= {_g(margin)} m",
                 )
+
+
+SEPARATION_PAIRS_LIMIT = 5_000
+"""The most agents whose pairs the certificate proves apart (``solvers.certificate``'s
+``ALL_PAIRS_LIMIT``): beyond it a separation could not be certified."""
+
+
+def _check_separation(scenario: Scenario, report: _Reporter) -> None:
+    """``formation.separation``: possible at all under the strain bound, provable for the
+    number of agents, and kept by both formations' own agents."""
+    scales = scenario.formation.separation_scales()
+    if scales is None:
+        return
+    path: KeyPath = ("formation", "separation")
+    agents = scenario.formation.agents
+    nu_max = scenario.bounds.strain[1]
+    spacing = nu_max * scenario.length / (agents - 1)  # neighbours are at most this far apart
+    if spacing < scales.min() * (1 - 1e-9):
+        report("error", path,
+               f"neighbouring agents are at most nu_max s_f / (agents - 1) = {_g(spacing)} m "
+               f"apart (nu_max {_g(nu_max)}, s_f {_g(scenario.length)} m, {agents} agents), "
+               f"less than the separation", found=f"separation {_g(float(scales.min()))} m",
+               expected=f"at most {_g(spacing)} m, or fewer agents, a longer rod or a "
+                        "larger bounds.strain[1]")
+    if agents > SEPARATION_PAIRS_LIMIT:
+        report("error", path, f"a separation is certified for at most "
+                              f"{SEPARATION_PAIRS_LIMIT} agents (every pair is checked)",
+               found=f"{agents} agents", expected=f"at most {SEPARATION_PAIRS_LIMIT} agents")
+        return
+    for key in ("initial", "final"):
+        formation: Formation = getattr(scenario.formations, key)
+        points = geometry.formation_points(formation, scenario.formation.agent_positions_of(
+            scenario.length), scenario.length) / scales
+        first, second = np.triu_indices(agents, 1)
+        gaps = np.linalg.norm(points[first] - points[second], axis=1)
+        worst = int(np.argmin(gaps))
+        if gaps[worst] < 1 - 1e-9:
+            i, j = int(first[worst]), int(second[worst])
+            distance = float(np.linalg.norm((points[i] - points[j]) * scales))
+            report("error", path,
+                   f"agents {i} and {j} of the {key} formation are {_g(distance)} m apart, "
+                   f"closer than the separation",
+                   found=f"{_g(gaps[worst])} of the separation",
+                   expected="every pair at least the separation apart (fewer agents, another "
+                            f"formations.{key})")
 
 
 def _check_solver(scenario: Scenario, report: _Reporter) -> None:

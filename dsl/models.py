@@ -104,7 +104,7 @@ SizeTriple = Annotated[tuple[Size, Size, Size], shaped(3, what="numbers")]
 Seconds = Annotated[PositiveNumber, Field(le=MAX_HORIZON)]
 """A time (s) > 0 and at most :data:`~dsl.limits.MAX_HORIZON`."""
 
-UNION_TAGS = frozenset({"~name", "~euler"})
+UNION_TAGS = frozenset({"~name", "~euler", "~distance", "~ellipsoid"})
 """Tags of the tagged unions: pydantic puts them in error locations; they are not keys."""
 MINIMUM_CURVE_LENGTH = 1e-9
 """Shortest curve accepted (m)."""
@@ -567,6 +567,27 @@ class Formations(Model):
     `free`, not at rest)."""
 
 
+class Separation(Model):
+    """An ellipsoidal separation, for vehicles that need more room above and below one another
+    than beside (a quadrotor's downwash): two agents keep
+    (dx^2 + dy^2) / horizontal^2 + dz^2 / vertical^2 >= 1."""
+
+    horizontal: Size
+    """The smallest distance side by side (m), in x and y; at least 1e-6."""
+    vertical: Size
+    """The smallest distance one above the other (m), in z; at least 1e-6."""
+
+
+def _separation_tag(value: Any) -> str:
+    return "~ellipsoid" if isinstance(value, dict | Separation) else "~distance"
+
+
+SeparationValue = Annotated[
+    Annotated[PositiveNumber, Tag("~distance")] | Annotated[Separation, Tag("~ellipsoid")],
+    Discriminator(_separation_tag),
+]
+
+
 class Rod(Model):
     """``formation``: the rod's reference length s_f and the agents extracted from it."""
 
@@ -576,7 +597,25 @@ class Rod(Model):
     agents: Annotated[Integer, Field(ge=2, le=MAX_AGENTS)] = 10
     """How many agents are extracted, recorded and certified (2 to 1 000 000, default 10):
     agent i sits at s_i = i s_f / (agents - 1), so agents 0 and agents - 1 are the two
-    leaders. It never changes the optimization problem."""
+    leaders. It changes the optimization problem only through `separation`."""
+    separation: SeparationValue | None = None
+    """The smallest distance between any two agents at every t: a number D (m, centre to
+    centre), or `{horizontal, vertical}` (m) for an ellipsoid. Default: none. The NLP keeps
+    the agents that are close along the rod apart (rows that do not grow with `agents`); the
+    certificate proves it for every pair of the agents (up to 5000 agents)."""
+
+    def agent_positions_of(self, length: float) -> np.ndarray:
+        """s_i = i length / (agents - 1), i = 0 .. agents - 1."""
+        return np.linspace(0.0, float(length), self.agents)
+
+    def separation_scales(self) -> np.ndarray | None:
+        """The separation's semi-axes in x, y, z (m), or ``None`` without one."""
+        if self.separation is None:
+            return None
+        if isinstance(self.separation, Separation):
+            h, v = self.separation.horizontal, self.separation.vertical
+            return np.array([h, h, v], dtype=float)
+        return np.full(3, float(self.separation))
 
     def agent_positions(self) -> np.ndarray:
         """s_i = i s_f / (agents - 1), i = 0 .. agents - 1 (needs ``length``)."""

@@ -44,6 +44,7 @@ from rodplan.compiler import bernstein as bz
 from rodplan.compiler import rotations
 from rodplan.compiler.formations import edge_target
 from rodplan.compiler.terms.kinematics import KEY as KINEMATICS_KEY
+from rodplan.compiler.terms.separation import chord_operator, chord_surface
 from rodplan.dsl import Scenario, geometry
 from rodplan.dsl.sweep import parse_key_path
 from rodplan.solvers.clearance import surface_clearance
@@ -460,6 +461,44 @@ class CannotCertify(ValueError):
     """A plan the certificate cannot be computed for (non-finite control points, ...)."""
 
 
+def separation_entries(solution: Solution, scenario: Scenario, tol: float) -> list[Entry]:
+    """``formation.separation`` for the ``formation.agents`` agents, judged.
+
+    Two entries: neighbours along the whole rod (the chord r(s + delta) - r(s)
+    for every s, a continuum bound by :func:`compiler.bernstein.surface_range` of
+    its squared, scaled norm: what the NLP holds, reported), and every pair of
+    the agents (exact per pair, :func:`_pair_minimum`), judged.  Distances are
+    divided by the separation's semi-axes, so 1 is the separation; an isotropic
+    separation D is reported in metres (times D).
+    """
+    rod = scenario.formation
+    scales = rod.separation_scales()
+    if scales is None:
+        return []
+    isotropic = bool(np.all(scales == scales[0]))
+    unit, suffix = (float(scales[0]), "(m)") if isotropic else (1.0, "(1 = the separation)")
+    key, agents = "formation.separation", rod.agents
+    operator = chord_operator(solution.degree[0], agents, 1)
+    chord = chord_surface(solution.fields["r"], operator) / scales
+    found = _sqrt_range(bz.squared_norm_surface(chord), 1.0, tol, "min")
+    low, high = math.sqrt(max(found.min_lower, 0.0)), math.sqrt(max(found.min_upper, 0.0))
+    shrink = 1.0 - 1.0 / (agents - 1)
+    s, t = _unit_point(solution, (found.argmin[0] * shrink, found.argmin[1]))
+    quantity = "separation of neighbours along the whole rod" if isotropic else \
+        "ellipsoidal separation of neighbours along the whole rod"
+    entries = [Entry(key, f"{quantity} {suffix}", "min", unit, low * unit, high * unit, s, t,
+                     "bernstein", None)]  # reported: what the NLP holds, beyond the agents
+    curves = solution.agent_curves(agents) / scales
+    first, second = np.triu_indices(agents, 1)
+    lower, upper, pair, t_unit = _pair_minimum(curves, first, second, tol)
+    quantity = "separation of any two agents" if isotropic else \
+        "ellipsoidal separation of any two agents"
+    entries.append(Entry(key, f"{quantity} {suffix}", "min", unit, lower * unit, upper * unit,
+                         float(solution.agent_positions(agents)[first[pair]]),
+                         t_unit * solution.horizon, "bernstein", lower >= 1.0 - tol))
+    return entries
+
+
 def certify(solution: Solution, scenario: Scenario, agents: int | None = None,
             tol: float = TOL) -> Certificate:
     """The certificate of ``solution`` for ``scenario`` (N = ``formation.agents`` by default).
@@ -486,6 +525,7 @@ def certify(solution: Solution, scenario: Scenario, agents: int | None = None,
         *formation_entries(solution, scenario, tol),
         *kinematic_entries(solution),
         *agent_entries(solution, count, tol),
+        *separation_entries(solution, scenario, tol),
     ]
     return Certificate(tuple(entries), tol, count, time.perf_counter() - start)
 

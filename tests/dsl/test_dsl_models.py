@@ -41,7 +41,7 @@ SPEC_KEYS = {
         "discretization",
         "solver",
     },
-    Rod: {"length", "agents"},
+    Rod: {"length", "agents", "separation"},  # separation: issue 16's extension
     Formations: {"initial", "final"},
     InitialFormation: {
         "line",
