@@ -1,8 +1,17 @@
-"""Agents' trajectories as tables: the rows of ``agents.csv`` and of ``rodplan export``."""
+"""Agents' trajectories as tables: the rows of ``agents.csv`` and of ``rodplan export``.
+
+A table is written in batches of :data:`BATCH_AGENTS` agents, so its memory
+does not grow with the number of agents: as CSV text, or as Parquet
+(:func:`write_parquet`, zstd-compressed columns, one row group per batch), which
+``rodplan solve`` writes instead of CSV above :data:`PARQUET_ROWS` rows.
+"""
 
 from __future__ import annotations
 
 import math
+import os
+from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 
@@ -11,6 +20,11 @@ from rodplan.solvers.solution import Solution
 
 AGENT_COLUMNS = ("agent", "s", "t", "x", "y", "z", "qx", "qy", "qz", "qw",
                  "vx", "vy", "vz", "wx", "wy", "wz")
+BATCH_AGENTS = 4096
+"""Agents sampled and written at a time."""
+PARQUET_ROWS = 200_000
+"""Above this many rows (agents x times), ``rodplan solve`` writes ``agents.parquet``:
+formatting CSV text is what takes the time of a large table."""
 RATE = 20.0
 """Samples per second of ``agents.csv``."""
 
@@ -58,9 +72,60 @@ def agents_table(solution: Solution, agents: int, times: np.ndarray) -> np.ndarr
     return np.hstack(columns)
 
 
-def agents_csv(table: np.ndarray) -> str:
-    """The table as CSV text with a header: agent index as an integer, numbers as %.10g."""
-    lines = [",".join(AGENT_COLUMNS)]
+def table_batches(solution: Solution, agents: int, times: np.ndarray,
+                  batch: int = BATCH_AGENTS) -> Iterator[np.ndarray]:
+    """:func:`agents_table` of the ``agents`` agents, ``batch`` agents at a time, in order."""
+    for start in range(0, agents, batch):
+        which = slice(start, min(start + batch, agents))
+        data = solution.agents(agents, times, which)
+        count, samples = len(data["s"]), len(times)
+        yield np.hstack([
+            np.repeat(np.arange(start, start + count, dtype=float), samples)[:, None],
+            np.repeat(data["s"], samples)[:, None],
+            np.tile(times, count)[:, None],
+            *(data[name].reshape(count * samples, -1)
+              for name in ("position", "quaternion", "velocity", "body_rate")),
+        ])
+
+
+def write_csv(path: str | os.PathLike[str], solution: Solution, agents: int,
+              times: np.ndarray) -> Path:
+    """The table as ``agents.csv`` text at ``path``, written atomically in batches."""
+    from rodplan.solvers.files import atomic_path
+
+    with atomic_path(path) as temporary, temporary.open("w", encoding="utf-8") as handle:
+        handle.write(",".join(AGENT_COLUMNS) + "\n")
+        for rows in table_batches(solution, agents, times):
+            handle.write(agents_csv(rows, header=False))
+    return Path(path)
+
+
+def write_parquet(path: str | os.PathLike[str], solution: Solution, agents: int,
+                  times: np.ndarray) -> Path:
+    """The table as Parquet at ``path`` (the columns of :data:`AGENT_COLUMNS`: ``agent`` an
+    int64, the rest float64; zstd; one row group per batch), written atomically."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from rodplan.solvers.files import atomic_path
+
+    schema = pa.schema([("agent", pa.int64()),
+                        *((name, pa.float64()) for name in AGENT_COLUMNS[1:])])
+    # no dictionary encoding: it is what takes the time, and samples of motion seldom repeat
+    with atomic_path(path) as temporary, \
+            pq.ParquetWriter(temporary, schema, compression="zstd", compression_level=1,
+                             use_dictionary=False) as out:
+        for rows in table_batches(solution, agents, times):
+            columns = np.ascontiguousarray(rows.T)
+            arrays = [pa.array(columns[0].astype(np.int64)),
+                      *(pa.array(columns[k]) for k in range(1, len(AGENT_COLUMNS)))]
+            out.write_table(pa.Table.from_arrays(arrays, schema=schema))
+    return Path(path)
+
+
+def agents_csv(table: np.ndarray, header: bool = True) -> str:
+    """The table as CSV text (with a header): agent index as an integer, numbers as %.10g."""
+    lines = [",".join(AGENT_COLUMNS)] if header else []
     template = "%d," + ",".join(["%.10g"] * (len(AGENT_COLUMNS) - 1))
     lines.extend(template % tuple(row) for row in table.tolist())
     return "\n".join(lines) + "\n"

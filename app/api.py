@@ -225,7 +225,7 @@ def solve_into(scenario: Scenario, folder: str | os.PathLike[str], *,
                agents: int | None = None, rate: float | None = None, record: bool = True,
                progress: Callable[[dict[str, float]], None] | None = None,
                stage: Callable[[str], None] | None = None,
-               diagnostics: Sequence[Diagnostic] | None = None) -> Saved:
+               diagnostics: Sequence[Diagnostic] | None = None, table: str = "auto") -> Saved:
     """What ``rodplan solve`` does: check, plan, and write the output set into ``folder``.
 
     The folder is opened (and locked) before the solve, so a folder that
@@ -233,7 +233,9 @@ def solve_into(scenario: Scenario, folder: str | os.PathLike[str], *,
     (:class:`~rodplan.outputs.OutputError`); the files are then written as
     one unit (:mod:`rodplan.outputs`).  ``diagnostics`` are the scenario's
     :func:`check` findings when the caller has them (they are not computed
-    again); an error among them is a :class:`ScenarioError`.  Raises
+    again); an error among them is a :class:`ScenarioError`.  ``table`` is the
+    agent table's format (``auto``, ``csv`` or ``parquet``; see
+    :func:`rodplan.outputs.write_set`).  Raises
     :class:`NotSaved` when the files cannot be written and :class:`Stopped`
     after SIGINT or SIGTERM; a solve that fails is the plan's status.
     """
@@ -265,7 +267,8 @@ def solve_into(scenario: Scenario, folder: str | os.PathLike[str], *,
             if stage is not None:
                 stage("writing")
             written, notes = write_set(outputs, planned, scenario, count,
-                                       RATE if rate is None else rate, record=record)
+                                       RATE if rate is None else rate, record=record,
+                                       table=table)
         except KeyboardInterrupt:
             raise Stopped(flag["signal"], outputs.committed, folder) from None
         except (OutputError, OSError) as error:

@@ -2,9 +2,11 @@
 
 ``csv`` (columns ``agent,s,t,x,y,z,qx,qy,qz,qw,vx,vy,vz,wx,wy,wz``), ``json``
 (a list of agents, each with its arrays), ``npz`` (arrays ``s``, ``t``,
-``position``, ``quaternion``, ``velocity``, ``body_rate``; no pickled objects)
-``bernstein`` (one JSON file per agent in a folder: the exact Bezier control
-points of its position in ``t / duration`` and the duration) and
+``position``, ``quaternion``, ``velocity``, ``body_rate``; no pickled objects),
+``parquet`` (the csv columns, zstd), ``curves`` (one ``.npz`` of every agent's
+exact Bezier control points), ``bernstein`` (one JSON file per agent in a
+folder: the exact Bezier control points of its position in ``t / duration``
+and the duration) and
 ``crazyswarm`` (a folder of Crazyswarm tables, :mod:`rodplan.crazyswarm`).
 Every file is written atomically, and only the files named are replaced.
 """
@@ -21,12 +23,12 @@ from typing import Any
 
 import numpy as np
 
-from rodplan.agents import agents_csv, agents_table
+from rodplan.agents import write_csv, write_parquet
 from rodplan.compiler import bernstein as bz
 from rodplan.solvers.files import atomic_write_bytes, atomic_write_text
 from rodplan.solvers.solution import Solution
 
-FORMATS = ("csv", "json", "npz", "bernstein", "crazyswarm")
+FORMATS = ("csv", "json", "npz", "parquet", "curves", "bernstein", "crazyswarm")
 """The export formats (``bernstein`` and ``crazyswarm`` write a folder, the others one
 file)."""
 
@@ -38,13 +40,26 @@ def write_agents(target: Path, solution: Solution, agents: int, times: np.ndarra
     """``agents`` agents at ``times`` (seconds) into the file ``target`` as ``fmt`` (``csv``,
     ``json`` or ``npz``), atomically."""
     if fmt == "csv":
-        atomic_write_text(target, agents_csv(agents_table(solution, agents, times)))
+        write_csv(target, solution, agents, times)
+    elif fmt == "parquet":
+        write_parquet(target, solution, agents, times)
     elif fmt == "json":
         atomic_write_text(target, agents_json(solution, agents, times))
     elif fmt == "npz":
         atomic_write_bytes(target, agents_npz(solution, agents, times))
     else:
-        raise ValueError(f"not a file format: {fmt!r} (one of csv, json, npz)")
+        raise ValueError(f"not a sampled format: {fmt!r} (one of csv, json, npz, parquet)")
+
+
+def agents_curves(solution: Solution, agents: int) -> bytes:
+    """Every agent's exact position curve in one ``.npz`` (no pickled objects): ``s`` (N,),
+    ``control_points`` (N, n+1, 3), the Bezier control points in ``u = t / duration``,
+    ``duration`` and ``degree`` (scalars): what ``bernstein`` writes as N files."""
+    buffer = io.BytesIO()
+    np.savez(buffer, s=solution.agent_positions(agents),
+             control_points=solution.agent_curves(agents),
+             duration=np.float64(solution.horizon), degree=np.int64(solution.degree[1]))
+    return buffer.getvalue()
 
 
 def agents_json(solution: Solution, agents: int, times: np.ndarray) -> str:

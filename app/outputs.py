@@ -45,10 +45,13 @@ from types import TracebackType
 
 from rodplan.solvers.files import sync_folder
 
-SET = ("solution.json", "agents.csv", "recording.rrd")
+SET = ("solution.json", "agents.csv", "agents.parquet", "recording.rrd")
 """The names one ``rodplan solve`` run owns in its output folder."""
 
 FAILED = "failed"
+RECORDED_AGENTS = 1000
+"""The most agents ``rodplan solve`` draws in its recording (more cannot be told apart in a
+viewer, and would take the recording's time and size)."""
 """The subfolder that takes a failed run's set when the folder holds a solved plan."""
 
 JOURNAL = ".rodplan-commit.json"
@@ -367,19 +370,29 @@ def set_problems(folder: Path) -> list[str]:
 
 
 def write_set(outputs: Outputs, plan, scenario, agents: int, rate: float,
-              record: bool = True) -> tuple[list[Path], list[str]]:
-    """Stage a plan's set (``agents.csv`` when solved, ``recording.rrd`` unless not
+              record: bool = True, table: str = "auto") -> tuple[list[Path], list[str]]:
+    """Stage a plan's set (the agent table when solved, ``recording.rrd`` unless not
     ``record``, and ``solution.json`` last, naming the others with their sizes and
     hashes), then commit it as one unit.
 
-    ``plan`` is a :class:`rodplan.pipeline.Plan`.  A plan that is not solved,
-    into a folder whose current plan is solved, is committed to the ``failed/``
-    subfolder, so the good plan is kept.  A failed write (a full disk) raises
-    ``OSError`` before anything is committed.  Returns the paths written and
-    notes for the summary (what was not written, and why).
+    ``plan`` is a :class:`rodplan.pipeline.Plan`.  The table is ``agents.csv``,
+    or ``agents.parquet`` (``table``: ``csv``, ``parquet``, or ``auto``: Parquet
+    above :data:`rodplan.agents.PARQUET_ROWS` rows), streamed in batches.  The
+    recording draws the rod at :data:`RECORDED_AGENTS` agents at most (a note
+    says so).  A plan that is not solved, into a folder whose current plan is
+    solved, is committed to the ``failed/`` subfolder, so the good plan is kept.
+    A failed write (a full disk) raises ``OSError`` before anything is
+    committed.  Returns the paths written and notes for the summary (what was
+    not written, and why).
     """
-    from rodplan.agents import TableTooLarge, agents_csv, agents_table, check_table, sample_times
-    from rodplan.solvers.files import atomic_write_text
+    from rodplan.agents import (
+        PARQUET_ROWS,
+        TableTooLarge,
+        check_table,
+        sample_times,
+        write_csv,
+        write_parquet,
+    )
     from rodplan.solvers.solution_file import write_solution
 
     solution, document = plan.solution, plan.document
@@ -387,25 +400,34 @@ def write_set(outputs: Outputs, plan, scenario, agents: int, rate: float,
     names: list[str] = []
     if document["status"] == "solved":
         times = sample_times(solution.horizon, rate)
+        parquet = table == "parquet" or (table == "auto" and agents * len(times) > PARQUET_ROWS)
+        name = "agents.parquet" if parquet else "agents.csv"
         try:
             check_table(agents, len(times))
         except TableTooLarge as error:
-            notes.append(f"no agents.csv: {error}")
+            notes.append(f"no {name}: {error}")
         else:
-            table = agents_table(solution, agents, times)
-            atomic_write_text(outputs.path("agents.csv"), agents_csv(table))
-            names.append("agents.csv")
+            (write_parquet if parquet else write_csv)(outputs.path(name), solution, agents, times)
+            names.append(name)
+            if parquet and table == "auto":
+                notes.append(f"{name}: {agents} agents x {len(times)} times is more than "
+                             f"{PARQUET_ROWS} rows, so the table is Parquet (--table csv for "
+                             "CSV)")
     if record:  # solved or not: a failed plan is worth a look
         from rodplan.recording import RecordingError  # rerun: imported only when recording
         from rodplan.recording import record as record_plan
 
+        drawn = min(agents, RECORDED_AGENTS)
         try:
-            record_plan(solution, scenario, outputs.path("recording.rrd"), agents=agents,
+            record_plan(solution, scenario, outputs.path("recording.rrd"), agents=drawn,
                         rate=rate, certificate=plan.certificate)
         except RecordingError as error:  # nothing to draw (non-finite values)
             notes.append(f"no recording: {error}")
         else:
             names.append("recording.rrd")
+            if drawn < agents:
+                notes.append(f"recording.rrd draws the rod at {drawn} evenly spaced agents of "
+                             f"the {agents} (rodplan record --agents N draws more)")
     write_solution(outputs.path("solution.json"), {**document, "files": outputs.manifest(names)})
     keep = document["status"] != "solved" and read_status(outputs.folder) == "solved"
     written = outputs.commit(FAILED if keep else None)

@@ -377,10 +377,12 @@ def _pair_minimum(curves: np.ndarray, first: np.ndarray, second: np.ndarray,
     values_at = bz.basis(2 * n, grid)
     left, right = bz.halving_matrices(2 * n)
 
+    combine = bz.product_matrices(n, n)[2]  # a_i . b_j -> the product's control points
+
     def squared_curves(start: int, stop: int) -> np.ndarray:
         difference = curves[first[start:stop]] - curves[second[start:stop]]  # (P, n+1, 3)
-        along = np.moveaxis(difference, 0, 1)
-        return bz.product_curve(along, along).sum(axis=-1).T  # (P, 2n+1)
+        dots = np.einsum("pic,pjc->pij", difference, difference)  # every d_i . d_j
+        return dots.reshape(len(difference), -1) @ combine.T  # (P, 2n+1): ||d(t)||^2
 
     def squared_tol() -> float:  # the width on squares that is tol wide on distances
         return tol * max(math.sqrt(max(best, 0.0)), tol)

@@ -3,7 +3,9 @@
 Formats: ``csv`` (columns ``agent,s,t,x,y,z,qx,qy,qz,qw,vx,vy,vz,wx,wy,wz``),
 ``json`` (a list of agents, each with its arrays), ``npz`` (arrays ``s``,
 ``t``, ``position``, ``quaternion``, ``velocity``, ``body_rate``; no pickled
-objects), ``bernstein`` (one JSON file per agent in a folder: the exact
+objects), ``parquet`` (the csv columns, zstd; streamed), ``curves`` (one
+``.npz`` of every agent's exact Bezier control points), ``bernstein`` (one JSON
+file per agent in a folder: the exact
 Bezier control points of its position in ``t / duration`` and the duration)
 and ``crazyswarm`` (one Crazyswarm polynomial table per agent and the start
 positions, :mod:`rodplan.crazyswarm`).
@@ -33,6 +35,7 @@ from rodplan.dsl.limits import MAX_SAMPLES
 from rodplan.errors import CommandFailed, bad_option, cannot_write
 from rodplan.exports import (
     CRAZYSWARM_POSITIONS,
+    agents_curves,
     bernstein_names,
     crazyswarm_names,
     write_agents,
@@ -47,6 +50,7 @@ from rodplan.preflight import (
     check_rate,
     check_samples,
 )
+from rodplan.solvers.files import atomic_write_bytes
 from rodplan.trusted import load_plan
 
 
@@ -54,6 +58,8 @@ class Format(str, Enum):
     csv = "csv"
     json = "json"
     npz = "npz"
+    parquet = "parquet"
+    curves = "curves"
     bernstein = "bernstein"
     crazyswarm = "crazyswarm"
 
@@ -153,7 +159,8 @@ def export_command(
         target = Path(out) if out else folder / f"{fmt}-{agents}"
         check_folder_target(target)
     else:
-        target = Path(out) if out else folder / f"agents-{agents}.{fmt}"
+        name = f"curves-{agents}.npz" if fmt == "curves" else f"agents-{agents}.{fmt}"
+        target = Path(out) if out else folder / name
         check_file_target(target, source=solution_file)
     solution = load_plan(solution_file, unverified=unverified, require_solved=True,
                          use="export").solution
@@ -173,6 +180,14 @@ def export_command(
         return
     if fmt == "crazyswarm":
         _crazyswarm(target, solution, agents, tol, yaw_tol, max_pieces)
+        return
+    if fmt == "curves":
+        check_samples(agents, solution.degree[1] + 1, "--agents")
+        try:
+            atomic_write_bytes(target, agents_curves(solution, agents))
+        except OSError as error:
+            raise cannot_write(target, error) from None
+        typer.echo(f"wrote {target} ({agents} agents' exact curves, degree {solution.degree[1]})")
         return
     if times is not None:
         samples = parse_times(times, solution.horizon)

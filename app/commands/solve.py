@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
+from enum import Enum
 from pathlib import Path
 from typing import Annotated
 
@@ -31,6 +32,12 @@ from rodplan.solvers.certificate import TOL, Certificate
 from rodplan.solvers.findings import Finding
 from rodplan.solvers.margins import Margin
 from rodplan.solvers.solution import Solution
+
+
+class Table(str, Enum):
+    auto = "auto"
+    csv = "csv"
+    parquet = "parquet"
 
 
 def _pair(text: str | None, option: str, low: int) -> tuple[int, int] | None:
@@ -203,6 +210,9 @@ def solve_command(
         metavar="S")] = None,
     quiet: Annotated[bool, typer.Option(
         "--quiet", "-q", help="Print only the result line (errors still go to stderr).")] = False,
+    table: Annotated[Table, typer.Option(
+        "--table", help="The agent table: agents.csv, agents.parquet, or auto (Parquet above "
+                        "200 000 rows).")] = Table.auto,
 ) -> None:
     """Solve a scenario: write solution.json, recording.rrd and (when solved) agents.csv.
 
@@ -222,7 +232,8 @@ def solve_command(
     try:
         saved = solve_into(scenario, folder, agents=agents, rate=samples_per_second,
                            record=not no_record, progress=progress.iteration,
-                           stage=progress.stage, diagnostics=diagnostics)
+                           stage=progress.stage, diagnostics=diagnostics,
+                           table=table.value)
     except Stopped as stopped:
         progress.close()
         where = f"the files of this run were written to {folder}" if stopped.committed else \
