@@ -115,11 +115,7 @@ def layout_of(scenario: Scenario, patches: Patches | None = None) -> Layout:
 
 def _separation_gaps(scenario: Scenario) -> list[int]:
     """The chords of ``formation.separation`` that have rows (none without one)."""
-    scales = scenario.formation.separation_scales()
-    if scales is None:
-        return []
-    return separation.chord_gaps(scenario.formation.agents, scenario.bounds.strain[0],
-                                 scenario.length, scales)
+    return separation.scenario_gaps(scenario)
 
 
 def _guess_fields(scenario: Scenario, initial: EdgeTarget, final: EdgeTarget,

@@ -197,8 +197,7 @@ def separation_rows(scenario, ctx: Context) -> list[Rows]:
         return []
     value = ctx.parameter("formation.separation", scales)
     out: list[Rows] = []
-    for gap in separation.chord_gaps(rod.agents, scenario.bounds.strain[0], scenario.length,
-                                     scales):
+    for gap in separation.scenario_gaps(scenario):
         apart = "neighbours" if gap == 1 else f"agents {gap} apart"
         origin = ctx.origin(("formation", "separation"), f"separation of {apart} (chord)")
         out.extend(separation.separation_certified(

@@ -48,6 +48,22 @@ def chord_gaps(agents: int, nu_min: float, length: float, scales: np.ndarray) ->
     return list(range(1, min(needed, MAX_CHORDS, agents - 1) + 1))
 
 
+def scenario_gaps(scenario: Any) -> list[int]:
+    """The chords of a scenario's ``formation.separation`` given rows (none without one).
+
+    Only the ``certified`` formulation bounds ``u . r_s`` (the ``paper`` one bounds
+    the auxiliary strain), so only there does the lower strain bound separate
+    the pairs further apart: otherwise the neighbours' chord alone.
+    """
+    rod = scenario.formation
+    scales = rod.separation_scales()
+    if scales is None:
+        return []
+    certified = scenario.discretization.formulation == "certified"
+    return chord_gaps(rod.agents, scenario.bounds.strain[0] if certified else 0.0,
+                      scenario.length, scales)
+
+
 def chord_operator(m: int, agents: int, gap: int) -> np.ndarray:
     """``S`` with ``S @ c`` the control points along s of ``c(s + gap delta) - c(s)`` on
     ``s in [0, s_f - gap delta]`` (reparameterized to [0, 1]); ``(m+1, m+1)``."""

@@ -164,7 +164,7 @@ def test_set_problems_names_a_mixed_set(tmp_path):
 def test_only_the_names_of_the_set_are_staged(tmp_path):
     with Outputs.open(tmp_path / "run") as outputs, pytest.raises(ValueError, match="not one of"):
         outputs.path("../escape.txt")
-    assert SET == ("solution.json", "agents.csv", "recording.rrd")
+    assert SET == ("solution.json", "agents.csv", "agents.parquet", "recording.rrd")
 
 
 @pytest.mark.parametrize("kind", ["file", "dangling", "under a file"])
