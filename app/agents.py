@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -111,15 +112,23 @@ def write_parquet(path: str | os.PathLike[str], solution: Solution, agents: int,
 
     schema = pa.schema([("agent", pa.int64()),
                         *((name, pa.float64()) for name in AGENT_COLUMNS[1:])])
-    # no dictionary encoding: it is what takes the time, and samples of motion seldom repeat
+    def columns_of(rows: np.ndarray) -> pa.Table:
+        columns = np.ascontiguousarray(rows.T)
+        arrays = [pa.array(columns[0].astype(np.int64)),
+                  *(pa.array(columns[k]) for k in range(1, len(AGENT_COLUMNS)))]
+        return pa.Table.from_arrays(arrays, schema=schema)
+
+    batches = (columns_of(rows) for rows in table_batches(solution, agents, times))
+    # no dictionary encoding: it is what takes the time, and samples of motion seldom repeat;
+    # the next batch is sampled while this one is compressed (both release the GIL)
     with atomic_path(path) as temporary, \
             pq.ParquetWriter(temporary, schema, compression="zstd", compression_level=1,
-                             use_dictionary=False) as out:
-        for rows in table_batches(solution, agents, times):
-            columns = np.ascontiguousarray(rows.T)
-            arrays = [pa.array(columns[0].astype(np.int64)),
-                      *(pa.array(columns[k]) for k in range(1, len(AGENT_COLUMNS)))]
-            out.write_table(pa.Table.from_arrays(arrays, schema=schema))
+                             use_dictionary=False) as out, \
+            ThreadPoolExecutor(max_workers=1) as ahead:
+        upcoming = ahead.submit(next, batches, None)
+        while (table := upcoming.result()) is not None:
+            upcoming = ahead.submit(next, batches, None)
+            out.write_table(table)
     return Path(path)
 
 
