@@ -50,7 +50,7 @@ from rodplan.dsl.sweep import parse_key_path
 from rodplan.solvers.clearance import surface_clearance
 from rodplan.solvers.findings import Finding
 from rodplan.solvers.rates import rate_range
-from rodplan.solvers.solution import Solution
+from rodplan.solvers.solution import Solution, advice
 
 TOL = 1e-6
 """Default tolerance of a certificate (relative for bounds; metres for distances)."""
@@ -552,5 +552,6 @@ def judge(solution: Solution, certificate: Certificate, scenario: Scenario) -> S
             violation=float(-(entry.margin or 0.0)),
             s=entry.s,
             t=entry.t,
+            advice=advice(entry.key, refinable=False),
         ))
     return replace(solution, status="failed", diagnosis=tuple(diagnosis))

@@ -85,6 +85,9 @@ ADVICE: tuple[tuple[str, str], ...] = (
     ("bounds.pitch", "a larger bounds.pitch"),
     ("obstacles", "a smaller margin, or the obstacle moved"),
     ("formations", "another target formation, fit: soft, or a higher degree"),
+    ("formation.separation", "a smaller formation.separation or fewer agents (and for agents "
+                             "far apart along the rod, formations that keep it from folding "
+                             "back on itself)"),
 )
 """What relaxes a constraint family, by the scenario key it starts with."""
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import rodplan
 from rodplan.dsl.loader import validate_data
@@ -46,6 +47,12 @@ def test_a_separated_plan_certifies_every_pair_and_the_plain_one_falls_short(loa
     verdict = rodplan.verify(plain.solution, scenario)
     assert not verdict.passed
     assert [entry.key for entry in verdict.failures] == ["formation.separation"]
+    from rodplan.solvers.certificate import judge
+
+    (finding,) = judge(plain.solution, verdict, scenario).diagnosis
+    assert finding.key == "formation.separation"
+    assert finding.violation == pytest.approx(SEPARATION - 0.02235, abs=1e-4)
+    assert "a smaller formation.separation or fewer agents" in finding.advice
 
 
 def test_an_ellipsoidal_separation_is_judged_in_its_own_metric(load_case):
