@@ -24,6 +24,8 @@ ROOT = Path(__file__).resolve().parents[2]
 CASE1 = str(ROOT / "scenarios" / "paper_case1_ellipse.yaml")
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals and limits")
+HANG = 30.0
+"""Seconds that tell a process that is starting from one that hangs (a guard, not a speed)."""
 
 
 def command(*args: str) -> list[str]:
@@ -195,7 +197,7 @@ def test_an_interrupt_during_start_up_is_one_line(tmp_path, number):
     """While the command imports its modules and compiles (before IPOPT runs)."""
     process = subprocess.Popen(solve_args(tmp_path / "out"), cwd=ROOT, stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
-    time.sleep(0.3)
+    handling(process)  # an interrupt before rodplan runs at all is the interpreter's to report
     process.send_signal(number)
     _, stderr = process.communicate(timeout=60)
     assert process.returncode in (0, 128 + number)
@@ -204,6 +206,22 @@ def test_an_interrupt_during_start_up_is_one_line(tmp_path, number):
         assert "interrupted" in stderr
         assert len(stderr.strip().splitlines()) <= 2, stderr
         assert not (tmp_path / "out").exists()
+
+
+def handling(process: subprocess.Popen, timeout: float = HANG) -> None:
+    """Wait until ``process`` has installed rodplan's signal handlers (``rodplan.cli.main``
+    catches SIGTERM, which Python leaves alone): on Linux from ``/proc``, else briefly."""
+    status = Path(f"/proc/{process.pid}/status")
+    if not status.exists():
+        time.sleep(0.3)
+        return
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and process.poll() is None:
+        caught = next((line.split()[1] for line in status.read_text().splitlines()
+                       if line.startswith("SigCgt:")), "0")
+        if int(caught, 16) >> (signal.SIGTERM - 1) & 1:
+            return
+        time.sleep(0.005)
 
 
 @pytest.fixture
