@@ -2,8 +2,9 @@
 
 Writes ``solution.json`` (``rodplan.solution/1``), ``recording.rrd`` (a rerun
 recording of the plan, :mod:`rodplan.recording`; unless ``--no-record``) and,
-when solved, ``agents.csv``, as one unit (:mod:`rodplan.outputs`: staged in the
-locked folder and committed together).  Exit status: 0 solved, 2 scenario error
+when solved, ``agents.csv`` (``agents.parquet`` for a large table), as one
+unit (:mod:`rodplan.outputs`: staged in the locked folder and committed
+together).  Exit status: 0 solved, 2 scenario error
 or an output folder that cannot be used, 3 not solved (the solution file and
 the recording are still written, the former with its status and diagnosis;
 into ``failed/`` when the folder holds a solved plan), 130 on SIGINT and 143 on
@@ -214,7 +215,7 @@ def solve_command(
         "--table", help="The agent table: agents.csv, agents.parquet, or auto (Parquet above "
                         "200 000 rows).")] = Table.auto,
 ) -> None:
-    """Solve a scenario: write solution.json, recording.rrd and (when solved) agents.csv.
+    """Solve a scenario: write solution.json, recording.rrd and (when solved) the agent table.
 
     Exits with 0 when solved, 2 for a scenario error, 3 when the solve did not
     succeed (solution.json is still written, with its diagnosis), 130 when
