@@ -60,22 +60,15 @@ def sample_times(horizon: float, rate: float) -> np.ndarray:
 
 
 def agents_table(solution: Solution, agents: int, times: np.ndarray) -> np.ndarray:
-    """One row per agent and time, columns :data:`AGENT_COLUMNS`: ``(N * len(times), 16)``."""
-    data = solution.agents(agents, times)
-    count, samples = len(data["s"]), len(times)
-    columns = [
-        np.repeat(np.arange(count, dtype=float), samples)[:, None],
-        np.repeat(data["s"], samples)[:, None],
-        np.tile(times, count)[:, None],
-        *(data[name].reshape(count * samples, -1)
-          for name in ("position", "quaternion", "velocity", "body_rate")),
-    ]
-    return np.hstack(columns)
+    """One row per agent and time, columns :data:`AGENT_COLUMNS`: ``(N * len(times), 16)``
+    (:func:`table_batches` in one batch)."""
+    return next(table_batches(solution, agents, times, batch=agents))
 
 
 def table_batches(solution: Solution, agents: int, times: np.ndarray,
                   batch: int = BATCH_AGENTS) -> Iterator[np.ndarray]:
-    """:func:`agents_table` of the ``agents`` agents, ``batch`` agents at a time, in order."""
+    """The rows of the ``agents`` agents' table (columns :data:`AGENT_COLUMNS`), ``batch``
+    agents at a time, in order."""
     for start in range(0, agents, batch):
         which = slice(start, min(start + batch, agents))
         data = solution.agents(agents, times, which)

@@ -294,6 +294,7 @@ def export(solution: Solution, path: str | os.PathLike[str], *, agents: int,
     re-certified on reading.
     """
     from rodplan.agents import RATE, check_table, sample_count, sample_times
+    from rodplan.crazyswarm import ROW_NUMBERS
     from rodplan.exports import FORMATS, write_agents, write_bernstein, write_crazyswarm
 
     if format not in FORMATS:
@@ -304,7 +305,7 @@ def export(solution: Solution, path: str | os.PathLike[str], *, agents: int,
         write_bernstein(path, solution, int(agents))
         return path
     if format == "crazyswarm":
-        check_table(int(agents), int(max_pieces) * 33)
+        check_table(int(agents), int(max_pieces) * ROW_NUMBERS)
         write_crazyswarm(path, solution, int(agents), tol, yaw_tol, int(max_pieces))
         return path
     if times is None:

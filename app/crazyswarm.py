@@ -42,10 +42,12 @@ MAX_PIECES = 31
 """The pieces the Crazyflie's trajectory memory holds (4 KiB of 132-byte pieces)."""
 CONTINUITY = 3
 """Derivatives kept at the ends of an approximating piece: value, velocity, acceleration."""
-HEADER = "Duration," + ",".join(f"{axis}^{k}" for axis in ("x", "y", "z", "yaw")
-                                for k in range(DEGREE + 1))
 AXES = 4
 """x, y, z and yaw."""
+ROW_NUMBERS = 1 + AXES * (DEGREE + 1)
+"""The numbers of one piece's row: its duration and 8 coefficients per axis (33)."""
+HEADER = "Duration," + ",".join(f"{axis}^{k}" for axis in ("x", "y", "z", "yaw")
+                                for k in range(DEGREE + 1))
 BATCH = 4096
 """Agents whose pieces are fitted at a time (bounds the memory for any N)."""
 
@@ -76,11 +78,9 @@ class Pieces:
 def agent_curves(solution: Solution, agents: int, which: slice = slice(None)) -> np.ndarray:
     """Position and yaw of the agents ``which`` of ``agents`` as curves in ``u = t / T``:
     ``(n_which, n+1, 4)`` control points."""
-    positions = solution.agent_positions(agents)[which]
-    weights = bz.basis(solution.degree[0], positions / solution.length)
-    r = np.einsum("ai,ijk->ajk", weights, solution.fields["r"])
-    yaw = np.einsum("ai,ij->aj", weights, solution.fields["theta"][..., 2])
-    return np.concatenate([r, yaw[..., None]], axis=-1)
+    r = solution.agent_curves(agents, which)
+    yaw = solution.agent_curves(agents, which, name="theta")[..., 2:]
+    return np.concatenate([r, yaw], axis=-1)
 
 
 def _fit(curves: np.ndarray, count: int) -> tuple[np.ndarray, float, float]:
@@ -109,31 +109,20 @@ def fit_pieces(solution: Solution, agents: int, tol: float = 1e-4, yaw_tol: floa
         counts = [1]
     worst = (np.inf, np.inf)
     for count in counts:
-        errors = [_fit(agent_curves(solution, agents, slice(start, start + BATCH)), count)[1:]
-                  for start in range(0, agents, BATCH)]
-        position = max(error[0] for error in errors)
-        yaw = max(error[1] for error in errors)
-        worst = (position, yaw)
-        if position <= tol and yaw <= yaw_tol:
-            return _assemble(solution, agents, count, position, yaw)
+        fits = [_fit(agent_curves(solution, agents, slice(start, start + BATCH)), count)
+                for start in range(0, agents, BATCH)]
+        worst = (max(fit[1] for fit in fits), max(fit[2] for fit in fits))
+        if worst[0] <= tol and worst[1] <= yaw_tol:
+            duration = solution.horizon / count
+            power = bz.monomial_matrix(DEGREE) / duration ** np.arange(DEGREE + 1)[:, None]
+            coefficients = np.concatenate([np.einsum("jp,akpc->akcj", power, fit[0])
+                                           for fit in fits])
+            return Pieces(coefficients, duration, *worst, exact=n <= DEGREE)
     raise TooManyPieces(
         f"degree {n} in t: {counts[-1]} piece{'s' if counts[-1] != 1 else ''} of degree "
         f"{DEGREE} deviate from the plan by up to {worst[0]:.3g} m and {worst[1]:.3g} rad of "
         f"yaw (tolerances {tol:g} m, {yaw_tol:g} rad): raise --tol / --yaw-tol or "
         f"--max-pieces (the firmware holds {MAX_PIECES})")
-
-
-def _assemble(solution: Solution, agents: int, count: int, position: float,
-              yaw: float) -> Pieces:
-    duration = solution.horizon / count
-    power = bz.monomial_matrix(DEGREE) / duration ** np.arange(DEGREE + 1)[:, None]
-    parts = []
-    for start in range(0, agents, BATCH):
-        bernstein, _, _ = _fit(agent_curves(solution, agents, slice(start, start + BATCH)),
-                               count)
-        parts.append(np.einsum("jp,akpc->akcj", power, bernstein))
-    return Pieces(np.concatenate(parts), duration, position, yaw,
-                  exact=solution.degree[1] <= DEGREE)
 
 
 def table(pieces: Pieces, agent: int) -> str:
@@ -156,5 +145,5 @@ def initial_positions(solution: Solution, agents: int, names: list[str]) -> str:
     return note + yaml.safe_dump({"robots": robots}, sort_keys=False, default_flow_style=None)
 
 
-__all__ = ["DEGREE", "HEADER", "MAX_PIECES", "Pieces", "TooManyPieces", "agent_curves",
-           "fit_pieces", "initial_positions", "table"]
+__all__ = ["DEGREE", "HEADER", "MAX_PIECES", "ROW_NUMBERS", "Pieces", "TooManyPieces",
+           "agent_curves", "fit_pieces", "initial_positions", "table"]

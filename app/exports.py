@@ -24,7 +24,6 @@ from typing import Any
 import numpy as np
 
 from rodplan.agents import write_csv, write_parquet
-from rodplan.compiler import bernstein as bz
 from rodplan.solvers.files import atomic_write_bytes, atomic_write_text
 from rodplan.solvers.solution import Solution
 
@@ -94,8 +93,7 @@ def bernstein_documents(solution: Solution, agents: int, which: slice | None = N
     """
     positions = solution.agent_positions(agents)
     indices = np.arange(agents)[which if which is not None else slice(None)]
-    weights = bz.basis(solution.degree[0], positions[indices] / solution.length)
-    curves = np.einsum("ai,ijk->ajk", weights, solution.fields["r"])
+    curves = solution.agent_curves(agents, which)
     return [
         {
             "format": BERNSTEIN_FORMAT,

@@ -39,7 +39,7 @@ import numpy as np
 from rodplan.dsl import geometry
 from rodplan.dsl.errors import Diagnostic, KeyPath, ScenarioError, Severity
 from rodplan.dsl.initial_guess import GuessError, folder_of, locate, read_guess
-from rodplan.dsl.limits import MAX_SAMPLES
+from rodplan.dsl.limits import MAX_SAMPLES, MAX_SEPARATED_AGENTS
 from rodplan.dsl.models import Ellipse, EulerAttitude, Formation, Scenario, travel_distance
 from rodplan.dsl.solver_options import BACKENDS, InvalidOptions, validate_options
 from rodplan.dsl.types import closest
@@ -388,11 +388,6 @@ def _check_obstacles(scenario: Scenario, s: np.ndarray, report: _Reporter) -> No
                 )
 
 
-SEPARATION_PAIRS_LIMIT = 5_000
-"""The most agents whose pairs the certificate proves apart (``solvers.certificate``'s
-``ALL_PAIRS_LIMIT``): beyond it a separation could not be certified."""
-
-
 def _check_separation(scenario: Scenario, report: _Reporter) -> None:
     """``formation.separation``: possible at all under the strain bound, provable for the
     number of agents, and kept by both formations' own agents."""
@@ -410,27 +405,43 @@ def _check_separation(scenario: Scenario, report: _Reporter) -> None:
                f"less than the separation", found=f"separation {_g(float(scales.min()))} m",
                expected=f"at most {_g(spacing)} m, or fewer agents, a longer rod or a "
                         "larger bounds.strain[1]")
-    if agents > SEPARATION_PAIRS_LIMIT:
+    if agents > MAX_SEPARATED_AGENTS:
         report("error", path, f"a separation is certified for at most "
-                              f"{SEPARATION_PAIRS_LIMIT} agents (every pair is checked)",
-               found=f"{agents} agents", expected=f"at most {SEPARATION_PAIRS_LIMIT} agents")
+                              f"{MAX_SEPARATED_AGENTS} agents (every pair is checked)",
+               found=f"{agents} agents", expected=f"at most {MAX_SEPARATED_AGENTS} agents")
         return
     for key in ("initial", "final"):
         formation: Formation = getattr(scenario.formations, key)
-        points = geometry.formation_points(formation, scenario.formation.agent_positions_of(
-            scenario.length), scenario.length) / scales
-        first, second = np.triu_indices(agents, 1)
-        gaps = np.linalg.norm(points[first] - points[second], axis=1)
-        worst = int(np.argmin(gaps))
-        if gaps[worst] < 1 - 1e-9:
-            i, j = int(first[worst]), int(second[worst])
+        points = geometry.formation_points(formation, scenario.formation.agent_positions(),
+                                           scenario.length) / scales
+        gap, i, j = _closest_pair(points)
+        if gap < 1 - 1e-9:
             distance = float(np.linalg.norm((points[i] - points[j]) * scales))
             report("error", path,
                    f"agents {i} and {j} of the {key} formation are {_g(distance)} m apart, "
                    f"closer than the separation",
-                   found=f"{_g(gaps[worst])} of the separation",
+                   found=f"{_g(gap)} of the separation",
                    expected="every pair at least the separation apart (fewer agents, another "
                             f"formations.{key})")
+
+
+PAIR_ROWS = 256
+"""Agents whose distances to all the others are measured at a time (bounds the memory)."""
+
+
+def _closest_pair(points: np.ndarray) -> tuple[float, int, int]:
+    """The smallest distance between two of ``points`` ``(N, 3)`` and the pair ``i < j``,
+    ``PAIR_ROWS`` rows at a time."""
+    best, pair = np.inf, (0, 1)
+    for start in range(0, len(points) - 1, PAIR_ROWS):
+        rows = points[start:start + PAIR_ROWS]
+        distances = np.linalg.norm(rows[:, None, :] - points[None, :, :], axis=-1)
+        below = np.arange(start, start + len(rows))[:, None] >= np.arange(len(points))[None, :]
+        distances[below] = np.inf  # each pair once, i < j
+        k = np.unravel_index(int(np.argmin(distances)), distances.shape)
+        if distances[k] < best:
+            best, pair = float(distances[k]), (start + int(k[0]), int(k[1]))
+    return best, *pair
 
 
 def _check_solver(scenario: Scenario, report: _Reporter) -> None:

@@ -45,6 +45,7 @@ from rodplan.dsl.limits import (
     MAX_PATCHES,
     MAX_POLYTOPE_VERTICES,
     MAX_PROBLEM_POINTS,
+    MAX_SEPARATION_CHORDS,
     MAX_SPLIT,
     MIN_SIZE,
 )
@@ -602,11 +603,7 @@ class Rod(Model):
     """The smallest distance between any two agents at every t: a number D (m, centre to
     centre), or `{horizontal, vertical}` (m) for an ellipsoid. Default: none. The NLP keeps
     the agents that are close along the rod apart (rows that do not grow with `agents`); the
-    certificate proves it for every pair of the agents (up to 5000 agents)."""
-
-    def agent_positions_of(self, length: float) -> np.ndarray:
-        """s_i = i length / (agents - 1), i = 0 .. agents - 1."""
-        return np.linspace(0.0, float(length), self.agents)
+    certificate proves it for every pair of the agents (at most 5000 agents with one)."""
 
     def separation_scales(self) -> np.ndarray | None:
         """The separation's semi-axes in x, y, z (m), or ``None`` without one."""
@@ -1164,8 +1161,10 @@ class Scenario(Model):
     @property
     def bounded_families(self) -> int:
         """How many families of rows bound control points: strain, bending, speed and
-        angular rate, acceleration when given, and one per obstacle."""
-        return 4 + (self.bounds.acceleration is not None) + len(self.obstacles)
+        angular rate, acceleration when given, one per obstacle, and the chords of a
+        separation (counted at their most, :data:`~dsl.limits.MAX_SEPARATION_CHORDS`)."""
+        chords = MAX_SEPARATION_CHORDS if self.formation.separation is not None else 0
+        return 4 + (self.bounds.acceleration is not None) + len(self.obstacles) + chords
 
     @model_validator(mode="after")
     def _fill_defaults(self) -> Scenario:

@@ -46,6 +46,7 @@ from rodplan.compiler.formations import edge_target
 from rodplan.compiler.terms.kinematics import KEY as KINEMATICS_KEY
 from rodplan.compiler.terms.separation import chord_operator, chord_surface
 from rodplan.dsl import Scenario, geometry
+from rodplan.dsl.limits import MAX_SEPARATED_AGENTS
 from rodplan.dsl.sweep import parse_key_path
 from rodplan.solvers.clearance import surface_clearance
 from rodplan.solvers.findings import Finding
@@ -58,8 +59,9 @@ EDGE_SAMPLES = 2001
 """Samples along s of the achieved edges and the target curves."""
 KINEMATIC_SAMPLES = 201
 """Samples along s and t of the kinematic residuals."""
-ALL_PAIRS_LIMIT = 5_000
-"""Above this many agents only neighbours are checked (all pairs would be N^2 / 2 curves)."""
+ALL_PAIRS_LIMIT = MAX_SEPARATED_AGENTS
+"""Above this many agents only neighbours are checked (all pairs would be N^2 / 2 curves);
+a separation is refused above it (``dsl.check``), so its every pair is always checked."""
 PAIR_CHUNK = 50_000
 """Agent pairs per vectorized block (bounds the memory of the all-pairs check)."""
 
@@ -435,8 +437,12 @@ def _pair_minimum(curves: np.ndarray, first: np.ndarray, second: np.ndarray,
     return lower, math.sqrt(max(best, 0.0)), best_pair, best_t
 
 
+ANY_TWO = "distance between any two agents (m)"
+
+
 def agent_entries(solution: Solution, agents: int, tol: float) -> list[Entry]:
-    """Smallest distance between neighbouring agents, and between any two, over [0, T].
+    """Smallest distance between neighbouring agents, and between any two, over [0, T],
+    each to within ``tol`` metres.
 
     Any two only up to :data:`ALL_PAIRS_LIMIT` agents.
     """
@@ -446,7 +452,7 @@ def agent_entries(solution: Solution, agents: int, tol: float) -> list[Entry]:
     neighbours = np.arange(agents - 1)
     checks = [("distance between neighbouring agents (m)", (neighbours, neighbours + 1))]
     if agents <= ALL_PAIRS_LIMIT:
-        checks.append(("distance between any two agents (m)", np.triu_indices(agents, 1)))
+        checks.append((ANY_TWO, np.triu_indices(agents, 1)))
     for quantity, (first, second) in checks:
         lower, upper, pair, t_unit = _pair_minimum(curves, np.asarray(first),
                                                    np.asarray(second), tol)
@@ -463,7 +469,8 @@ class CannotCertify(ValueError):
     """A plan the certificate cannot be computed for (non-finite control points, ...)."""
 
 
-def separation_entries(solution: Solution, scenario: Scenario, tol: float) -> list[Entry]:
+def separation_entries(solution: Solution, scenario: Scenario, tol: float,
+                       any_two: Entry | None = None) -> list[Entry]:
     """``formation.separation`` for the ``formation.agents`` agents, judged.
 
     Two entries: neighbours along the whole rod (the chord r(s + delta) - r(s)
@@ -471,7 +478,10 @@ def separation_entries(solution: Solution, scenario: Scenario, tol: float) -> li
     its squared, scaled norm: what the NLP holds, reported), and every pair of
     the agents (exact per pair, :func:`_pair_minimum`), judged.  Distances are
     divided by the separation's semi-axes, so 1 is the separation; an isotropic
-    separation D is reported in metres (times D).
+    separation D is reported in metres (times D).  ``any_two`` is
+    :func:`agent_entries`' pair search of the same agents to within ``tol`` D
+    metres, if done: for an isotropic separation it is the same search, so it is
+    not done twice.
     """
     rod = scenario.formation
     scales = rod.separation_scales()
@@ -490,14 +500,17 @@ def separation_entries(solution: Solution, scenario: Scenario, tol: float) -> li
         "ellipsoidal separation of neighbours along the whole rod"
     entries = [Entry(key, f"{quantity} {suffix}", "min", unit, low * unit, high * unit, s, t,
                      "bernstein", None)]  # reported: what the NLP holds, beyond the agents
-    curves = solution.agent_curves(agents) / scales
-    first, second = np.triu_indices(agents, 1)
-    lower, upper, pair, t_unit = _pair_minimum(curves, first, second, tol)
     quantity = "separation of any two agents" if isotropic else \
         "ellipsoidal separation of any two agents"
+    if isotropic and any_two is not None:
+        lower, upper, s, t = any_two.lower / unit, any_two.upper / unit, any_two.s, any_two.t
+    else:
+        curves = solution.agent_curves(agents) / scales
+        first, second = np.triu_indices(agents, 1)
+        lower, upper, pair, t_unit = _pair_minimum(curves, first, second, tol)
+        s, t = float(solution.agent_positions(agents)[first[pair]]), t_unit * solution.horizon
     entries.append(Entry(key, f"{quantity} {suffix}", "min", unit, lower * unit, upper * unit,
-                         float(solution.agent_positions(agents)[first[pair]]),
-                         t_unit * solution.horizon, "bernstein", lower >= 1.0 - tol))
+                         s, t, "bernstein", lower >= 1.0 - tol))
     return entries
 
 
@@ -521,13 +534,18 @@ def certify(solution: Solution, scenario: Scenario, agents: int | None = None,
     if count < 2:
         raise CannotCertify(f"at least 2 agents, got {count}")
     start = time.perf_counter()
+    scales = scenario.formation.separation_scales()
+    shared = scales is not None and count == scenario.formation.agents and \
+        bool(np.all(scales == scales[0]))  # the separation's pair search is this one
+    agents_found = agent_entries(solution, count, min(tol, tol * scales[0]) if shared else tol)
+    any_two = next((entry for entry in agents_found if entry.quantity == ANY_TWO), None)
     entries = [
         *bound_entries(solution, scenario, tol),
         *obstacle_entries(solution, scenario, tol),
         *formation_entries(solution, scenario, tol),
         *kinematic_entries(solution),
-        *agent_entries(solution, count, tol),
-        *separation_entries(solution, scenario, tol),
+        *agents_found,
+        *separation_entries(solution, scenario, tol, any_two if shared else None),
     ]
     return Certificate(tuple(entries), tol, count, time.perf_counter() - start)
 

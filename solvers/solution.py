@@ -51,10 +51,13 @@ class Solution:
         """The s of each agent: ``s_i = i L / (N - 1)``."""
         return agent_positions(self.length, agents)
 
-    def agent_curves(self, agents: int) -> np.ndarray:
-        """Each agent's exact trajectory: Bernstein control points in t/T, ``(N, n+1, 3)``."""
-        weights = bz.basis(self.degree[0], self.agent_positions(agents) / self.length)
-        return np.einsum("ai,ijk->ajk", weights, self.fields["r"])
+    def agent_curves(self, agents: int, which: slice | None = None,
+                     name: str = "r") -> np.ndarray:
+        """Each agent's exact trajectory (of field ``name``, default the position): Bernstein
+        control points in t/T, ``(N, n+1, 3)``; ``which`` a slice of the agents."""
+        positions = self.agent_positions(agents)[slice(None) if which is None else which]
+        weights = bz.basis(self.degree[0], positions / self.length)
+        return np.einsum("ai,ijk->ajk", weights, self.fields[name])
 
     def agents(self, agents: int, times: Any, which: slice | None = None,
                out: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:

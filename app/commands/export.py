@@ -30,7 +30,7 @@ import numpy as np
 import typer
 
 from rodplan.agents import sample_count, sample_times
-from rodplan.crazyswarm import MAX_PIECES, TooManyPieces
+from rodplan.crazyswarm import MAX_PIECES, ROW_NUMBERS, TooManyPieces
 from rodplan.dsl.limits import MAX_SAMPLES
 from rodplan.errors import CommandFailed, bad_option, cannot_write
 from rodplan.exports import (
@@ -97,7 +97,7 @@ def _others(folder: Path, names: list[str]) -> int:
 
 def _crazyswarm(target: Path, solution, agents: int, tol: float, yaw_tol: float,
                 max_pieces: int) -> None:
-    check_samples(agents, MAX_PIECES * 33, "--agents")
+    check_samples(agents, MAX_PIECES * ROW_NUMBERS, "--agents")
     names = [*crazyswarm_names(agents), CRAZYSWARM_POSITIONS]
     check_names_in(target, names)
     try:

@@ -32,9 +32,10 @@ from rodplan.compiler.hull import Refinement
 from rodplan.compiler.rows import Origin, Rows
 from rodplan.compiler.surfaces import Surfaces
 from rodplan.compiler.terms.bounds import directed_lower_bound
+from rodplan.dsl.limits import MAX_SEPARATION_CHORDS
 
-MAX_CHORDS = 4
-"""The most chords (agent gaps) given rows."""
+MAX_CHORDS = MAX_SEPARATION_CHORDS
+"""The most chords (agent gaps) given rows (what the problem-size limit counts)."""
 
 
 def chord_gaps(agents: int, nu_min: float, length: float, scales: np.ndarray) -> list[int]:

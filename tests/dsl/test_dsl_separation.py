@@ -67,3 +67,15 @@ def test_check_refuses_formations_whose_own_agents_are_too_close():
 def test_check_refuses_more_agents_than_the_certificate_proves_apart():
     found = errors(with_formation(agents=5001, separation=1e-6))
     assert any("a separation is certified for at most 5000 agents" in line for line in found)
+
+
+def test_the_closest_pair_is_found_in_blocks_as_all_at_once():
+    from rodplan.dsl.check import PAIR_ROWS, _closest_pair
+
+    rng = np.random.default_rng(3)
+    points = rng.normal(size=(PAIR_ROWS * 2 + 7, 3))
+    gap, i, j = _closest_pair(points)
+    first, second = np.triu_indices(len(points), 1)
+    everything = np.linalg.norm(points[first] - points[second], axis=1)
+    k = int(np.argmin(everything))
+    assert (gap, i, j) == (pytest.approx(everything[k]), int(first[k]), int(second[k]))

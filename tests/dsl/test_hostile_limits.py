@@ -34,6 +34,7 @@ from rodplan.dsl.limits import (
     MAX_POLYTOPE_VERTICES,
     MAX_PROBLEM_POINTS,
     MAX_SAMPLES,
+    MAX_SEPARATED_AGENTS,
     MAX_SPLIT,
     MIN_SIZE,
 )
@@ -91,6 +92,13 @@ HOSTILE = {
                              f"more than the limit of {MAX_BOUNDED_POINTS}"),
     "problem points": ("discretization: {degree: [12, 12], split: [8, 8]}\n" + _spheres(20),
                        f"more than the limit of {MAX_PROBLEM_POINTS}"),
+    # 9 families of 8 x 8 x 13 x 13 points are within the limit; a separation's 4 chords are not
+    "problem points, separation": ("discretization: {degree: [12, 12], split: [8, 8]}\n"
+                                   "formation: {separation: 0.001}\n" + _spheres(5),
+                                   f"more than the limit of {MAX_PROBLEM_POINTS}"),
+    "separated agents": ("formation: {agents: 5001, separation: 1e-6}\n",
+                         f"a separation is certified for at most {MAX_SEPARATED_AGENTS} agents"),
+    "separation 1e13": ("formation: {separation: 1e13}\n", "the number is not finite or too large"),
     "obstacles": (_spheres(MAX_OBSTACLES + 1), f"expected at most {MAX_OBSTACLES}"),
     "name 300": ("name: " + "n" * 300 + "\n",
                  f"too long (found 300 characters, expected at most {MAX_NAME_LENGTH} "
@@ -206,6 +214,8 @@ def test_the_language_reference_states_every_limit():
         "MAX_WORKERS": "256 local workers", "MAX_OBSTACLES": "| 1000 |",
         "MAX_POLYTOPE_VERTICES": "| 32 |", "MAX_BEZIER_POINTS": "100 (degree 99)",
         "MIN_SIZE": "10^-6 m", "MAX_COORDINATE": "at most 10^6 m in magnitude",
+        "MAX_SEPARATED_AGENTS": "| 5000 (every pair is certified) |",
+        "MAX_SEPARATION_CHORDS": "and 4 with a `formation.separation`",
     }
     assert set(shown) == set(limits.__all__)
     values = {"MAX_AGENTS": 1_000_000, "MAX_DEGREE": 24, "MAX_ELEVATED_DEGREE": 48,
@@ -214,7 +224,7 @@ def test_the_language_reference_states_every_limit():
               "MAX_RATE": 1000, "MAX_SAMPLES": 5_000_000, "MAX_NAME_LENGTH": 100,
               "MAX_SWEEP_VARIANTS": 10_000, "MAX_WORKERS": 256, "MAX_OBSTACLES": 1000,
               "MAX_POLYTOPE_VERTICES": 32, "MAX_BEZIER_POINTS": 100, "MIN_SIZE": 1e-6,
-              "MAX_COORDINATE": 1e6}
+              "MAX_COORDINATE": 1e6, "MAX_SEPARATED_AGENTS": 5000, "MAX_SEPARATION_CHORDS": 4}
     for name, text in shown.items():
         assert getattr(limits, name) == values[name], name
         assert text in section, name

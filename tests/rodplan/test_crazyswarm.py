@@ -12,7 +12,14 @@ from typer.testing import CliRunner
 import rodplan
 from rodplan.cli import app
 from rodplan.compiler import bernstein as bz
-from rodplan.crazyswarm import DEGREE, HEADER, MAX_PIECES, TooManyPieces, fit_pieces
+from rodplan.crazyswarm import (
+    DEGREE,
+    HEADER,
+    MAX_PIECES,
+    ROW_NUMBERS,
+    TooManyPieces,
+    fit_pieces,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 CASE1 = ROOT / "scenarios" / "paper_case1_ellipse.yaml"
@@ -74,6 +81,7 @@ def test_every_table_is_what_crazyswarm_loads_and_flies_the_plan(exported):
     for agent in range(AGENTS):
         path = folder / f"agent-{agent}.csv"
         assert path.read_text().splitlines()[0] == HEADER
+        assert len(HEADER.split(",")) == ROW_NUMBERS == 33
         data = load_like_crazyswarm(path)
         assert data.shape[1] == 33
         assert 1 <= len(data) <= MAX_PIECES

@@ -66,3 +66,19 @@ def test_an_ellipsoidal_separation_is_judged_in_its_own_metric(load_case):
                                      "separation)"]
     assert pairs.passed is False
     assert pairs.bound == 1.0
+
+
+def test_the_isotropic_separation_shares_the_certificates_pair_search(case1_solved, load_case):
+    """One search of every pair serves both entries, as tight as a search of its own."""
+    from rodplan.solvers.certificate import separation_entries
+
+    solution, _ = case1_solved
+    scenario = separated(load_case, 0.02)
+    shared = next(entry for entry in rodplan.verify(solution, scenario).entries
+                  if entry.quantity == "separation of any two agents (m)")
+    alone = separation_entries(solution, scenario, 1e-6)[1]
+    assert alone.quantity == shared.quantity
+    assert shared.lower <= alone.upper
+    assert alone.lower <= shared.upper
+    assert shared.upper - shared.lower <= 1e-6 * 0.02 + 1e-15
+    assert shared.passed == alone.passed
