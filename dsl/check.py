@@ -39,7 +39,7 @@ import numpy as np
 from rodplan.dsl import geometry
 from rodplan.dsl.errors import Diagnostic, KeyPath, ScenarioError, Severity
 from rodplan.dsl.initial_guess import GuessError, folder_of, locate, read_guess
-from rodplan.dsl.limits import MAX_SAMPLES, MAX_SEPARATED_AGENTS
+from rodplan.dsl.limits import MAX_SAMPLES
 from rodplan.dsl.models import Ellipse, EulerAttitude, Formation, Scenario, travel_distance
 from rodplan.dsl.solver_options import BACKENDS, InvalidOptions, validate_options
 from rodplan.dsl.types import closest
@@ -389,8 +389,8 @@ def _check_obstacles(scenario: Scenario, s: np.ndarray, report: _Reporter) -> No
 
 
 def _check_separation(scenario: Scenario, report: _Reporter) -> None:
-    """``formation.separation``: possible at all under the strain bound, provable for the
-    number of agents, and kept by both formations' own agents."""
+    """``formation.separation``: possible at all under the strain bound, and kept by both
+    formations' own agents (at most ``MAX_SEPARATED_AGENTS`` agents is the model's rule)."""
     scales = scenario.formation.separation_scales()
     if scales is None:
         return
@@ -405,11 +405,6 @@ def _check_separation(scenario: Scenario, report: _Reporter) -> None:
                f"less than the separation", found=f"separation {_g(float(scales.min()))} m",
                expected=f"at most {_g(spacing)} m, or fewer agents, a longer rod or a "
                         "larger bounds.strain[1]")
-    if agents > MAX_SEPARATED_AGENTS:
-        report("error", path, f"a separation is certified for at most "
-                              f"{MAX_SEPARATED_AGENTS} agents (every pair is checked)",
-               found=f"{agents} agents", expected=f"at most {MAX_SEPARATED_AGENTS} agents")
-        return
     for key in ("initial", "final"):
         formation: Formation = getattr(scenario.formations, key)
         points = geometry.formation_points(formation, scenario.formation.agent_positions(),

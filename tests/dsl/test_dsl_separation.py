@@ -64,9 +64,12 @@ def test_check_refuses_formations_whose_own_agents_are_too_close():
                                                                  "vertical": 0.025})))
 
 
-def test_check_refuses_more_agents_than_the_certificate_proves_apart():
-    found = errors(with_formation(agents=5001, separation=1e-6))
-    assert any("a separation is certified for at most 5000 agents" in line for line in found)
+def test_more_agents_than_the_certificate_proves_apart_are_refused_on_loading():
+    """A rule of the model: a solution file with them is refused before a pair is looked at."""
+    with pytest.raises(ScenarioError, match=r"formation\.separation: a separation is "
+                                            r"certified for at most 5000 agents"):
+        with_formation(agents=5001, separation=1e-6)
+    assert errors(with_formation(agents=5000, separation=1e-6)) == []
 
 
 def test_the_closest_pair_is_found_in_blocks_as_all_at_once():

@@ -633,3 +633,98 @@ def test_solution_file_error_is_the_malformed_case_of_recertify(good):
     document["horizon"] = -1.0
     with pytest.raises(SolutionFileError, match=r"horizon: -1\.0"):
         recertify(document, str(good))
+
+
+# --------------------------------------------------------------------------- issue 16's inputs
+
+
+@pytest.mark.parametrize(("args", "expected"), [
+    (("--tol", "0"), "--tol: expected a tolerance > 0"),
+    (("--tol", "-1e-3"), "--tol: expected a tolerance > 0"),
+    (("--tol", "nan"), "--tol: expected a tolerance > 0"),
+    (("--tol", "inf"), "--tol: expected a tolerance > 0"),
+    (("--yaw-tol", "0"), "--yaw-tol: expected a tolerance > 0"),
+    (("--yaw-tol", "nan"), "--yaw-tol: expected a tolerance > 0"),
+])
+def test_a_crazyswarm_tolerance_that_proves_nothing_is_exit_2(good, tmp_path, args, expected):
+    result = invoke("export", good, "--format", "crazyswarm", "--agents", "3", "--out",
+                    tmp_path / "cs", *args)
+    assert result.exit_code == 2
+    one_line(result, expected)
+    assert not (tmp_path / "cs").exists()
+
+
+@pytest.mark.parametrize("pieces", ["0", "32", "-1", "1e9", "x"])
+def test_max_pieces_outside_what_the_firmware_holds_is_a_usage_error(good, tmp_path, pieces):
+    result = invoke("export", good, "--format", "crazyswarm", "--agents", "3", "--out",
+                    tmp_path / "cs", "--max-pieces", pieces)
+    assert result.exit_code == 2
+    assert "--max-pieces" in result.output
+    assert "Traceback" not in result.output
+    assert not (tmp_path / "cs").exists()
+
+
+def test_crazyswarm_refuses_a_file_or_a_link_to_nowhere_where_its_folder_goes(good, tmp_path):
+    (tmp_path / "file").write_text("a user's file\n")
+    (tmp_path / "link").symlink_to(tmp_path / "nowhere")
+    for target in ("file", "link"):
+        result = invoke("export", good, "--format", "crazyswarm", "--agents", "3", "--out",
+                        tmp_path / target)
+        assert result.exit_code == 2, result.output
+        assert "Traceback" not in result.output
+    assert (tmp_path / "file").read_text() == "a user's file\n"
+    assert not (tmp_path / "nowhere").exists()
+
+
+def test_crazyswarm_never_replaces_a_folder_where_an_agent_table_goes(good, tmp_path):
+    target = tmp_path / "cs"
+    (target / "agent-1.csv").mkdir(parents=True)
+    result = invoke("export", good, "--format", "crazyswarm", "--agents", "3", "--out", target)
+    assert result.exit_code == 2
+    one_line(result, "agent-1.csv", "is not a file")
+    assert not (target / "agent-0.csv").exists()  # refused before anything is written
+
+
+@pytest.mark.parametrize("fmt", ["parquet", "curves"])
+def test_parquet_and_curves_refuse_a_folder_as_their_file(good, tmp_path, fmt):
+    (tmp_path / "out").mkdir()
+    result = invoke("export", good, "--format", fmt, "--agents", "3", "--out", tmp_path / "out")
+    assert result.exit_code == 2
+    one_line(result, "is a folder, expected a file name")
+
+
+@pytest.mark.parametrize("table", ["xlsx", "", "CSV"])
+def test_an_unknown_table_format_is_a_usage_error_before_the_solve(tmp_path, table):
+    result = invoke("solve", ROOT / "scenarios" / "paper_case1_ellipse.yaml", "--out",
+                    tmp_path / "out", "--table", table)
+    assert result.exit_code == 2
+    assert "--table" in result.output
+    assert "status:" not in result.output
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("special", ["/dev/zero", "fifo"])
+def test_check_reads_no_device_or_fifo_while_telling_a_sweep_from_a_scenario(tmp_path,
+                                                                            special):
+    if special == "fifo":
+        special = tmp_path / "sweep.yaml"
+        os.mkfifo(special)
+    start = time.perf_counter()
+    result = invoke("check", special)
+    assert result.exit_code == 2
+    assert "not a regular file" in result.output
+    assert "Traceback" not in result.output
+    assert time.perf_counter() - start < HANG
+
+
+def test_a_solution_asking_to_separate_a_million_agents_is_refused_at_once(good, tmp_path):
+    """10^12 pairs would never be checked: the scenario in the file is refused on reading."""
+    document = json.loads(good.read_text())
+    document["scenario"]["formation"].update(agents=1_000_000, separation=1e-9)
+    path = tmp_path / "many.json"
+    path.write_text(json.dumps(document))
+    start = time.perf_counter()
+    result = invoke("verify", path)
+    assert result.exit_code == 2
+    one_line(result, "a separation is certified for at most 5000 agents")
+    assert time.perf_counter() - start < HANG
