@@ -23,8 +23,9 @@ from typing import TYPE_CHECKING
 
 from rodplan._version import __version__
 
-API = ("NotSaved", "Plan", "Saved", "Stopped", "check", "export", "load", "loads", "plan",
-       "read", "record", "sample", "save", "scenario", "solve_into", "verify", "with_overrides")
+API = ("NotSaved", "Plan", "Planner", "Replan", "Saved", "State", "Stopped", "check", "export",
+       "load", "loads", "plan", "read", "record", "sample", "save", "scenario", "solve_into",
+       "verify", "with_overrides")
 """The names of :mod:`rodplan.api` offered here."""
 
 ERRORS = {"ScenarioError": "rodplan.dsl", "SolutionFileError": "rodplan.solvers.solution_file",
@@ -36,7 +37,10 @@ if TYPE_CHECKING:
     from rodplan.api import (
         NotSaved,
         Plan,
+        Planner,
+        Replan,
         Saved,
+        State,
         Stopped,
         check,
         export,
@@ -70,6 +74,7 @@ def __getattr__(name: str):
     return value
 
 
-__all__ = ["NotSaved", "Plan", "PlanRefused", "Saved", "ScenarioError", "SolutionFileError",
-           "Stopped", "__version__", "check", "export", "load", "loads", "plan", "read", "record",
-           "sample", "save", "scenario", "solve_into", "verify", "with_overrides"]
+__all__ = ["NotSaved", "Plan", "PlanRefused", "Planner", "Replan", "Saved", "ScenarioError",
+           "SolutionFileError", "State", "Stopped", "__version__", "check", "export", "load",
+           "loads", "plan", "read", "record", "sample", "save", "scenario", "solve_into",
+           "verify", "with_overrides"]

@@ -38,6 +38,7 @@ from rodplan.dsl.yaml_source import SourceMap
 from rodplan.interrupts import interrupt_flag
 from rodplan.pipeline import Plan
 from rodplan.pipeline import plan as plan_scenario
+from rodplan.planner import Planner, Replan, State
 from rodplan.solvers.certificate import TOL, Certificate, certify
 from rodplan.solvers.solution import Solution
 
@@ -332,6 +333,6 @@ def record(solution: Solution, scenario: Scenario, path: str | os.PathLike[str],
                        rate=RATE if rate is None else rate, certificate=certificate)
 
 
-__all__ = ["PYTHON_SOURCE", "NotSaved", "Plan", "Saved", "Stopped", "check", "export", "load",
-           "loads", "plan", "read", "record", "sample", "save", "scenario", "solve_into",
-           "verify", "with_overrides"]
+__all__ = ["PYTHON_SOURCE", "NotSaved", "Plan", "Planner", "Replan", "Saved", "State", "Stopped",
+           "check", "export", "load", "loads", "plan", "read", "record", "sample", "save",
+           "scenario", "solve_into", "verify", "with_overrides"]

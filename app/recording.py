@@ -12,7 +12,8 @@ Static:
 
 * ``world/obstacles/<name or index>``: each obstacle as its shape (Ellipsoids3D
   for spheres and ellipsoids, Boxes3D, Mesh3D for a polytope's hull, a large
-  translucent square for a halfspace);
+  translucent square for a halfspace); an obstacle that moves has its centre on
+  the timeline (``centers`` of its Ellipsoids3D at every recorded time);
 * ``world/formation/initial``, ``world/formation/final``: the target curves,
   black, wider (:data:`TARGET_RADIUS`) than the rod and the achieved edge,
   which lie on them at t = 0 and t = T, so that they show around those, and
@@ -224,11 +225,13 @@ def clearance_series(solution: Solution, scenario: Scenario,
                      times: np.ndarray) -> dict[str, np.ndarray]:
     """``bounds/clearance/<obstacle>``: the smallest signed distance (m) over s at each time."""
     s_unit = np.linspace(0.0, 1.0, CURVE_SAMPLES)
-    points = evaluate(solution.fields["r"], s_unit, times / solution.horizon).reshape(-1, 3)
-    return {
-        name: geometry.obstacle_distance(obstacle.shape, points).reshape(len(times), -1).min(axis=1)
-        for name, obstacle in zip(obstacle_names(scenario), scenario.obstacles, strict=True)
-    }
+    points = evaluate(solution.fields["r"], s_unit, times / solution.horizon)  # (T, S, 3)
+    out = {}
+    for name, obstacle in zip(obstacle_names(scenario), scenario.obstacles, strict=True):
+        seen = geometry.relative_points(obstacle.shape, points, times[:, None])  # it may move
+        out[name] = geometry.obstacle_distance(obstacle.shape, seen.reshape(-1, 3)).reshape(
+            len(times), -1).min(axis=1)
+    return out
 
 
 # --------------------------------------------------------------------------- colours, meshes
@@ -376,6 +379,18 @@ def _log_world(rec: rr.RecordingStream, solution: Solution, scenario: Scenario,
     for name, obstacle in zip(obstacle_names(scenario), scenario.obstacles, strict=True):
         rec.log(f"world/obstacles/{name}", obstacle_archetype(obstacle.shape, centre, extent),
                 static=True)
+
+
+def _log_moving_obstacles(rec: rr.RecordingStream, scenario: Scenario,
+                          times: np.ndarray) -> None:
+    """The centre of each obstacle that moves, on the timeline (its shape is static)."""
+    for name, obstacle in zip(obstacle_names(scenario), scenario.obstacles, strict=True):
+        shape = obstacle.shape
+        if not geometry.is_moving(shape):
+            continue
+        centres = np.asarray(shape.center) + np.outer(times, geometry.obstacle_velocity(shape))
+        rec.send_columns(f"world/obstacles/{name}", indexes=_index(times),
+                         columns=rr.Ellipsoids3D.columns(centers=centres), strict=True)
 
 
 SURFACE_NAMES = {"speed": "speed / v_max", "angular_rate": "angular rate / w_max",
@@ -647,6 +662,7 @@ def log_solution(rec: rr.RecordingStream, solution: Solution, scenario: Scenario
     _log_bound_surfaces(rec, scenario, norms)
     _log_bounds(rec, solution, scenario, times)
     _log_motion(rec, solution, agents, times)
+    _log_moving_obstacles(rec, scenario, times)
 
 
 # --------------------------------------------------------------------------- files

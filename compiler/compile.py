@@ -37,11 +37,12 @@ from rodplan.compiler.table import (
     plane_block,
     soft_edge_costs,
 )
-from rodplan.compiler.terms import separation
+from rodplan.compiler.terms import far_pairs, separation
 from rodplan.compiler.terms.bounds import direction_guess, direction_shape
 from rodplan.compiler.terms.edges import Pin
 from rodplan.compiler.terms.kinematics import consistent_strains
-from rodplan.compiler.terms.obstacles import obstacle_frame, plane_guess
+from rodplan.compiler.terms.obstacles import center_columns, obstacle_frame, plane_guess
+from rodplan.compiler.terms.start import Start, start_rows
 from rodplan.dsl import geometry
 from rodplan.dsl.errors import Diagnostic, ScenarioError
 from rodplan.dsl.initial_guess import GuessError, locate, read_guess
@@ -87,7 +88,7 @@ def patches_of(scenario: Scenario, edges=None) -> Patches:
     return Patches.grid(*discretization.grid)
 
 
-def layout_of(scenario: Scenario, patches: Patches | None = None) -> Layout:
+def layout_of(scenario: Scenario, patches: Patches | None = None, pairs: str = "near") -> Layout:
     """The decision vector's blocks for a scenario (independent of the agents).
 
     ``certified``: r, theta, T when free, and per patch the direction fields
@@ -108,14 +109,11 @@ def layout_of(scenario: Scenario, patches: Patches | None = None) -> Layout:
             shapes[plane_block(index)] = (len(patches), 4)
         elif needs_directions(obstacle.shape):
             shapes[direction_block(index)] = direction_shape(len(patches))
-    for gap in _separation_gaps(scenario):
+    for gap in separation.scenario_gaps(scenario, pairs):
         shapes[separation.separation_block(gap)] = direction_shape(len(patches))
+    if separation.far_pairs_needed(scenario, pairs):
+        shapes.update(far_pairs.shapes(patches, n))
     return Layout.of(shapes)
-
-
-def _separation_gaps(scenario: Scenario) -> list[int]:
-    """The chords of ``formation.separation`` that have rows (none without one)."""
-    return separation.scenario_gaps(scenario)
 
 
 def _guess_fields(scenario: Scenario, initial: EdgeTarget, final: EdgeTarget,
@@ -126,7 +124,7 @@ def _guess_fields(scenario: Scenario, initial: EdgeTarget, final: EdgeTarget,
     choice = scenario.solver.initial_guess
     if choice == "interpolate":
         fields = guess.interpolate(initial.position, final.position, attitude, n, length, horizon)
-        frames = [obstacle_frame(obstacle.shape, scenario.obstacle_margin(obstacle))
+        frames = [_moving_frame(obstacle, scenario, horizon, n)
                   for obstacle in scenario.obstacles if needs_directions(obstacle.shape)]
         fields["r"] = guess.route_around(fields["r"], frames)
         return fields
@@ -191,14 +189,21 @@ def _guess_error(error: GuessError, file: str | None) -> ScenarioError:
 
 
 def compile_scenario(scenario: Scenario, *, lift: bool = True,
-                     patches: Patches | None = None) -> CompiledNLP:
+                     patches: Patches | None = None, pairs: str = "near",
+                     start: Start | None = None,
+                     guess: dict[str, np.ndarray] | None = None) -> CompiledNLP:
     """Transcribe a scenario into a :class:`CompiledNLP` (the scenario is not changed).
 
     ``lift`` (default) makes the control points of split patches auxiliary
     variables, which keeps the Jacobian sparse; ``lift=False`` bounds them as
     direct expressions (the same feasible set).  ``patches``
     replaces the uniform grid of ``discretization.split`` (adaptive
-    refinement passes the partition it grew).
+    refinement passes the partition it grew).  ``pairs``: which pairs of a
+    ``formation.separation`` get rows (``compiler.terms.separation``).  ``start``
+    (replanning, ``rodplan.planner``): rows that make the plan leave the initial
+    formation with the start's velocity and attitude (``compiler.terms.start``).
+    ``guess``: fields (``r``, ``theta``, and ``horizon`` when free) to start from
+    instead of the scenario's ``solver.initial_guess``.
 
     In the ``certified`` formulation only r, theta (and T) are fields of the
     decision vector: l, h, v, w follow from the pose (``consistent_strains``,
@@ -218,7 +223,7 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
     patches = patches or patches_of(scenario, [
         ("initial", scenario.formations.initial, initial),
         ("final", scenario.formations.final, final)])
-    layout = layout_of(scenario, patches)
+    layout = layout_of(scenario, patches, pairs)
     x = ca.SX.sym("x", layout.size)
     parameters = Parameters()
     free = scenario.time.is_free
@@ -240,6 +245,13 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
                   formulation=discretization.formulation, initial=initial, final=final,
                   position=position, parameter=parameters)
     constraints = [part for _, family in CONSTRAINTS for part in family(scenario, ctx)]
+    if start is not None:
+        if start.position.shape != (m + 1, 3):
+            raise ValueError(f"a start of degree {start.position.shape[0] - 1} for a problem of "
+                             f"degree m = {m}")
+        constraints.extend(start_rows(surfaces, parameters("replan.velocity", start.velocity),
+                                      parameters("replan.theta", start.theta),
+                                      position(("formations", "initial"))))
     cost_terms = [COSTS[name](scenario, ctx, spec) for name, spec in scenario.cost.terms().items()]
     cost_terms.extend(soft_edge_costs(ctx))
 
@@ -251,7 +263,8 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
         lbx[layout.block("horizon").slice], ubx[layout.block("horizon").slice] = (
             scenario.time.bounds)
     base = Path(scenario.source_file).parent if scenario.source_file else None
-    values = _guess_fields(scenario, initial, final, horizon_guess, base)
+    values = (dict(guess) if guess is not None
+              else _guess_fields(scenario, initial, final, horizon_guess, base))
     if free:
         values.setdefault("horizon", np.array([horizon_guess]))
         values["horizon"] = np.clip(values["horizon"], *scenario.time.bounds)
@@ -260,7 +273,9 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
     for pin in pins:
         lbx[pin.indices] = ubx[pin.indices] = x0[pin.indices] = pin.values
     start = layout.unpack(x0)
-    x0 = layout.pack({**start, **_guess_separations(scenario, start["r"], patches, layout)})
+    guessed = float(start["horizon"][0]) if "horizon" in start else horizon_guess
+    x0 = layout.pack({**start, **_guess_separations(scenario, start["r"], patches, layout,
+                                                    guessed)})
     p, p0 = parameters.vector(), parameters.numbers()
     if lifting is not None and lifting.size:
         constraints.extend(lifting.rows())
@@ -301,8 +316,18 @@ def _unique_pins(pins: list[Pin], x: ca.SX) -> tuple[list[Pin], list[Rows]]:
     return kept, rows_
 
 
+def _moving_frame(obstacle, scenario: Scenario, horizon: float,
+                  n: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`obstacle_frame`, its centre per column of r when the obstacle moves
+    (``(n+1, 3)``, at the guessed ``horizon``)."""
+    center, matrix = obstacle_frame(obstacle.shape, scenario.obstacle_margin(obstacle))
+    if geometry.is_moving(obstacle.shape):
+        center = center_columns(center, geometry.obstacle_velocity(obstacle.shape), horizon, n)
+    return center, matrix
+
+
 def _guess_separations(scenario: Scenario, r: np.ndarray, patches: Patches,
-                       layout: Layout) -> dict[str, np.ndarray]:
+                       layout: Layout, horizon: float) -> dict[str, np.ndarray]:
     """Initial direction fields and separating planes for a guessed r."""
     out = {}
     if STRAIN_DIRECTIONS in layout:
@@ -312,10 +337,12 @@ def _guess_separations(scenario: Scenario, r: np.ndarray, patches: Patches,
         if needs_planes(obstacle.shape):
             out[plane_block(index)] = plane_guess(r, obstacle_vertices(obstacle.shape), patches)
         elif needs_directions(obstacle.shape):
-            center, matrix = obstacle_frame(obstacle.shape, scenario.obstacle_margin(obstacle))
+            center, matrix = _moving_frame(obstacle, scenario, horizon, r.shape[1] - 1)
             out[direction_block(index)] = direction_guess((r - center) @ matrix.T, patches)
-    for gap in _separation_gaps(scenario):
+    for gap in separation.layout_gaps(scenario, layout):
         operator = separation.chord_operator(r.shape[0] - 1, scenario.formation.agents, gap)
         chord = separation.chord_surface(r, operator) / scenario.formation.separation_scales()
         out[separation.separation_block(gap)] = direction_guess(chord, patches)
+    if far_pairs.REACH_BLOCK in layout:
+        out.update(far_pairs.guess(r, scenario.formation.separation_scales(), patches))
     return out

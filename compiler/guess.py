@@ -75,7 +75,8 @@ def route_around(r: np.ndarray, frames: list[tuple[np.ndarray, np.ndarray]],
     """The guess ``r`` with its interior control points pushed out of obstacles.
 
     ``frames`` holds, per obstacle, ``(center, matrix)`` with
-    ``||matrix (x - center)|| >= 1`` outside it (its margin included).  Every
+    ``||matrix (x - center)|| >= 1`` outside it (its margin included); ``center``
+    is ``(3,)``, or ``(n+1, 3)`` per column of r for an obstacle that moves.  Every
     control point of the columns ``0 < j < n`` (the edges are the formations)
     with ``||matrix (x - center)|| < clearance`` moves radially, in that frame,
     to ``clearance``, so that the start does not run through an obstacle that
@@ -83,6 +84,9 @@ def route_around(r: np.ndarray, frames: list[tuple[np.ndarray, np.ndarray]],
     """
     out = np.array(r, dtype=float, copy=True)
     for center, matrix in frames:
+        center = np.asarray(center, dtype=float)
+        if center.ndim == 2:  # a moving obstacle's centre per column of r
+            center = center[1:-1]
         inverse = np.linalg.inv(matrix)
         inner = out[:, 1:-1]
         local = (inner - center) @ matrix.T

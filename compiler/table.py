@@ -20,7 +20,15 @@ from rodplan.compiler.layout import Layout
 from rodplan.compiler.lifting import Lifting
 from rodplan.compiler.rows import CostTerm, Origin, Rows
 from rodplan.compiler.surfaces import Surfaces
-from rodplan.compiler.terms import bounds, costs, edges, kinematics, obstacles, separation
+from rodplan.compiler.terms import (
+    bounds,
+    costs,
+    edges,
+    far_pairs,
+    kinematics,
+    obstacles,
+    separation,
+)
 from rodplan.dsl import geometry
 
 
@@ -149,10 +157,12 @@ def obstacle_rows(scenario, ctx: Context) -> list[Rows]:
         key = origin.key
         if needs_directions(shape):  # sphere, ellipsoid: ||M (r - c)|| >= 1
             center, matrix = obstacles.obstacle_frame(shape, margin)
+            velocity = (ctx.parameter(f"{key}.velocity", geometry.obstacle_velocity(shape))
+                        if geometry.is_moving(shape) else None)
             out.extend(obstacles.ellipsoid_rows(
                 ctx.surfaces, ctx.parameter(f"{key}.center", center),
                 ctx.parameter(f"{key} frame", matrix), ctx.directions(direction_block(index)),
-                refinement, origin))
+                refinement, origin, velocity))
         elif CLEARANCE_ROWS[shape.kind] == "halfspace":
             normal = np.asarray(shape.normal, dtype=float)
             normal = normal / np.linalg.norm(normal)
@@ -197,12 +207,25 @@ def separation_rows(scenario, ctx: Context) -> list[Rows]:
         return []
     value = ctx.parameter("formation.separation", scales)
     out: list[Rows] = []
-    for gap in separation.scenario_gaps(scenario):
+    gaps = separation.layout_gaps(scenario, ctx.layout)
+    for gap in gaps:
         apart = "neighbours" if gap == 1 else f"agents {gap} apart"
         origin = ctx.origin(("formation", "separation"), f"separation of {apart} (chord)")
         out.extend(separation.separation_certified(
             ctx.surfaces, value, rod.agents, gap, ctx.directions(separation.separation_block(gap)),
             ctx.refinement(origin), origin))
+    if far_pairs.REACH_BLOCK in ctx.layout:
+        apart = f"agents more than {len(gaps)} apart"
+        origin = ctx.origin(("formation", "separation"), f"separation of {apart} (reach)")
+        out.extend(far_pairs.reach_rows(ctx.surfaces, value, rod.agents, len(gaps),
+                                        ctx.directions(far_pairs.REACH_BLOCK), ctx.patches,
+                                        origin, ctx.refinement(origin).lift))
+        if far_pairs.PLANE_BLOCK in ctx.layout:
+            origin = ctx.origin(("formation", "separation"),
+                                f"separation of {apart} (segment planes)")
+            out.extend(far_pairs.plane_rows(ctx.surfaces, value,
+                                            ctx.directions(far_pairs.PLANE_BLOCK), ctx.patches,
+                                            origin, ctx.refinement(origin).lift))
     return out
 
 

@@ -366,6 +366,11 @@ def _check_obstacles(scenario: Scenario, s: np.ndarray, report: _Reporter) -> No
         label = f"'{obstacle.name}'" if obstacle.name else f"obstacles[{index}]"
         with np.errstate(all="ignore"):
             for key, points in (("initial", initial), ("final", final)):
+                if key == "final" and geometry.is_moving(obstacle.shape):
+                    if scenario.time.is_free:  # where it is at the end depends on T
+                        continue
+                    points = geometry.relative_points(obstacle.shape, points,
+                                                      float(scenario.time.horizon))
                 distance = geometry.obstacle_distance(obstacle.shape, points)
                 hit = distance < margin
                 if not np.any(hit):

@@ -365,6 +365,26 @@ def obstacle_distance(shape: Any, points: ArrayLike) -> FloatArray:
     return distance(shape, x)
 
 
+def obstacle_velocity(shape: Any) -> FloatArray:
+    """The constant velocity of an obstacle's centre (m/s; zero for one at rest)."""
+    velocity = getattr(shape, "velocity", None)
+    return np.zeros(3) if velocity is None else np.asarray(velocity, dtype=float)
+
+
+def is_moving(shape: Any) -> bool:
+    """Whether an obstacle moves (a sphere or ellipsoid with a nonzero velocity)."""
+    return bool(np.any(obstacle_velocity(shape) != 0.0))
+
+
+def relative_points(shape: Any, points: ArrayLike, times: ArrayLike) -> FloatArray:
+    """Points ``(..., 3)`` at ``times`` (s, broadcast against ``points[..., 0]``) as seen
+    from an obstacle that moves: ``x - velocity t``.  Their distance to the obstacle at
+    t = 0 (:func:`obstacle_distance`) is the distance to it at t."""
+    x = np.asarray(points, dtype=float)
+    t = np.asarray(times, dtype=float)
+    return x - obstacle_velocity(shape) * t[..., None]
+
+
 def _sphere_distance(shape: Any, x: FloatArray) -> FloatArray:
     return np.linalg.norm(x - np.asarray(shape.center), axis=1) - float(shape.radius)
 

@@ -40,7 +40,7 @@ the size limits count for it."""
 MAX_PROBLEM_POINTS = 100_000
 """Control points bounded by the whole problem: :data:`MAX_BOUNDED_POINTS`' count times
 the bounded families (the four bounds, ``acceleration`` when given, one per obstacle, and
-:data:`MAX_SEPARATION_CHORDS` with a ``formation.separation``).
+:data:`SEPARATION_FAMILIES` with a ``formation.separation``).
 What ``rodplan check`` costs at this limit (degree (24, 24) on 8 x 4 patches with a
 sphere; degree (12, 12) elevated by 2 on 4 x 4 patches with 23 spheres) is stated in
 ``docs/scenario-language.md``, *Limits*; a larger value was slower still (measured
@@ -53,6 +53,10 @@ every pair the certificate checks (``solvers.certificate``)."""
 MAX_SEPARATION_CHORDS = 4
 """The chords of ``formation.separation`` given rows, at most 4 (``compiler.terms.separation``);
 each is one more bounded family."""
+
+SEPARATION_FAMILIES = MAX_SEPARATION_CHORDS + 2
+"""The bounded families of a ``formation.separation`` at their most: its chords, and the
+reach and the segment planes of the pairs further apart (``compiler.terms.far_pairs``)."""
 
 MAX_OBSTACLES = 1000
 """``obstacles``: at most 1000 (each is checked against both formations, and each adds
@@ -104,4 +108,4 @@ __all__ = ["ADAPTIVE_PATCHES", "MAX_AGENTS", "MAX_BEZIER_POINTS", "MAX_BOUNDED_P
            "MAX_COORDINATE", "MAX_DEGREE", "MAX_ELEVATED_DEGREE", "MAX_HORIZON", "MAX_NAME_LENGTH",
            "MAX_OBSTACLES", "MAX_PATCHES", "MAX_POLYTOPE_VERTICES", "MAX_PROBLEM_POINTS",
            "MAX_RATE", "MAX_SAMPLES", "MAX_SEPARATED_AGENTS", "MAX_SEPARATION_CHORDS",
-           "MAX_SPLIT", "MAX_SWEEP_VARIANTS", "MAX_WORKERS", "MIN_SIZE"]
+           "MAX_SPLIT", "MAX_SWEEP_VARIANTS", "MAX_WORKERS", "MIN_SIZE", "SEPARATION_FAMILIES"]

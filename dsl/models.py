@@ -46,9 +46,9 @@ from rodplan.dsl.limits import (
     MAX_POLYTOPE_VERTICES,
     MAX_PROBLEM_POINTS,
     MAX_SEPARATED_AGENTS,
-    MAX_SEPARATION_CHORDS,
     MAX_SPLIT,
     MIN_SIZE,
+    SEPARATION_FAMILIES,
 )
 from rodplan.dsl.solver_options import (
     BACKENDS,
@@ -642,9 +642,12 @@ class Sphere(Model):
 
     kind: ClassVar[str] = "sphere"
     center: Vector
-    """The ball's centre (m)."""
+    """The ball's centre (m); at t = 0 when it moves."""
     radius: Size
     """The ball's radius (m), at least 1e-6."""
+    velocity: Vector | None = None
+    """A constant velocity of the centre (m/s): at time t of the plan (s, from the initial
+    formation) the centre is `center + velocity t`. Default: at rest."""
 
 
 class Ellipsoid(Model):
@@ -658,6 +661,9 @@ class Ellipsoid(Model):
     euler: Vector = (0.0, 0.0, 0.0)
     """The orientation of the body axes: Z-Y-X Euler angles [roll, pitch, yaw] (rad, e.g.
     `45deg`; default [0, 0, 0], along the world axes)."""
+    velocity: Vector | None = None
+    """A constant velocity of the centre (m/s; the axes do not turn): at time t of the plan
+    the centre is `center + velocity t`. Default: at rest."""
 
 
 class Box(Model):
@@ -1175,8 +1181,8 @@ class Scenario(Model):
     def bounded_families(self) -> int:
         """How many families of rows bound control points: strain, bending, speed and
         angular rate, acceleration when given, one per obstacle, and the chords of a
-        separation (counted at their most, :data:`~dsl.limits.MAX_SEPARATION_CHORDS`)."""
-        chords = MAX_SEPARATION_CHORDS if self.formation.separation is not None else 0
+        separation (counted at their most, :data:`~dsl.limits.SEPARATION_FAMILIES`)."""
+        chords = SEPARATION_FAMILIES if self.formation.separation is not None else 0
         return 4 + (self.bounds.acceleration is not None) + len(self.obstacles) + chords
 
     @model_validator(mode="after")

@@ -24,7 +24,8 @@ bound, the margin, and where it is tightest.  Methods:
     judged against the projection's own error), the residuals of the collocated
     kinematics (201 x 201; reported); and, exactly per agent pair as Bernstein
     curves in t, the smallest distance between neighbours and between any two
-    of the N agents (reported: the language has no separation bound).
+    of the N agents (reported, or judged against ``formation.separation`` when the
+    scenario has one: ``separation_entries``).
 
 An entry passes when its certified worst value is within the bound up to
 ``tol`` (relative for the bounds, metres for clearances and formations); the
@@ -44,6 +45,7 @@ from rodplan.compiler import bernstein as bz
 from rodplan.compiler import rotations
 from rodplan.compiler.formations import edge_target
 from rodplan.compiler.terms.kinematics import KEY as KINEMATICS_KEY
+from rodplan.compiler.terms.obstacles import center_columns
 from rodplan.compiler.terms.separation import chord_operator, chord_surface
 from rodplan.dsl import Scenario, geometry
 from rodplan.dsl.limits import MAX_SEPARATED_AGENTS
@@ -253,12 +255,26 @@ def bound_entries(solution: Solution, scenario: Scenario, tol: float) -> list[En
 # --------------------------------------------------------------------------- obstacles
 
 
+def relative_surface(solution: Solution, shape: Any) -> np.ndarray:
+    """r as seen from an obstacle that moves, ``r(s, t) - v t`` (control points: column j
+    less ``v T j / n``); r itself for one at rest.  Its clearance from the obstacle at
+    t = 0 is the clearance of r from the obstacle at every t."""
+    r = solution.fields["r"]
+    if not geometry.is_moving(shape):
+        return r
+    drift = center_columns(np.zeros(3), geometry.obstacle_velocity(shape), solution.horizon,
+                           r.shape[1] - 1)
+    return r - drift[None, :, :]
+
+
 def obstacle_entries(solution: Solution, scenario: Scenario, tol: float) -> list[Entry]:
-    """The signed distance of the whole surface to each obstacle, against its margin."""
+    """The signed distance of the whole surface to each obstacle, against its margin (to a
+    moving one, of :func:`relative_surface`: exact, as for one at rest)."""
     entries = []
     for index, obstacle in enumerate(scenario.obstacles):
         margin = scenario.obstacle_margin(obstacle)
-        found = surface_clearance(solution.fields["r"], obstacle, tol=tol)
+        found = surface_clearance(relative_surface(solution, obstacle.shape), obstacle,
+                                  tol=tol)
         entries.append(Entry(
             f"obstacles[{index}]", "clearance (m)", "min", margin, found.lower, found.upper,
             *_unit_point(solution, (found.s_unit, found.t_unit)), "gjk",

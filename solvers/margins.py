@@ -100,9 +100,10 @@ def motion_margins(solution: Solution, scenario, samples: int = 201) -> list[Mar
     ]
     if bounds.acceleration is not None:
         out.append(upper("bounds.acceleration", norms["acceleration"], bounds.acceleration))
-    points = r.reshape(-1, 3)
     for index, obstacle in enumerate(scenario.obstacles):
-        clearance = geometry.obstacle_distance(obstacle.shape, points).reshape(r.shape[:2])
+        seen = geometry.relative_points(obstacle.shape, r, t[None, :])  # it may move
+        clearance = geometry.obstacle_distance(obstacle.shape,
+                                               seen.reshape(-1, 3)).reshape(r.shape[:2])
         out.append(lower(f"obstacles[{index}]", clearance, scenario.obstacle_margin(obstacle),
                          relative=False))
     return out

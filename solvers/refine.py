@@ -102,12 +102,15 @@ class Refined:
     rounds: tuple[Round, ...]
     build_seconds: float
     adaptive: bool
+    pairs: str = "near"
+    """Which pairs of ``formation.separation`` had rows (``compiler.terms.separation``)."""
 
     def to_dict(self) -> dict[str, Any]:
         """The ``refinement`` entry of ``solution.json``."""
         return {"split": "auto" if self.adaptive else "fixed",
                 "patches": self.patches.as_list(),
-                "rounds": [r.to_dict() for r in self.rounds]}
+                "rounds": [r.to_dict() for r in self.rounds],
+                "pairs": self.pairs}
 
 
 def patch_scores(nlp: CompiledNLP, raw: RawResult, g: np.ndarray) -> np.ndarray:
@@ -141,7 +144,7 @@ def refine_patches(patches: Patches, scores: np.ndarray) -> Patches | None:
 
 
 def solve_refined(scenario: Scenario, options: SolveOptions,
-                  patches: Patches | None = None) -> Refined:
+                  patches: Patches | None = None, pairs: str = "near") -> Refined:
     """Compile and solve ``scenario``, refining adaptively when its split is ``auto``.
 
     ``options.max_time`` bounds every round together, compilation and solver
@@ -149,7 +152,8 @@ def solve_refined(scenario: Scenario, options: SolveOptions,
     refinement stops after a round cut short by ``ROUND_ITERATIONS``, the
     round with the smallest violation (the fewest patches among equals) is
     continued from its own last iterate up to ``solver.max_iter``: the status
-    reported is never one of the cap.
+    reported is never one of the cap.  ``pairs``: which pairs of a
+    ``formation.separation`` get rows (``compiler.terms.separation``).
     """
     adaptive = scenario.discretization.adaptive
     patches = patches or patches_of(scenario)
@@ -171,7 +175,7 @@ def solve_refined(scenario: Scenario, options: SolveOptions,
         began = time.perf_counter()
         options.tell(f"compiling ({len(patches)} patch{'es' if len(patches) != 1 else ''}"
                      f"{f', round {len(rounds) + 1}' if rounds else ''})")
-        nlp = compile_scenario(scenario, patches=patches)
+        nlp = compile_scenario(scenario, patches=patches, pairs=pairs)
         build = time.perf_counter() - began
         capped = adaptive and len(rounds) + 1 < MAX_ROUNDS and options.max_iter > ROUND_ITERATIONS
         raw = run(nlp, ROUND_ITERATIONS if capped else options.max_iter, build)
@@ -201,4 +205,4 @@ def solve_refined(scenario: Scenario, options: SolveOptions,
                     setup_seconds=sum(r.setup_seconds for r in rounds),
                     solve_seconds=sum(r.solve_seconds for r in rounds))
     return Refined(nlp, total, patches, tuple(rounds), sum(r.build_seconds for r in rounds),
-                   adaptive)
+                   adaptive, pairs)

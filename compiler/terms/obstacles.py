@@ -16,8 +16,17 @@ from rodplan.compiler.terms.bounds import directed_lower_bound
 from rodplan.dsl import geometry
 
 
+def center_columns(center, velocity, horizon, n: int) -> np.ndarray:
+    """The centre ``c + v t`` of an obstacle that moves, as Bernstein coefficients of
+    degree n in t over [0, T] (numbers): ``(n+1, 3)``, column j at ``c + v T j / n``
+    (a linear function's coefficients are its values at the Greville points)."""
+    fractions = np.arange(n + 1) / max(n, 1)
+    return np.asarray(center, dtype=float) + np.outer(fractions * float(horizon),
+                                                      np.asarray(velocity, dtype=float))
+
+
 def ellipsoid_rows(surfaces: Surfaces, center, frame, directions: ca.SX,
-                   refinement: Refinement, origin: Origin) -> list[Rows]:
+                   refinement: Refinement, origin: Origin, velocity=None) -> list[Rows]:
     """A sphere or an ellipsoid: ``||M (r - c)|| >= 1`` by a unit direction field per patch.
 
     ``M`` (``frame``, 3 x 3) and ``c`` (``center``, 3) from
@@ -27,8 +36,17 @@ def ellipsoid_rows(surfaces: Surfaces, center, frame, directions: ca.SX,
     through every point, turning with the patch, so the whole surface clears
     the obstacle.  ``M`` and ``c`` may be parameters: a sphere and an
     ellipsoid then share one structure, whatever their sizes.
+
+    With a ``velocity`` v the centre is ``c + v t``: ``r - c - v t`` is still a
+    Bernstein surface (v t has the coefficients ``v T j / n`` in column j, T the
+    horizon, itself a variable when free), so the rows are the same rows on it.
     """
     offset = [component - center[k] for k, component in enumerate(surfaces.r)]
+    if velocity is not None:
+        m1, n1 = offset[0].shape
+        fractions = ca.DM(np.arange(n1) / max(n1 - 1, 1)).T
+        drift = ca.repmat(fractions, m1, 1) * surfaces.horizon
+        offset = [offset[k] - velocity[k] * drift for k in range(3)]
     local = [sum(frame[k, b] * offset[b] for b in range(3)) for k in range(3)]
     return directed_lower_bound(local, directions, 1.0, refinement, origin)
 

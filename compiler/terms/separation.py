@@ -10,13 +10,21 @@ when ``||c_k / a|| >= 1``; :func:`compiler.terms.bounds.directed_lower_bound`
 makes that hold for every s (so for every pair k apart, whatever N) with one
 direction field per patch.
 
-Which k need rows: on a patch of the lower strain bound's direction field
-``u``, ``u . r_s >= nu_min`` gives ``||r(y) - r(x)|| >= nu_min (y - x)`` for any two
-points of the patch, so pairs with ``k nu_min delta >= max(a)`` are apart already
-(:func:`chord_gaps`); the chords of the others get rows, at most
-:data:`MAX_CHORDS` of them (without a lower strain bound, the neighbours only).
-Pairs further apart across patches are left to the certificate, which proves
-every pair (``solvers.certificate``).
+Which pairs get rows is a value passed to the compiler (``pairs``):
+
+* ``"near"`` (a first solve): the chords of the gaps k that the lower strain
+  bound does not already keep apart *along a straight piece*: with
+  ``||r_s|| >= nu_min``, two agents k places apart on a piece of rod that does not
+  bend are ``k nu_min delta`` apart, so :func:`chord_gaps` stops at the first k
+  with ``k nu_min delta >= max(a)`` (at most :data:`MAX_CHORDS`; the neighbours only
+  without a lower strain bound).  This is a choice of rows, not a proof: a rod
+  that bends or folds can bring further pairs together, and the certificate
+  judges every pair (``solvers.certificate``).
+* ``"every"`` (when the certificate finds a pair too close,
+  ``app.pipeline.plan``): the chords of every gap k = 1 .. K,
+  ``K = min(MAX_CHORDS, N - 1)``, and :mod:`compiler.terms.far_pairs` for the
+  pairs further apart, so every pair of the N agents is kept apart at every t by
+  rows that do not grow with N.
 """
 
 from __future__ import annotations
@@ -38,23 +46,30 @@ MAX_CHORDS = MAX_SEPARATION_CHORDS
 """The most chords (agent gaps) given rows (what the problem-size limit counts)."""
 
 
-def chord_gaps(agents: int, nu_min: float, length: float, scales: np.ndarray) -> list[int]:
-    """The gaps k (in agents) whose chords need rows (see the module docstring)."""
+PAIRS = ("near", "every")
+"""The choices of pairs given rows (see the module docstring)."""
+
+
+def chord_gaps(agents: int, nu_min: float, length: float, scales: np.ndarray,
+               pairs: str = "near") -> list[int]:
+    """The gaps k (in agents) whose chords get rows (see the module docstring)."""
+    most = min(MAX_CHORDS, agents - 1)
+    if pairs == "every":
+        return list(range(1, most + 1))
     delta = length / (agents - 1)
     largest = float(np.max(scales))
     needed = 1
     if nu_min > 0:
         while needed < agents - 1 and (needed + 1) * nu_min * delta < largest:
             needed += 1
-    return list(range(1, min(needed, MAX_CHORDS, agents - 1) + 1))
+    return list(range(1, min(needed, most) + 1))
 
 
-def scenario_gaps(scenario: Any) -> list[int]:
+def scenario_gaps(scenario: Any, pairs: str = "near") -> list[int]:
     """The chords of a scenario's ``formation.separation`` given rows (none without one).
 
-    Only the ``certified`` formulation bounds ``u . r_s`` (the ``paper`` one bounds
-    the auxiliary strain), so only there does the lower strain bound separate
-    the pairs further apart: otherwise the neighbours' chord alone.
+    Only the ``certified`` formulation bounds ``||r_s||`` from below (the ``paper``
+    one bounds the auxiliary strain), so only there does ``"near"`` count on it.
     """
     rod = scenario.formation
     scales = rod.separation_scales()
@@ -62,15 +77,34 @@ def scenario_gaps(scenario: Any) -> list[int]:
         return []
     certified = scenario.discretization.formulation == "certified"
     return chord_gaps(rod.agents, scenario.bounds.strain[0] if certified else 0.0,
-                      scenario.length, scales)
+                      scenario.length, scales, pairs)
+
+
+def layout_gaps(scenario: Any, layout: Any) -> list[int]:
+    """The chords of ``formation.separation`` that a compiled layout gives rows."""
+    return [gap for gap in scenario_gaps(scenario, "every")
+            if separation_block(gap) in layout]
+
+
+def far_pairs_needed(scenario: Any, pairs: str) -> bool:
+    """Whether ``pairs`` gives rows to pairs beyond the chords (``"every"``, with pairs the
+    chords do not reach)."""
+    gaps = scenario_gaps(scenario, pairs)
+    return pairs == "every" and bool(gaps) and gaps[-1] < scenario.formation.agents - 1
 
 
 def chord_operator(m: int, agents: int, gap: int) -> np.ndarray:
     """``S`` with ``S @ c`` the control points along s of ``c(s + gap delta) - c(s)`` on
-    ``s in [0, s_f - gap delta]`` (reparameterized to [0, 1]); ``(m+1, m+1)``."""
+    ``s in [0, s_f - gap delta]`` (reparameterized to [0, 1]); ``(m+1, m+1)``.
+
+    For the two leaders (``gap = agents - 1``) that interval is the point s = 0 and the
+    chord ``c(s_f) - c(0)`` is of degree 0 in s: ``(1, m+1)``.
+    """
     fraction = gap / (agents - 1)
     if fraction >= 1.0:
-        return np.zeros((m + 1, m + 1))
+        ends = np.zeros((1, m + 1))
+        ends[0, 0], ends[0, m] = -1.0, 1.0
+        return ends
     return bz.restriction_matrix(m, fraction, 1.0) - bz.restriction_matrix(m, 0.0, 1 - fraction)
 
 

@@ -10,7 +10,8 @@ from rodplan.compiler.compile import compile_scenario
 from rodplan.compiler.terms.separation import MAX_CHORDS, chord_gaps, chord_operator, chord_surface
 
 
-@pytest.mark.parametrize(("m", "agents", "gap"), [(4, 10, 1), (6, 10, 2), (6, 3, 1), (8, 50, 3)])
+@pytest.mark.parametrize(("m", "agents", "gap"), [(4, 10, 1), (6, 10, 2), (6, 3, 1), (8, 50, 3),
+                                                (6, 3, 2), (4, 2, 1)])
 def test_the_chord_is_the_difference_of_the_two_agents_positions(m, agents, gap):
     rng = np.random.default_rng(16)
     r = rng.normal(size=(m + 1, 5, 3))
@@ -22,7 +23,7 @@ def test_the_chord_is_the_difference_of_the_two_agents_positions(m, agents, gap)
     assert np.allclose(bz.evaluate_surface(chord, sigma, t), expected, atol=1e-12)
 
 
-def test_the_chords_given_rows_are_those_the_strain_bound_does_not_separate():
+def test_the_chords_given_rows_first_are_those_a_straight_rod_does_not_separate():
     scales = np.full(3, 0.025)
     # delta = 0.24 / 9 = 0.0267: nu_min delta = 0.0187 < 0.025 <= 2 nu_min delta
     assert chord_gaps(10, 0.7, 0.24, scales) == [1]
@@ -30,6 +31,9 @@ def test_the_chords_given_rows_are_those_the_strain_bound_does_not_separate():
     assert chord_gaps(10, 0.0, 0.24, scales) == [1]  # no lower strain bound: neighbours only
     assert chord_gaps(10, 0.01, 0.24, scales) == list(range(1, MAX_CHORDS + 1))
     assert chord_gaps(2, 0.01, 0.24, scales) == [1]
+    # every pair: every gap up to MAX_CHORDS, whatever the strain bound
+    assert chord_gaps(10, 0.7, 0.24, scales, "every") == list(range(1, MAX_CHORDS + 1))
+    assert chord_gaps(3, 0.7, 0.24, scales, "every") == [1, 2]
 
 
 def test_a_separation_adds_its_rows_and_nothing_grows_with_the_agents(load_case):

@@ -82,6 +82,24 @@ def test_obstacles_meeting_the_start_and_the_target():
     )
 
 
+def test_a_moving_obstacle_is_checked_where_it_is_at_each_end():
+    """At t = 0 where ``center`` says; at T = 4 s, 0.5 m further along its velocity; with a
+    free horizon the final check is left to the certificate."""
+    onto_the_final = ("time: {horizon: 4}\nobstacles:\n  - sphere: {center: [0.5, 0, 0.1], "
+                      "radius: 0.05, velocity: [0.125, 0, 0]}\n")
+    (error,) = messages(run(extra=onto_the_final))
+    assert error.startswith("c.yaml:14:5: obstacles[0]: the final formation lies partly inside "
+                            "sphere")
+    away = onto_the_final.replace("[0.125, 0, 0]", "[0, 0.125, 0]")
+    assert messages(run(extra=away)) == []
+    free = onto_the_final.replace("time: {horizon: 4}", "time: {horizon: free}")
+    assert messages(run(extra=free)) == []
+    from_the_start = ("obstacles:\n  - sphere: {center: [0, 0, 0.1], radius: 0.01, "
+                      "velocity: [1, 0, 0]}\n")
+    (error,) = messages(run(extra=from_the_start))
+    assert "the initial formation meets sphere" in error
+
+
 def test_margin_counts():
     extra = "margin: 0.2\nobstacles:\n  - sphere: {center: [0.5, 0, 0.1], radius: 0.35}\n"
     assert len(messages(run(extra=extra))) == 2

@@ -215,7 +215,8 @@ def test_the_language_reference_states_every_limit():
         "MAX_POLYTOPE_VERTICES": "| 32 |", "MAX_BEZIER_POINTS": "100 (degree 99)",
         "MIN_SIZE": "10^-6 m", "MAX_COORDINATE": "at most 10^6 m in magnitude",
         "MAX_SEPARATED_AGENTS": "| 5000 (every pair is certified) |",
-        "MAX_SEPARATION_CHORDS": "and 4 with a `formation.separation`",
+        "MAX_SEPARATION_CHORDS": "its chords, at most 4,",
+        "SEPARATION_FAMILIES": "and 6 with a `formation.separation`",
     }
     assert set(shown) == set(limits.__all__)
     values = {"MAX_AGENTS": 1_000_000, "MAX_DEGREE": 24, "MAX_ELEVATED_DEGREE": 48,
@@ -224,7 +225,8 @@ def test_the_language_reference_states_every_limit():
               "MAX_RATE": 1000, "MAX_SAMPLES": 5_000_000, "MAX_NAME_LENGTH": 100,
               "MAX_SWEEP_VARIANTS": 10_000, "MAX_WORKERS": 256, "MAX_OBSTACLES": 1000,
               "MAX_POLYTOPE_VERTICES": 32, "MAX_BEZIER_POINTS": 100, "MIN_SIZE": 1e-6,
-              "MAX_COORDINATE": 1e6, "MAX_SEPARATED_AGENTS": 5000, "MAX_SEPARATION_CHORDS": 4}
+              "MAX_COORDINATE": 1e6, "MAX_SEPARATED_AGENTS": 5000, "MAX_SEPARATION_CHORDS": 4,
+              "SEPARATION_FAMILIES": 6}
     for name, text in shown.items():
         assert getattr(limits, name) == values[name], name
         assert text in section, name

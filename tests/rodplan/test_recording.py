@@ -493,3 +493,27 @@ def test_the_web_viewer_shows_both_tabs(case1, tmp_path, monkeypatch):
     assert all(picture.size == screenshot.SIZE for picture in pictures)
     # drawn, not blank: many colours in each (the welcome screen or an empty view has few)
     assert all(len(picture.getcolors(1 << 24)) > 1000 for picture in pictures)
+
+
+def test_a_moving_obstacle_moves_on_the_timeline(case1, tmp_path):
+    solution, scenario = case1
+    from rodplan.dsl.loader import validate_data
+
+    data = scenario.model_dump(mode="json")
+    data["obstacles"][0]["sphere"]["velocity"] = [0.1, 0.0, -0.05]
+    moving = validate_data(data, scenario.source)
+    path = recording.record(solution, moving, tmp_path / "m.rrd", agents=5, rate=10.0)
+    times = sample_times(solution.horizon, 10.0)
+    chunks = chunks_by_entity(path)["/world/obstacles/0"]
+    assert any(chunk.is_static for chunk in chunks)  # the shape, its size and colour
+    assert temporal_rows(chunks) == len(times)
+    centres = [row[0] for chunk in chunks if not chunk.is_static
+               for row in chunk.to_record_batch().column("Ellipsoids3D:centers").to_pylist()]
+    expected = np.asarray(moving.obstacles[0].shape.center) + np.outer(times, (0.1, 0.0, -0.05))
+    np.testing.assert_allclose(centres, expected, atol=1e-6)
+    clearance = recording.clearance_series(solution, moving, times)["0"]
+    seen = geometry.relative_points(moving.obstacles[0].shape,
+                                    solution.sample("r", np.linspace(0, solution.length, 201),
+                                                    times), times[None, :])
+    direct = geometry.obstacle_distance(moving.obstacles[0].shape, seen.reshape(-1, 3))
+    assert clearance.min() == pytest.approx(direct.min(), abs=1e-3)

@@ -1,0 +1,250 @@
+"""Replanning in flight: a :class:`Planner` keeps a certified plan and replans from a state.
+
+The mission's clock starts at the first plan's t = 0.  ``Planner.replan(at, ...)``
+makes a new plan whose own t = 0 is the mission time ``at``:
+
+* it starts from a :class:`State` (by default the current plan's own state at
+  ``at``; or a measured one, :meth:`State.measured`): the initial formation is
+  the state's position curve, pinned, and rows hold its velocity and attitude
+  (``compiler.terms.start``), so position and velocity are continuous;
+* obstacles are where the scenario says at ``at`` (a moving one's centre
+  ``center + velocity at``), or as the caller updates them;
+* a fixed horizon keeps the mission's end (``horizon - at`` remains); a free one
+  keeps its bounds, less the time already flown;
+* it is solved on the current plan's patches from the current plan's remainder
+  (its restriction to ``[at, end]``, de Casteljau in t), and, from the second
+  replan on, from the previous replan's primal-dual point through the solver
+  built for the first one (one derivative setup: the new numbers are
+  parameters and pins, ``solvers.backends.SolverCache``);
+* it is certified like any plan.  A replan that does not solve or certify is a
+  status: the current plan stays the plan (:attr:`Planner.current`).
+"""
+
+from __future__ import annotations
+
+import time as clock
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler.compile import compile_scenario
+from rodplan.compiler.hull import Patches
+from rodplan.compiler.terms.start import Start
+from rodplan.dsl import Scenario, ScenarioError
+from rodplan.dsl.loader import validate_data
+from rodplan.pipeline import Plan, plan
+from rodplan.solvers.backends import SolveOptions, WarmStart, solve
+from rodplan.solvers.certificate import Certificate, certify, judge
+from rodplan.solvers.solution import Solution, invert
+
+
+@dataclass(frozen=True)
+class State:
+    """The rod at one time: control points along s (degree m, ``(m+1, 3)`` each) of its
+    position, velocity (m/s) and attitude (Z-Y-X Euler angles)."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    theta: np.ndarray
+
+    @classmethod
+    def of_plan(cls, solution: Solution, at: float) -> State:
+        """The state of a plan at its own time ``at`` (s, clipped to [0, T])."""
+        u = float(np.clip(at / solution.horizon, 0.0, 1.0))
+        weights = bz.basis(solution.degree[1], np.array([u]))[0]  # (n+1,)
+        r, theta = solution.fields["r"], solution.fields["theta"]
+        rate = bz.derivative_surface(r, 1) / solution.horizon
+        rate_weights = bz.basis(solution.degree[1] - 1, np.array([u]))[0]
+        return cls(np.einsum("j,ijc->ic", weights, r),
+                   np.einsum("j,ijc->ic", rate_weights, rate),
+                   np.einsum("j,ijc->ic", weights, theta))
+
+    @classmethod
+    def measured(cls, positions: Any, velocities: Any, degree: int,
+                 theta: Any | None = None) -> State:
+        """A state from the N agents' measured positions and velocities ``(N, 3)`` (agent i
+        at s_i = i s_f / (N - 1)), projected by least squares onto degree ``degree`` in s;
+        ``theta`` (``(N, 3)`` Euler angles) defaults to level, yaw 0."""
+        positions = np.asarray(positions, dtype=float)
+        velocities = np.asarray(velocities, dtype=float)
+        if positions.ndim != 2 or positions.shape[1] != 3 or velocities.shape != positions.shape:
+            raise ValueError("positions and velocities must both be (N, 3)")
+        if positions.shape[0] < degree + 1:
+            raise ValueError(f"{positions.shape[0]} agents cannot fix a curve of degree {degree}")
+        s = np.linspace(0.0, 1.0, positions.shape[0])
+        angles = np.zeros_like(positions) if theta is None else np.asarray(theta, dtype=float)
+        return cls(*(bz.project_curve(s, values, degree)
+                     for values in (positions, velocities, angles)))
+
+
+@dataclass(frozen=True)
+class Replan:
+    """The outcome of one replan: when (mission time), the new plan's solution and
+    certificate (``None`` unless it solved), and what it cost."""
+
+    at: float
+    status: str
+    solution: Solution
+    certificate: Certificate | None
+    seconds: float
+    """Wall time of the replan: building the scenario, compiling, solving, certifying."""
+    iterations: int
+    setup_seconds: float
+    """The solver's derivative setup (zero, or nearly, once the structure is cached)."""
+
+    @property
+    def accepted(self) -> bool:
+        """Whether the replan solved and certified (and so became the current plan)."""
+        return self.status == "solved"
+
+
+def replanned_scenario(scenario: Scenario, state: State, at: float, remaining: float,
+                       obstacles: list[dict[str, Any]] | None = None) -> Scenario:
+    """The scenario of a plan that starts at mission time ``at`` from ``state``.
+
+    ``remaining``: the horizon left (a fixed horizon) or the current plan's
+    (the free horizon's guess).  ``obstacles`` replaces the scenario's (as
+    scenario data, at mission time 0 for ones that move).
+
+    Raises
+    ------
+    ScenarioError
+        When the replanned scenario is not valid (e.g. no time is left).
+    """
+    data = scenario.model_dump(mode="json")
+    data["formation"]["length"] = scenario.length
+    data["formations"]["initial"] = {
+        "bezier": state.position.tolist(), "parameterization": "uniform", "fit": "exact",
+        "attitude": "free", "at_rest": False}
+    items = data["obstacles"] if obstacles is None else [dict(item) for item in obstacles]
+    for item in items:
+        for shape in ("sphere", "ellipsoid"):
+            body = item.get(shape)
+            if isinstance(body, dict) and body.get("velocity") is not None:
+                body["center"] = (np.asarray(body["center"], dtype=float)
+                                  + at * np.asarray(body["velocity"], dtype=float)).tolist()
+    data["obstacles"] = items
+    timing = data["time"]
+    if scenario.time.is_free:
+        low, high = scenario.time.bounds
+        timing["bounds"] = [max(low - at, 1e-3 * remaining), max(high - at, remaining)]
+        timing["guess"] = remaining
+    else:
+        timing["horizon"] = float(scenario.time.horizon) - at
+    return validate_data(data, scenario.source)
+
+
+class Planner:
+    """Plans a scenario once, then replans in flight (see the module docstring).
+
+    ``Planner(scenario)`` solves and certifies the first plan (``rodplan.plan``);
+    if it does not solve, :attr:`current` is ``None`` and :meth:`replan` refuses.
+    """
+
+    def __init__(self, scenario: Scenario, *, options: SolveOptions | None = None) -> None:
+        self.scenario = scenario
+        self.first: Plan = plan(scenario)
+        self.options = options or SolveOptions(
+            max_iter=scenario.solver.max_iter, max_time=scenario.solver.max_time,
+            tol=scenario.solver.tol, options=dict(scenario.solver.options))
+        solved = self.first.solution.status == "solved"
+        self.current: Solution | None = self.first.solution if solved else None
+        self.started = 0.0
+        """The mission time of the current plan's t = 0."""
+        self.history: list[Replan] = []
+        refinement = self.first.solution.refinement or {}
+        self.patches = Patches(tuple(tuple(p) for p in refinement["patches"])) \
+            if refinement.get("patches") else None
+        """The patches of the first plan, which every replan solves on (one structure)."""
+        self._warm: tuple[Any, Any] | None = None  # (nlp, raw) of the last replan
+
+    def state(self, at: float) -> State:
+        """The current plan's state at mission time ``at``."""
+        if self.current is None:
+            raise RuntimeError("no plan to take a state from: the first plan did not solve")
+        return State.of_plan(self.current, at - self.started)
+
+    def replan(self, at: float, state: State | None = None,
+               obstacles: list[dict[str, Any]] | None = None) -> Replan:
+        """A new certified plan from ``state`` (default: the current plan's) at mission
+        time ``at``, with ``obstacles`` (scenario data) if given; see the module docstring."""
+        if self.current is None:
+            raise RuntimeError("cannot replan: the first plan did not solve")
+        began = clock.perf_counter()
+        local = at - self.started
+        current = self.current
+        if not 0.0 <= local < current.horizon:
+            raise ValueError(f"mission time {at} s is outside the current plan "
+                             f"[{self.started}, {self.started + current.horizon}] s")
+        state = state or State.of_plan(current, local)
+        remaining = current.horizon - local
+        try:
+            scenario = replanned_scenario(self.scenario, state, at, remaining, obstacles)
+        except ScenarioError as error:
+            return self._refused(at, began, str(error))
+        guess = _remainder(current, local)
+        start = Start(state.position, state.velocity, state.theta)
+        nlp = compile_scenario(scenario, patches=self.patches, start=start, guess=guess)
+        options = self.options
+        if self._warm is not None and self._warm[0].x.shape == nlp.x.shape \
+                and self._warm[0].g.shape == nlp.g.shape:
+            previous_nlp, previous = self._warm  # the same structure: primal-dual warm start
+            nlp = replace(nlp, x0=_shifted(previous_nlp, previous.x, nlp))
+            options = replace(options, warm=WarmStart.of(previous))
+        raw = solve(nlp, scenario.solver.name, options)
+        solution = invert(nlp, raw, 0.0, options.tol)
+        if self.patches is not None:
+            solution = replace(solution, refinement={
+                "split": "fixed", "patches": self.patches.as_list(), "pairs": "near",
+                "rounds": [{"patches": len(self.patches), "status": raw.status,
+                            "return_status": raw.return_status, "iterations": raw.iterations,
+                            "build_seconds": 0.0, "setup_seconds": raw.setup_seconds,
+                            "solve_seconds": raw.solve_seconds}]})
+        certificate = None
+        if solution.status == "solved":
+            certificate = certify(solution, scenario)
+            solution = judge(solution, certificate, scenario)
+        if solution.status == "solved":
+            self.current, self.started, self._warm = solution, at, (nlp, raw)
+        outcome = Replan(at, solution.status, solution, certificate,
+                         clock.perf_counter() - began, raw.iterations, raw.setup_seconds)
+        self.history.append(outcome)
+        return outcome
+
+    def _refused(self, at: float, began: float, reason: str) -> Replan:
+        from rodplan.solvers.findings import Finding
+
+        failed = replace(self.current, status="failed",
+                         diagnosis=(Finding(key="replan", constraint=reason),))
+        outcome = Replan(at, "failed", failed, None, clock.perf_counter() - began, 0, 0.0)
+        self.history.append(outcome)
+        return outcome
+
+
+def _remainder(solution: Solution, local: float) -> dict[str, np.ndarray]:
+    """The plan's fields restricted to ``[local, T]`` in t (de Casteljau), and the horizon
+    left: the same motion from ``local`` on, as the new plan's start."""
+    n = solution.degree[1]
+    u = float(np.clip(local / solution.horizon, 0.0, 1.0 - 1e-9))
+    restriction = bz.restriction_matrix(n, u, 1.0)
+    out = {name: np.einsum("jk,ikc->ijc", restriction, field)
+           for name, field in solution.fields.items()}
+    out["horizon"] = np.array([solution.horizon * (1.0 - u)])
+    return out
+
+
+def _shifted(previous_nlp: Any, x: np.ndarray, nlp: Any) -> np.ndarray:
+    """The previous replan's solution as the start of the next one of the same structure:
+    its x, with the fields and horizon of the new start (the pins hold the new state)."""
+    out = np.array(x, dtype=float, copy=True)
+    pinned = np.isfinite(nlp.lbx) & (nlp.lbx == nlp.ubx)
+    out[pinned] = nlp.lbx[pinned]
+    for block in nlp.layout.blocks:
+        if block.name in ("r", "theta", "horizon"):
+            out[block.slice] = nlp.x0[block.slice]
+    return out
+
+
+__all__ = ["Planner", "Replan", "State", "replanned_scenario"]

@@ -1,0 +1,112 @@
+"""Replanning in flight (``rodplan.planner``): a new certified plan from mid-course, with
+position and velocity continuous; a replan that fails leaves the current plan."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rodplan.compiler import bernstein as bz
+from rodplan.compiler.compile import compile_scenario
+from rodplan.compiler.terms.start import Start
+from rodplan.dsl.loader import load_scenario
+from rodplan.planner import Planner, State, replanned_scenario
+from rodplan.solvers.backends import SolveOptions, SolverCache
+from rodplan.solvers.backends import backend as backend_named
+
+SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "crossing_ball.yaml"
+
+
+@pytest.fixture(scope="module")
+def planner():
+    return Planner(load_scenario(SCENARIO))
+
+
+def test_a_replan_starts_where_and_as_fast_as_the_plan_was_and_is_certified(planner):
+    old = planner.current
+    at = 0.4
+    state = planner.state(at)
+    replan = planner.replan(at)
+    assert replan.accepted
+    assert replan.certificate.passed
+    new = replan.solution
+    assert planner.current is new
+    assert planner.started == at
+    s = np.linspace(0.0, new.length, 11)
+    before = old.sample("r", s, [at])[:, 0]
+    after = new.sample("r", s, [0.0])[:, 0]
+    np.testing.assert_allclose(after, before, atol=1e-9)
+    rate = bz.derivative_surface(new.fields["r"], 1) / new.horizon
+    old_rate = bz.derivative_surface(old.fields["r"], 1) / old.horizon
+    weights = bz.basis(old.degree[1] - 1, np.array([at / old.horizon]))[0]
+    np.testing.assert_allclose(rate[:, 0], np.einsum("j,ijc->ic", weights, old_rate),
+                               atol=1e-7)
+    np.testing.assert_allclose(new.fields["theta"][:, 0], state.theta, atol=1e-9)
+    assert replan.iterations > 0
+    assert replan.seconds > 0
+    # the moving ball is where the mission clock says: the replan clears it at its t
+    shape = planner.scenario.obstacles[0].shape
+    times = np.linspace(0.0, new.horizon, 201)
+    r = new.sample("r", np.linspace(0, new.length, 51), times)
+    centre = np.asarray(shape.center) + np.outer(at + times, shape.velocity)
+    assert (np.linalg.norm(r - centre[None], axis=-1) - shape.radius).min() >= -1e-6
+
+
+def test_the_replan_equals_a_cold_solve_of_the_same_problem(planner):
+    at = planner.started + 0.1
+    state = planner.state(at)
+    remaining = planner.current.horizon - (at - planner.started)
+    replan = planner.replan(at)
+    assert replan.accepted
+    scenario = replanned_scenario(planner.scenario, state, at, remaining)
+    cold_nlp = compile_scenario(scenario, patches=planner.patches,
+                                start=Start(state.position, state.velocity, state.theta))
+    cold = backend_named("ipopt").solve(cold_nlp, SolveOptions(), cache=SolverCache())
+    assert cold.status == "solved"
+    assert replan.solution.objective == pytest.approx(cold.objective, rel=1e-4, abs=1e-8)
+    fields = cold_nlp.field_values(cold.x)
+    np.testing.assert_allclose(replan.solution.fields["r"], fields["r"], atol=1e-4)
+
+
+def test_a_second_replan_reuses_the_solver_and_the_primal_dual_point(planner):
+    first = planner.replan(planner.started + 0.05)
+    second = planner.replan(planner.started + 0.05)
+    assert first.accepted
+    assert second.accepted
+    assert second.setup_seconds < 0.05  # the cached solver: no derivative setup
+    assert len(planner.history) >= 4
+
+
+def test_a_replan_that_cannot_solve_is_a_status_and_the_plan_stays(planner):
+    current, started = planner.current, planner.started
+    at = started + 0.05
+    position = planner.state(at).position
+    ball = {"sphere": {"center": position[3].tolist(), "radius": 0.05}}  # on the rod now
+    outcome = planner.replan(at, obstacles=[ball])
+    assert not outcome.accepted
+    assert planner.current is current
+    assert planner.started == started
+    with pytest.raises(ValueError, match="outside the current plan"):
+        planner.replan(started + current.horizon + 1.0)
+
+
+def test_a_measured_state_is_projected_onto_the_degree(planner):
+    state = planner.state(planner.started + 0.1)
+    m = state.position.shape[0] - 1
+    s = np.linspace(0.0, 1.0, 25)
+    curve = bz.basis(m, s) @ state.position
+    speed = bz.basis(m, s) @ state.velocity
+    measured = State.measured(curve, speed, m)
+    np.testing.assert_allclose(measured.position, state.position, atol=1e-10)
+    np.testing.assert_allclose(measured.velocity, state.velocity, atol=1e-10)
+    with pytest.raises(ValueError, match="cannot fix"):
+        State.measured(curve[:3], speed[:3], m)
+
+
+def test_a_start_is_checked():
+    with pytest.raises(ValueError, match="three"):
+        Start(np.zeros((4, 3)), np.zeros((5, 3)), np.zeros((4, 3)))
+    with pytest.raises(ValueError, match="not finite"):
+        Start(np.zeros((4, 3)), np.full((4, 3), np.nan), np.zeros((4, 3)))

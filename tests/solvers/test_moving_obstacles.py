@@ -1,0 +1,96 @@
+"""Obstacles that move: the plan that knows the motion clears it, certified; a plan that
+takes the obstacle for one at rest does not."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rodplan
+from rodplan.compiler.compile import compile_scenario
+from rodplan.compiler.terms.obstacles import center_columns
+from rodplan.dsl import geometry
+from rodplan.dsl.loader import validate_data
+from rodplan.solvers.certificate import relative_surface
+from rodplan.solvers.margins import motion_margins
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+
+
+def at_rest(scenario):
+    """The scenario with its ball at rest where it is at t = 0."""
+    data = scenario.model_dump(mode="json")
+    data["obstacles"][0]["sphere"]["velocity"] = None
+    return validate_data(data, scenario.source)
+
+
+def dense_clearance(solution, shape) -> float:
+    """The smallest distance from r(s, t) to the ball at t, on a dense grid (a check)."""
+    times = np.linspace(0.0, solution.horizon, 401)
+    r = solution.sample("r", np.linspace(0.0, solution.length, 101), times)  # (S, T, 3)
+    centre = np.asarray(shape.center) + np.outer(times, shape.velocity)
+    return float((np.linalg.norm(r - centre[None], axis=-1) - shape.radius).min())
+
+
+@pytest.fixture(scope="module")
+def crossing():
+    from rodplan.dsl.loader import load_scenario
+
+    scenario = load_scenario(SCENARIOS / "crossing_ball.yaml")
+    return scenario, rodplan.plan(scenario), rodplan.plan(at_rest(scenario))
+
+
+def test_the_plan_that_knows_the_motion_clears_the_ball_and_the_static_one_does_not(crossing):
+    scenario, moving, static = crossing
+    shape = scenario.obstacles[0].shape
+    assert moving.solution.status == "solved"
+    assert moving.certificate.passed
+    (entry,) = [e for e in moving.certificate.entries if e.key == "obstacles[0]"]
+    assert entry.passed
+    assert entry.lower >= 0.0
+    assert dense_clearance(moving.solution, shape) >= entry.lower - 1e-9
+    # the plan for the ball at rest is certified for that scenario, not for the moving ball
+    assert static.solution.status == "solved"
+    assert static.certificate.passed
+    assert dense_clearance(static.solution, shape) < -0.01
+    verdict = rodplan.verify(static.solution, scenario)
+    assert [e.key for e in verdict.failures] == ["obstacles[0]"]
+    margins = {m.key: m for m in motion_margins(static.solution, scenario)}
+    assert margins["obstacles[0]"].value < -0.01
+
+
+def test_the_surface_seen_from_a_moving_obstacle_is_r_less_its_drift(case1_solved):
+    solution, scenario = case1_solved
+    shape = scenario.obstacles[0].shape.model_copy(update={"velocity": (0.1, -0.2, 0.3)})
+    relative = relative_surface(solution, shape)
+    s, t = np.linspace(0, 1, 5), np.linspace(0, 1, 7)
+    from rodplan.compiler import bernstein as bz
+
+    expected = bz.evaluate_surface(solution.fields["r"], s, t) - \
+        np.outer(t * solution.horizon, shape.velocity)[None]
+    assert np.allclose(bz.evaluate_surface(relative, s, t), expected, atol=1e-12)
+    at_rest_shape = scenario.obstacles[0].shape
+    assert relative_surface(solution, at_rest_shape) is solution.fields["r"]
+    assert np.allclose(center_columns(np.zeros(3), (1, 0, 0), 2.0, 4)[:, 0],
+                       [0, 0.5, 1.0, 1.5, 2.0])
+
+
+def test_the_velocity_is_a_parameter_of_the_nlp(load_case):
+    nlp = compile_scenario(load_case("crossing_ball"))
+    keys = {entry.key for entry in nlp.parameters}
+    assert "obstacles[0].velocity" in keys
+    static = compile_scenario(at_rest(load_case("crossing_ball")))
+    assert "obstacles[0].velocity" not in {entry.key for entry in static.parameters}
+
+
+def test_relative_points_see_the_obstacle_at_rest():
+    from rodplan.dsl.models import Sphere
+
+    ball = Sphere(center=(0, 0, 0), radius=0.1, velocity=(1, 0, 0))
+    points = np.array([[2.0, 0, 0], [2.0, 0, 0]])
+    seen = geometry.relative_points(ball, points, np.array([2.0, 0.0]))
+    assert np.allclose(geometry.obstacle_distance(ball, seen), [-0.1, 1.9])
+    assert not geometry.is_moving(Sphere(center=(0, 0, 0), radius=0.1))
+    assert not geometry.is_moving(Sphere(center=(0, 0, 0), radius=0.1, velocity=(0, 0, 0)))
