@@ -22,6 +22,7 @@ COMMANDS: dict[str, str] = {
     "replay": "rodplan.commands.replay:replay_command",
     "verify": "rodplan.commands.verify:verify_command",
     "sweep": "rodplan.commands.sweep:sweep_command",
+    "simulate": "rodplan.commands.simulate:simulate_command",
 }
 """Every command, by name: the function that implements it (imported when needed)."""
 

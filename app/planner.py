@@ -16,12 +16,14 @@ makes a new plan whose own t = 0 is the mission time ``at``:
   replan on, from the previous replan's primal-dual point through the solver
   built for the first one (one derivative setup: the new numbers are
   parameters and pins, ``solvers.backends.SolverCache``);
-* it is certified like any plan.  A replan that does not solve or certify is a
+* it is certified like any plan (every judged entry; the kinematic residuals,
+  which a certificate only reports, are left out).  A replan that does not solve or certify is a
   status: the current plan stays the plan (:attr:`Planner.current`).
 """
 
 from __future__ import annotations
 
+import copy
 import time as clock
 from dataclasses import dataclass, replace
 from typing import Any
@@ -31,11 +33,14 @@ import numpy as np
 from rodplan.compiler import bernstein as bz
 from rodplan.compiler.compile import compile_scenario
 from rodplan.compiler.hull import Patches
+from rodplan.compiler.nlp import CompiledNLP
+from rodplan.compiler.table import needs_directions, obstacle_numbers
+from rodplan.compiler.terms.start import KEY as START_KEY
 from rodplan.compiler.terms.start import Start
-from rodplan.dsl import Scenario, ScenarioError
+from rodplan.dsl import Scenario, ScenarioError, geometry
 from rodplan.dsl.loader import validate_data
 from rodplan.pipeline import Plan, plan
-from rodplan.solvers.backends import SolveOptions, WarmStart, solve
+from rodplan.solvers.backends import SolveOptions, SolverCache, WarmStart, solve
 from rodplan.solvers.certificate import Certificate, certify, judge
 from rodplan.solvers.solution import Solution, invert
 
@@ -93,6 +98,12 @@ class Replan:
     iterations: int
     setup_seconds: float
     """The solver's derivative setup (zero, or nearly, once the structure is cached)."""
+    compile_seconds: float = 0.0
+    """Building the replanned scenario and compiling it."""
+    solve_seconds: float = 0.0
+    """The solver's own time (setup excluded)."""
+    certify_seconds: float = 0.0
+    """Certifying the new plan."""
 
     @property
     def accepted(self) -> bool:
@@ -118,7 +129,7 @@ def replanned_scenario(scenario: Scenario, state: State, at: float, remaining: f
     data["formations"]["initial"] = {
         "bezier": state.position.tolist(), "parameterization": "uniform", "fit": "exact",
         "attitude": "free", "at_rest": False}
-    items = data["obstacles"] if obstacles is None else [dict(item) for item in obstacles]
+    items = data["obstacles"] if obstacles is None else copy.deepcopy(list(obstacles))
     for item in items:
         for shape in ("sphere", "ellipsoid"):
             body = item.get(shape)
@@ -159,6 +170,9 @@ class Planner:
             if refinement.get("patches") else None
         """The patches of the first plan, which every replan solves on (one structure)."""
         self._warm: tuple[Any, Any] | None = None  # (nlp, raw) of the last replan
+        self._signature: tuple | None = None  # of the scenario the last replan solved
+        self.cache = SolverCache()
+        """The planner's own solvers (IPOPT, cold and warm), kept whatever else runs."""
 
     def state(self, at: float) -> State:
         """The current plan's state at mission time ``at``."""
@@ -185,15 +199,18 @@ class Planner:
         except ScenarioError as error:
             return self._refused(at, began, str(error))
         guess = _remainder(current, local)
-        start = Start(state.position, state.velocity, state.theta)
-        nlp = compile_scenario(scenario, patches=self.patches, start=start, guess=guess)
         options = self.options
-        if self._warm is not None and self._warm[0].x.shape == nlp.x.shape \
-                and self._warm[0].g.shape == nlp.g.shape:
-            previous_nlp, previous = self._warm  # the same structure: primal-dual warm start
-            nlp = replace(nlp, x0=_shifted(previous_nlp, previous.x, nlp))
+        nlp = None
+        if self._warm is not None and _signature(scenario) == self._signature:
+            previous_nlp, previous = self._warm  # the same structure: new numbers only
+            nlp = renumbered(previous_nlp, scenario, state, guess, previous.x)
             options = replace(options, warm=WarmStart.of(previous))
-        raw = solve(nlp, scenario.solver.name, options)
+        if nlp is None:
+            start = Start(state.position, state.velocity, state.theta)
+            nlp = compile_scenario(scenario, patches=self.patches, start=start, guess=guess)
+            options = self.options
+        compiled = clock.perf_counter()
+        raw = solve(nlp, scenario.solver.name, options, cache=self.cache)
         solution = invert(nlp, raw, 0.0, options.tol)
         if self.patches is not None:
             solution = replace(solution, refinement={
@@ -203,13 +220,17 @@ class Planner:
                             "build_seconds": 0.0, "setup_seconds": raw.setup_seconds,
                             "solve_seconds": raw.solve_seconds}]})
         certificate = None
+        solved = clock.perf_counter()
         if solution.status == "solved":
-            certificate = certify(solution, scenario)
+            certificate = certify(solution, scenario, kinematics=False)
             solution = judge(solution, certificate, scenario)
         if solution.status == "solved":
             self.current, self.started, self._warm = solution, at, (nlp, raw)
-        outcome = Replan(at, solution.status, solution, certificate,
-                         clock.perf_counter() - began, raw.iterations, raw.setup_seconds)
+            self._signature = _signature(scenario)
+        done = clock.perf_counter()
+        outcome = Replan(at, solution.status, solution, certificate, done - began,
+                         raw.iterations, raw.setup_seconds, compiled - began, raw.solve_seconds,
+                         done - solved)
         self.history.append(outcome)
         return outcome
 
@@ -235,16 +256,68 @@ def _remainder(solution: Solution, local: float) -> dict[str, np.ndarray]:
     return out
 
 
-def _shifted(previous_nlp: Any, x: np.ndarray, nlp: Any) -> np.ndarray:
-    """The previous replan's solution as the start of the next one of the same structure:
-    its x, with the fields and horizon of the new start (the pins hold the new state)."""
-    out = np.array(x, dtype=float, copy=True)
-    pinned = np.isfinite(nlp.lbx) & (nlp.lbx == nlp.ubx)
-    out[pinned] = nlp.lbx[pinned]
-    for block in nlp.layout.blocks:
-        if block.name in ("r", "theta", "horizon"):
-            out[block.slice] = nlp.x0[block.slice]
-    return out
+def _signature(scenario: Scenario) -> tuple:
+    """What a replan's structure depends on beyond the first replan's: the obstacles'
+    kinds, which move, and the margins that are constants of the rows (those of
+    halfspaces, boxes and polytopes; a sphere's or ellipsoid's is in its frame, a
+    parameter)."""
+    return tuple((obstacle.shape_key, geometry.is_moving(obstacle.shape),
+                  None if needs_directions(obstacle.shape)
+                  else scenario.obstacle_margin(obstacle))
+                 for obstacle in scenario.obstacles)
 
 
-__all__ = ["Planner", "Replan", "State", "replanned_scenario"]
+def renumbered(template: CompiledNLP, scenario: Scenario, state: State,
+               guess: dict[str, np.ndarray], x: np.ndarray) -> CompiledNLP | None:
+    """``template`` (a replan's NLP) with the numbers of another replan of the same
+    structure, without compiling: the parameters of the obstacles, the start's velocity
+    and attitude and a fixed horizon; the pins of the start's position; a free horizon's
+    bounds; and a start ``x`` (the previous solution) with the fields and horizon of
+    ``guess``.  ``None`` when ``scenario`` has numbers the template has no place for
+    (then compile).  ``tests/rodplan/test_planner.py`` checks it against a compilation.
+    """
+    numbers: dict[str, Any] = {"replan.velocity": state.velocity, "replan.theta": state.theta}
+    for index in range(len(scenario.obstacles)):
+        numbers.update(obstacle_numbers(scenario, index))
+    free = scenario.time.is_free
+    if not free:
+        numbers["time.horizon"] = float(scenario.time.horizon)
+    p0 = np.array(template.p0, dtype=float, copy=True)
+    placed = set()
+    for entry in template.parameters:
+        if entry.key in numbers:
+            value = np.asarray(numbers[entry.key], dtype=float)
+            if value.shape != tuple(entry.shape):
+                return None
+            rows = value.shape[0] if value.ndim >= 1 else 1
+            p0[entry.start:entry.start + entry.size] = value.reshape(rows, -1).reshape(
+                -1, order="F")
+            placed.add(entry.key)
+    if placed != set(numbers):
+        return None
+    layout = template.layout
+    r = layout.block("r")
+    pins, lbx, ubx = [], np.array(template.lbx, copy=True), np.array(template.ubx, copy=True)
+    for pin in template.pins:
+        if pin.key == START_KEY:
+            where = np.unravel_index(pin.indices - r.start, r.shape)
+            if not np.all(where[1] == 0):
+                return None
+            pin = replace(pin, values=state.position[where[0], where[2]])
+            lbx[pin.indices] = ubx[pin.indices] = pin.values
+        pins.append(pin)
+    start = np.array(x, dtype=float, copy=True)
+    for name in ("r", "theta", "horizon"):
+        if name in layout:
+            start[layout.block(name).slice] = np.asarray(guess[name], dtype=float).reshape(-1)
+    if free:
+        block = layout.block("horizon").slice
+        lbx[block], ubx[block] = scenario.time.bounds
+        start[block] = np.clip(start[block], *scenario.time.bounds)
+    pinned = lbx == ubx
+    start[pinned] = lbx[pinned]
+    return replace(template, p0=p0, lbx=lbx, ubx=ubx, x0=start, pins=tuple(pins),
+                   horizon=None if free else float(scenario.time.horizon))
+
+
+__all__ = ["Planner", "Replan", "State", "renumbered", "replanned_scenario"]

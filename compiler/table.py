@@ -146,6 +146,23 @@ def pitch_rows(scenario, ctx: Context) -> list[Rows]:
                          ctx.origin(("bounds", "pitch"), "pitch (on theta control points)"))]
 
 
+def obstacle_numbers(scenario, index: int) -> dict[str, Any]:
+    """The parameters of obstacle ``index``'s rows, by key (what :func:`obstacle_rows`
+    passes to ``ctx.parameter``): a replan that moves an obstacle changes only these."""
+    obstacle = scenario.obstacles[index]
+    shape, margin, key = obstacle.shape, scenario.obstacle_margin(obstacle), f"obstacles[{index}]"
+    if needs_directions(shape):  # sphere, ellipsoid: ||M (r - c)|| >= 1
+        center, matrix = obstacles.obstacle_frame(shape, margin)
+        out = {f"{key}.velocity": geometry.obstacle_velocity(shape)} \
+            if geometry.is_moving(shape) else {}
+        return {**out, f"{key}.center": center, f"{key} frame": matrix}
+    if CLEARANCE_ROWS[shape.kind] == "halfspace":
+        normal = np.asarray(shape.normal, dtype=float)
+        normal = normal / np.linalg.norm(normal)
+        return {f"{key}.normal": normal, f"{key}.point": float(normal @ np.asarray(shape.point))}
+    return {f"{key} vertices": obstacle_vertices(shape)}
+
+
 def obstacle_rows(scenario, ctx: Context) -> list[Rows]:
     out: list[Rows] = []
     for index, obstacle in enumerate(scenario.obstacles):
@@ -155,25 +172,23 @@ def obstacle_rows(scenario, ctx: Context) -> list[Rows]:
                             f"obstacle {obstacle_label(obstacle, index)} ({shape.kind})")
         refinement = ctx.refinement(origin)
         key = origin.key
-        if needs_directions(shape):  # sphere, ellipsoid: ||M (r - c)|| >= 1
-            center, matrix = obstacles.obstacle_frame(shape, margin)
-            velocity = (ctx.parameter(f"{key}.velocity", geometry.obstacle_velocity(shape))
+        numbers = obstacle_numbers(scenario, index)
+        if needs_directions(shape):
+            velocity = (ctx.parameter(f"{key}.velocity", numbers[f"{key}.velocity"])
                         if geometry.is_moving(shape) else None)
             out.extend(obstacles.ellipsoid_rows(
-                ctx.surfaces, ctx.parameter(f"{key}.center", center),
-                ctx.parameter(f"{key} frame", matrix), ctx.directions(direction_block(index)),
-                refinement, origin, velocity))
+                ctx.surfaces, ctx.parameter(f"{key}.center", numbers[f"{key}.center"]),
+                ctx.parameter(f"{key} frame", numbers[f"{key} frame"]),
+                ctx.directions(direction_block(index)), refinement, origin, velocity))
         elif CLEARANCE_ROWS[shape.kind] == "halfspace":
-            normal = np.asarray(shape.normal, dtype=float)
-            normal = normal / np.linalg.norm(normal)
             out.append(obstacles.halfspace(
-                ctx.surfaces, ctx.parameter(f"{key}.normal", normal),
-                ctx.parameter(f"{key}.point", float(normal @ np.asarray(shape.point))), margin,
+                ctx.surfaces, ctx.parameter(f"{key}.normal", numbers[f"{key}.normal"]),
+                ctx.parameter(f"{key}.point", numbers[f"{key}.point"]), margin,
                 refinement, origin))
         else:
             planes = ctx.layout.entries(ctx.x, plane_block(index))
             out.extend(obstacles.separating_planes(
-                ctx.surfaces, planes, ctx.parameter(f"{key} vertices", obstacle_vertices(shape)),
+                ctx.surfaces, planes, ctx.parameter(f"{key} vertices", numbers[f"{key} vertices"]),
                 margin, refinement, origin))
     return out
 

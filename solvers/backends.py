@@ -116,8 +116,25 @@ def structure_key(nlp: NLP) -> str:
     for one (its derivatives, sparsity patterns and symbolic factorization)
     solves the other given its ``p0``, bounds and start.
     """
+    ids = (id(nlp.x), id(nlp.p), id(nlp.f), id(nlp.g))
+    known = _KEYS.get(ids)
+    if known is not None:
+        _KEYS.move_to_end(ids)
+        return known[1]
     function = ca.Function("structure", [nlp.x, nlp.p], [nlp.f, nlp.g])
-    return hashlib.sha256(function.serialize().encode()).hexdigest()
+    key = hashlib.sha256(function.serialize().encode()).hexdigest()
+    # kept with the expressions themselves, so that their ids cannot be reused meanwhile
+    _KEYS[ids] = ((nlp.x, nlp.p, nlp.f, nlp.g), key)
+    while len(_KEYS) > KNOWN_KEYS:
+        _KEYS.popitem(last=False)
+    return key
+
+
+KNOWN_KEYS = 32
+"""Structure keys remembered for the expressions they were computed from: a problem
+renumbered from another (``dataclasses.replace``, the same expressions, as a replan's)
+is not serialized again."""
+_KEYS: OrderedDict = OrderedDict()
 
 
 @dataclass
@@ -460,6 +477,11 @@ def backend(name: str) -> Backend:
     return BACKENDS[name]
 
 
-def solve(nlp: NLP, name: str = "ipopt", options: SolveOptions | None = None) -> RawResult:
-    """Solve a compiled NLP with the named backend (IPOPT reuses :data:`SOLVERS`)."""
-    return backend(name).solve(nlp, options or SolveOptions())
+def solve(nlp: NLP, name: str = "ipopt", options: SolveOptions | None = None,
+          cache: SolverCache | None = None) -> RawResult:
+    """Solve a compiled NLP with the named backend (IPOPT reuses ``cache``, by default
+    :data:`SOLVERS`; the other backends build their solver each time)."""
+    chosen = backend(name)
+    if isinstance(chosen, Ipopt):
+        return chosen.solve(nlp, options or SolveOptions(), cache=cache)
+    return chosen.solve(nlp, options or SolveOptions())

@@ -34,6 +34,7 @@ certified intervals are themselves at most ``tol`` (relative) wide.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, replace
@@ -291,6 +292,21 @@ def _angles(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip(cosine, -1.0, 1.0))
 
 
+@functools.lru_cache(maxsize=32)
+def _formation_samples(formation: Any, key: str, column: int, length: float, m: int):
+    """A formation's edge target, its curve and frames at :data:`EDGE_SAMPLES` points: the
+    same for every plan of a scenario (replans certify many), so computed once (the
+    formation is a frozen model; the arrays are read-only)."""
+    s = np.linspace(0.0, length, EDGE_SAMPLES)
+    target = edge_target(formation, key, column, length, m)
+    curve = geometry.formation_points(formation, s, length)
+    frames = geometry.formation_frames(formation, s, length)
+    for array in (curve, frames):
+        if array is not None:
+            array.setflags(write=False)
+    return target, curve, frames
+
+
 def formation_entries(solution: Solution, scenario: Scenario, tol: float) -> list[Entry]:
     """Achieved edges r(s, 0), r(s, T) against the true target curves (and attitudes).
 
@@ -304,8 +320,7 @@ def formation_entries(solution: Solution, scenario: Scenario, tol: float) -> lis
     for name, column, t in (("initial", 0, 0.0), ("final", -1, solution.horizon)):
         formation = getattr(scenario.formations, name)
         key = f"formations.{name}"
-        target = edge_target(formation, key, column, length, m)
-        curve = geometry.formation_points(formation, s, length)
+        target, curve, frames = _formation_samples(formation, key, column, length, m)
         imposed = bz.evaluate_curve(target.position, s / length)
         achieved = solution.sample("r", s, [t])[:, 0]
         judged = formation.fit != "soft"
@@ -316,7 +331,6 @@ def formation_entries(solution: Solution, scenario: Scenario, tol: float) -> lis
         entries.append(Entry(key, "distance to the target curve (m)", "max",
                              allowed if judged else None, worst, worst, float(s[k]), t,
                              "sampled", worst <= allowed if judged else None))
-        frames = geometry.formation_frames(formation, s, length)
         if frames is None:
             continue
         theta = solution.sample("theta", s, [t])[:, 0]
@@ -531,8 +545,11 @@ def separation_entries(solution: Solution, scenario: Scenario, tol: float,
 
 
 def certify(solution: Solution, scenario: Scenario, agents: int | None = None,
-            tol: float = TOL) -> Certificate:
+            tol: float = TOL, kinematics: bool = True) -> Certificate:
     """The certificate of ``solution`` for ``scenario`` (N = ``formation.agents`` by default).
+
+    ``kinematics=False`` leaves out the collocated kinematics' residuals, which are
+    reported, never judged (a replan in flight does not wait for them).
 
     Raises :class:`CannotCertify` for a plan it cannot be computed for and
     :class:`~compiler.bernstein.NotDecided` for a bound its searches could not
@@ -559,7 +576,7 @@ def certify(solution: Solution, scenario: Scenario, agents: int | None = None,
         *bound_entries(solution, scenario, tol),
         *obstacle_entries(solution, scenario, tol),
         *formation_entries(solution, scenario, tol),
-        *kinematic_entries(solution),
+        *(kinematic_entries(solution) if kinematics else ()),
         *agents_found,
         *separation_entries(solution, scenario, tol, any_two if shared else None),
     ]
