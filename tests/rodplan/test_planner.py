@@ -110,3 +110,16 @@ def test_a_start_is_checked():
         Start(np.zeros((4, 3)), np.zeros((5, 3)), np.zeros((4, 3)))
     with pytest.raises(ValueError, match="not finite"):
         Start(np.zeros((4, 3)), np.full((4, 3), np.nan), np.zeros((4, 3)))
+
+
+def test_the_readme_replanning_example_runs(monkeypatch, capsys):
+    import re
+
+    text = (SCENARIO.parents[1] / "README.md").read_text(encoding="utf-8")
+    section = text.split("## Moving obstacles and replanning", 1)[1].split("\n## ", 1)[0]
+    code = re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
+    monkeypatch.chdir(SCENARIO.parents[1])
+    exec(compile(code, "README.md", "exec"), {})
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0].startswith("solved ") and printed[0].endswith(" True")
+    assert printed[1] == "True True"
