@@ -111,6 +111,11 @@ class Replan:
         return self.status == "solved"
 
 
+SHAPE_PLACES = {"sphere": "center", "ellipsoid": "center", "box": "center",
+                "polytope": "vertices", "halfspace": "point"}
+"""Where each obstacle shape says where it is: what a clock shift moves."""
+
+
 def replanned_scenario(scenario: Scenario, state: State, at: float, remaining: float,
                        obstacles: list[dict[str, Any]] | None = None) -> Scenario:
     """The scenario of a plan that starts at mission time ``at`` from ``state``.
@@ -131,11 +136,11 @@ def replanned_scenario(scenario: Scenario, state: State, at: float, remaining: f
         "attitude": "free", "at_rest": False}
     items = data["obstacles"] if obstacles is None else copy.deepcopy(list(obstacles))
     for item in items:
-        for shape in ("sphere", "ellipsoid"):
+        for shape, place in SHAPE_PLACES.items():
             body = item.get(shape)
             if isinstance(body, dict) and body.get("velocity") is not None:
-                body["center"] = (np.asarray(body["center"], dtype=float)
-                                  + at * np.asarray(body["velocity"], dtype=float)).tolist()
+                moved = at * np.asarray(body["velocity"], dtype=float)
+                body[place] = (np.asarray(body[place], dtype=float) + moved).tolist()
     data["obstacles"] = items
     timing = data["time"]
     if scenario.time.is_free:

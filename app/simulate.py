@@ -29,7 +29,7 @@ import numpy as np
 
 from rodplan.compiler import bernstein as bz
 from rodplan.dsl import Scenario, geometry
-from rodplan.planner import Planner, Replan
+from rodplan.planner import SHAPE_PLACES, Planner, Replan
 from rodplan.solvers.solution import Solution
 
 MAX_REPLANS = 1000
@@ -91,7 +91,7 @@ def true_obstacles(scenario: Scenario, disturb: float, seed: int) -> list[dict[s
     rng = np.random.default_rng(seed)
     out = []
     for item in scenario.model_dump(mode="json")["obstacles"]:
-        for shape in ("sphere", "ellipsoid"):
+        for shape in SHAPE_PLACES:
             body = item.get(shape)
             if isinstance(body, dict) and body.get("velocity") is not None and disturb > 0:
                 body["velocity"] = (np.asarray(body["velocity"]) +
@@ -204,7 +204,7 @@ def record_simulation(simulation: Simulation, path: str | Path, *, agents: int |
         for name, item, obstacle in zip(obstacle_names(scenario), simulation.obstacles,
                                         scenario.obstacles, strict=True):
             shape = type(obstacle.shape).model_validate(item[obstacle.shape_key])
-            _log_true_obstacle(rec, f"world/obstacles/{name}", shape, times, index)
+            _log_true_obstacle(rec, f"world/obstacles/{name}", shape, times)
             seen = geometry.relative_points(shape, rod, times[:, None])
             clearance = geometry.obstacle_distance(shape, seen.reshape(-1, 3)).reshape(
                 len(times), -1).min(axis=1)
@@ -230,14 +230,8 @@ def record_simulation(simulation: Simulation, path: str | Path, *, agents: int |
     return Path(path)
 
 
-def _log_true_obstacle(rec: Any, entity: str, shape: Any, times: np.ndarray,
-                       index: list) -> None:
-    import rerun as rr
-
-    from rodplan.recording import obstacle_archetype
+def _log_true_obstacle(rec: Any, entity: str, shape: Any, times: np.ndarray) -> None:
+    from rodplan.recording import log_translation, obstacle_archetype
 
     rec.log(entity, obstacle_archetype(shape, np.zeros(3), 1.0), static=True)
-    if geometry.is_moving(shape):
-        centres = np.asarray(shape.center) + np.outer(times, geometry.obstacle_velocity(shape))
-        rec.send_columns(entity, indexes=index,
-                         columns=rr.Ellipsoids3D.columns(centers=centres))
+    log_translation(rec, entity, shape, times)

@@ -335,7 +335,12 @@ def _guess_separations(scenario: Scenario, r: np.ndarray, patches: Patches,
         out[STRAIN_DIRECTIONS] = direction_guess(derivative, patches)
     for index, obstacle in enumerate(scenario.obstacles):
         if needs_planes(obstacle.shape):
-            out[plane_block(index)] = plane_guess(r, obstacle_vertices(obstacle.shape), patches)
+            seen = r  # a moving obstacle's planes separate it from r - v t
+            if geometry.is_moving(obstacle.shape):
+                seen = r - center_columns(np.zeros(3), geometry.obstacle_velocity(obstacle.shape),
+                                          horizon, r.shape[1] - 1)[None]
+            out[plane_block(index)] = plane_guess(seen, obstacle_vertices(obstacle.shape),
+                                                  patches)
         elif needs_directions(obstacle.shape):
             center, matrix = _moving_frame(obstacle, scenario, horizon, r.shape[1] - 1)
             out[direction_block(index)] = direction_guess((r - center) @ matrix.T, patches)

@@ -151,16 +151,17 @@ def obstacle_numbers(scenario, index: int) -> dict[str, Any]:
     passes to ``ctx.parameter``): a replan that moves an obstacle changes only these."""
     obstacle = scenario.obstacles[index]
     shape, margin, key = obstacle.shape, scenario.obstacle_margin(obstacle), f"obstacles[{index}]"
+    out = {f"{key}.velocity": geometry.obstacle_velocity(shape)} \
+        if geometry.is_moving(shape) else {}
     if needs_directions(shape):  # sphere, ellipsoid: ||M (r - c)|| >= 1
         center, matrix = obstacles.obstacle_frame(shape, margin)
-        out = {f"{key}.velocity": geometry.obstacle_velocity(shape)} \
-            if geometry.is_moving(shape) else {}
         return {**out, f"{key}.center": center, f"{key} frame": matrix}
     if CLEARANCE_ROWS[shape.kind] == "halfspace":
         normal = np.asarray(shape.normal, dtype=float)
         normal = normal / np.linalg.norm(normal)
-        return {f"{key}.normal": normal, f"{key}.point": float(normal @ np.asarray(shape.point))}
-    return {f"{key} vertices": obstacle_vertices(shape)}
+        return {**out, f"{key}.normal": normal,
+                f"{key}.point": float(normal @ np.asarray(shape.point))}
+    return {**out, f"{key} vertices": obstacle_vertices(shape)}
 
 
 def obstacle_rows(scenario, ctx: Context) -> list[Rows]:
@@ -173,22 +174,24 @@ def obstacle_rows(scenario, ctx: Context) -> list[Rows]:
         refinement = ctx.refinement(origin)
         key = origin.key
         numbers = obstacle_numbers(scenario, index)
+        surfaces = ctx.surfaces  # one that moves: the rows on r as seen from it, r - v t
+        if geometry.is_moving(shape):
+            surfaces = obstacles.drifted(
+                surfaces, ctx.parameter(f"{key}.velocity", numbers[f"{key}.velocity"]))
         if needs_directions(shape):
-            velocity = (ctx.parameter(f"{key}.velocity", numbers[f"{key}.velocity"])
-                        if geometry.is_moving(shape) else None)
             out.extend(obstacles.ellipsoid_rows(
-                ctx.surfaces, ctx.parameter(f"{key}.center", numbers[f"{key}.center"]),
+                surfaces, ctx.parameter(f"{key}.center", numbers[f"{key}.center"]),
                 ctx.parameter(f"{key} frame", numbers[f"{key} frame"]),
-                ctx.directions(direction_block(index)), refinement, origin, velocity))
+                ctx.directions(direction_block(index)), refinement, origin))
         elif CLEARANCE_ROWS[shape.kind] == "halfspace":
             out.append(obstacles.halfspace(
-                ctx.surfaces, ctx.parameter(f"{key}.normal", numbers[f"{key}.normal"]),
+                surfaces, ctx.parameter(f"{key}.normal", numbers[f"{key}.normal"]),
                 ctx.parameter(f"{key}.point", numbers[f"{key}.point"]), margin,
                 refinement, origin))
         else:
             planes = ctx.layout.entries(ctx.x, plane_block(index))
             out.extend(obstacles.separating_planes(
-                ctx.surfaces, planes, ctx.parameter(f"{key} vertices", numbers[f"{key} vertices"]),
+                surfaces, planes, ctx.parameter(f"{key} vertices", numbers[f"{key} vertices"]),
                 margin, refinement, origin))
     return out
 

@@ -372,7 +372,7 @@ def obstacle_velocity(shape: Any) -> FloatArray:
 
 
 def is_moving(shape: Any) -> bool:
-    """Whether an obstacle moves (a sphere or ellipsoid with a nonzero velocity)."""
+    """Whether an obstacle moves (has a nonzero ``velocity``)."""
     return bool(np.any(obstacle_velocity(shape) != 0.0))
 
 

@@ -678,6 +678,9 @@ class Box(Model):
     euler: Vector = (0.0, 0.0, 0.0)
     """The orientation of the body axes: Z-Y-X Euler angles [roll, pitch, yaw] (rad, e.g.
     `45deg`; default [0, 0, 0], along the world axes)."""
+    velocity: Vector | None = None
+    """A constant velocity (m/s; the box translates, its axes do not turn): at time t of the
+    plan its centre is `center + velocity t`. Default: at rest."""
 
 
 class Polytope(Model):
@@ -685,7 +688,11 @@ class Polytope(Model):
 
     kind: ClassVar[str] = "polytope"
     vertices: FourOrMorePoints
-    """The points whose convex hull is the obstacle (m): 4 to 32 of them, not coplanar."""
+    """The points whose convex hull is the obstacle (m): 4 to 32 of them, not coplanar; at
+    t = 0 when it moves."""
+    velocity: Vector | None = None
+    """A constant velocity (m/s; the hull translates): at time t of the plan each vertex is
+    `vertex + velocity t`. Default: at rest."""
 
     @field_validator("vertices")
     @classmethod
@@ -708,7 +715,10 @@ class Halfspace(Model):
     normalized on load): the forbidden side is (x - point) . normal < 0, e.g. [0, 0, 1] for
     the ground."""
     point: Vector
-    """A point on the boundary plane (m)."""
+    """A point on the boundary plane (m); at t = 0 when it moves."""
+    velocity: Vector | None = None
+    """A constant velocity of the plane (m/s): at time t of the plan it passes through
+    `point + velocity t`. Default: at rest."""
 
     _unit_normal = field_validator("normal")(classmethod(lambda cls, v: _nonzero_unit(v)))
 

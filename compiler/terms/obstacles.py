@@ -6,6 +6,8 @@ hull property every point of the rod, not just every agent, keeps its margin.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import casadi as ca
 import numpy as np
 
@@ -25,8 +27,22 @@ def center_columns(center, velocity, horizon, n: int) -> np.ndarray:
                                                       np.asarray(velocity, dtype=float))
 
 
+def drifted(surfaces: Surfaces, velocity) -> Surfaces:
+    """The surfaces as seen from an obstacle moving at ``velocity``: r(s, t) - v t.
+
+    ``v t`` on [0, T] has the degree-n coefficients ``v T j / n`` (column j; T the
+    horizon, itself a variable when free), so r - v t is again a Bernstein surface
+    of r's degree, and every clearance row written on it (directions, planes,
+    halfspaces) holds for the moving obstacle exactly as for one at rest.
+    """
+    m1, n1 = surfaces.r[0].shape
+    fractions = ca.DM(np.arange(n1) / max(n1 - 1, 1)).T
+    drift = ca.repmat(fractions, m1, 1) * surfaces.horizon
+    return replace(surfaces, r=[surfaces.r[k] - velocity[k] * drift for k in range(3)])
+
+
 def ellipsoid_rows(surfaces: Surfaces, center, frame, directions: ca.SX,
-                   refinement: Refinement, origin: Origin, velocity=None) -> list[Rows]:
+                   refinement: Refinement, origin: Origin) -> list[Rows]:
     """A sphere or an ellipsoid: ``||M (r - c)|| >= 1`` by a unit direction field per patch.
 
     ``M`` (``frame``, 3 x 3) and ``c`` (``center``, 3) from
@@ -35,18 +51,10 @@ def ellipsoid_rows(surfaces: Surfaces, center, frame, directions: ca.SX,
     product surface (``compiler.terms.bounds.directed_lower_bound``): a plane
     through every point, turning with the patch, so the whole surface clears
     the obstacle.  ``M`` and ``c`` may be parameters: a sphere and an
-    ellipsoid then share one structure, whatever their sizes.
-
-    With a ``velocity`` v the centre is ``c + v t``: ``r - c - v t`` is still a
-    Bernstein surface (v t has the coefficients ``v T j / n`` in column j, T the
-    horizon, itself a variable when free), so the rows are the same rows on it.
+    ellipsoid then share one structure, whatever their sizes (one that moves:
+    the same rows on :func:`drifted` surfaces).
     """
     offset = [component - center[k] for k, component in enumerate(surfaces.r)]
-    if velocity is not None:
-        m1, n1 = offset[0].shape
-        fractions = ca.DM(np.arange(n1) / max(n1 - 1, 1)).T
-        drift = ca.repmat(fractions, m1, 1) * surfaces.horizon
-        offset = [offset[k] - velocity[k] * drift for k in range(3)]
     local = [sum(frame[k, b] * offset[b] for b in range(3)) for k in range(3)]
     return directed_lower_bound(local, directions, 1.0, refinement, origin)
 

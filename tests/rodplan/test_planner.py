@@ -121,5 +121,6 @@ def test_the_readme_replanning_example_runs(monkeypatch, capsys):
     monkeypatch.chdir(SCENARIO.parents[1])
     exec(compile(code, "README.md", "exec"), {})
     printed = capsys.readouterr().out.splitlines()
-    assert printed[0].startswith("solved ") and printed[0].endswith(" True")
+    assert printed[0].startswith("solved ")
+    assert printed[0].endswith(" True")
     assert printed[1] == "True True"

@@ -507,10 +507,9 @@ def test_a_moving_obstacle_moves_on_the_timeline(case1, tmp_path):
     chunks = chunks_by_entity(path)["/world/obstacles/0"]
     assert any(chunk.is_static for chunk in chunks)  # the shape, its size and colour
     assert temporal_rows(chunks) == len(times)
-    centres = [row[0] for chunk in chunks if not chunk.is_static
-               for row in chunk.to_record_batch().column("Ellipsoids3D:centers").to_pylist()]
-    expected = np.asarray(moving.obstacles[0].shape.center) + np.outer(times, (0.1, 0.0, -0.05))
-    np.testing.assert_allclose(centres, expected, atol=1e-6)
+    moved = [row[0] for row in column([c for c in chunks if not c.is_static],
+                                      "Transform3D:translation")]
+    np.testing.assert_allclose(moved, np.outer(times, (0.1, 0.0, -0.05)), atol=1e-6)
     clearance = recording.clearance_series(solution, moving, times)["0"]
     seen = geometry.relative_points(moving.obstacles[0].shape,
                                     solution.sample("r", np.linspace(0, solution.length, 201),

@@ -94,3 +94,33 @@ def test_relative_points_see_the_obstacle_at_rest():
     assert np.allclose(geometry.obstacle_distance(ball, seen), [-0.1, 1.9])
     assert not geometry.is_moving(Sphere(center=(0, 0, 0), radius=0.1))
     assert not geometry.is_moving(Sphere(center=(0, 0, 0), radius=0.1, velocity=(0, 0, 0)))
+
+
+@pytest.mark.parametrize("shape", ["box", "polytope", "ellipsoid"])
+def test_every_shape_that_translates_is_cleared_as_it_moves(shape):
+    """The ball of ``crossing_ball`` replaced by another shape moving alike: the plan is
+    certified, and a dense check against the shape where it is at each t agrees."""
+    from rodplan.dsl.loader import load_scenario
+
+    base = load_scenario(SCENARIOS / "crossing_ball.yaml")
+    data = base.model_dump(mode="json")
+    centre, velocity = [0.134, 0.118, 0.142], [0.0, -0.2, 0.0]
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * 0.025
+    data["obstacles"] = [{"name": "moving", shape: {
+        "box": {"center": centre, "size": [0.05, 0.05, 0.05], "velocity": velocity},
+        "polytope": {"vertices": (np.array(centre) + corners).tolist(), "velocity": velocity},
+        "ellipsoid": {"center": centre, "semi_axes": [0.03, 0.025, 0.02],
+                      "velocity": velocity},
+    }[shape]}]
+    scenario = validate_data(data, base.source)
+    planned = rodplan.plan(scenario)
+    assert planned.solution.status == "solved", planned.solution.diagnosis
+    (entry,) = [e for e in planned.certificate.entries if e.key == "obstacles[0]"]
+    assert entry.passed
+    solution, body = planned.solution, scenario.obstacles[0].shape
+    times = np.linspace(0.0, solution.horizon, 301)
+    r = solution.sample("r", np.linspace(0.0, solution.length, 81), times)
+    seen = geometry.relative_points(body, r, times[None, :])
+    dense = geometry.obstacle_distance(body, seen.reshape(-1, 3)).min()
+    assert dense >= entry.lower - 1e-9
+    assert dense >= -1e-6
