@@ -65,7 +65,7 @@ import hashlib
 import math
 import os
 import uuid
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -720,14 +720,8 @@ def record(
         raise ValueError(f"at least 2 agents, got {count}")
     samples = (sample_times(solution.horizon, rate) if times is None
                else np.atleast_1d(np.asarray(times, dtype=float)))
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(solution, scenario))
-    if not rr.is_enabled(rec):
-        raise RecordingError("rerun is turned off (RERUN in the environment): unset it "
-                             "to write a recording")
-    # rerun's own file sink logs a failed write (a full disk) and carries on, so the
-    # recording is streamed to memory and written here, where every write is checked
-    stream = rec.binary_stream()
-    try:
+
+    def log(rec: rr.RecordingStream) -> None:
         norms = grid_norms(solution)
         tops = {key: float(np.max(ratio, where=np.isfinite(ratio), initial=1.0))
                 for key, ratio in surface_ratios(scenario, norms).items()}
@@ -737,6 +731,25 @@ def record(
         rec.send_blueprint(blueprint(scenario, certificate=certificate is not None, tops=tops),
                            make_active=True, make_default=True)
         log_solution(rec, solution, scenario, count, samples, colour, certificate, norms)
+
+    return write_recording(path, recording_id(solution, scenario), log)
+
+
+def write_recording(path: str | os.PathLike[str], identifier: str,
+                    log: Callable[[rr.RecordingStream], None]) -> Path:
+    """Run ``log`` on a new recording and write what it logged to ``path`` atomically.
+
+    rerun's own file sink logs a failed write (a full disk) and carries on, so the
+    recording is streamed to memory and written here, where every write is checked.
+    Raises :class:`RecordingError` when rerun is turned off or produced nothing.
+    """
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=identifier)
+    if not rr.is_enabled(rec):
+        raise RecordingError("rerun is turned off (RERUN in the environment): unset it "
+                             "to write a recording")
+    stream = rec.binary_stream()
+    try:
+        log(rec)
         data = stream.read(flush=True, flush_timeout_sec=60.0) or b""
     finally:
         rec.disconnect()

@@ -174,17 +174,13 @@ def record_simulation(simulation: Simulation, path: str | Path, *, agents: int |
     """Write the recording of a simulation (see the module docstring) atomically."""
     import rerun as rr
 
-    from rodplan.recording import APPLICATION_ID, TIMELINE, RecordingError, hues, obstacle_names
-    from rodplan.solvers.files import atomic_write_bytes
+    from rodplan.recording import TIMELINE, hues, obstacle_names, write_recording
 
     scenario = simulation.scenario
     count = scenario.formation.agents if agents is None else int(agents)
     times = np.append(np.arange(0.0, simulation.end, 1.0 / rate), simulation.end)
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=f"simulate-{scenario.name}")
-    if not rr.is_enabled(rec):
-        raise RecordingError("rerun is turned off (RERUN in the environment)")
-    stream = rec.binary_stream()
-    try:
+
+    def log(rec: rr.RecordingStream) -> None:
         rec.send_recording_name(f"{scenario.name} (simulated)")
         index = [rr.TimeColumn(TIMELINE, duration=times)]
         positions = simulation.positions(times, count)
@@ -216,18 +212,13 @@ def record_simulation(simulation: Simulation, path: str | Path, *, agents: int |
             rec.log("replan/iterations", rr.Scalars(float(replan.iterations)))
             if replan.accepted:
                 plan = replan.solution
-                future = np.linspace(0.0, 1.0, 50)
-                paths = bz.evaluate_surface(plan.fields["r"], np.linspace(0, 1, count), future)
+                paths = bz.evaluate_surface(plan.fields["r"], np.linspace(0, 1, count),
+                                            np.linspace(0.0, 1.0, 50))
                 rec.log(f"world/plans/{k}", rr.LineStrips3D(list(paths)))
         rec.log("replan/table", rr.TextDocument("\n".join(replan_table(simulation)),
                                                 media_type="text/plain"), static=True)
-        data = stream.read(flush=True, flush_timeout_sec=60.0) or b""
-    finally:
-        rec.disconnect()
-    if not data:
-        raise RecordingError("rerun produced no data")
-    atomic_write_bytes(path, data)
-    return Path(path)
+
+    return write_recording(path, f"simulate-{scenario.name}", log)
 
 
 def _log_true_obstacle(rec: Any, entity: str, shape: Any, times: np.ndarray) -> None:
