@@ -39,7 +39,7 @@ import numpy as np
 from rodplan.dsl import geometry
 from rodplan.dsl.errors import Diagnostic, KeyPath, ScenarioError, Severity
 from rodplan.dsl.initial_guess import GuessError, folder_of, locate, read_guess
-from rodplan.dsl.limits import MAX_SAMPLES
+from rodplan.dsl.limits import MAX_SAMPLES, MAX_SEPARATED_AGENTS, MAX_SEPARATION_CHORDS
 from rodplan.dsl.models import Ellipse, EulerAttitude, Formation, Scenario, travel_distance
 from rodplan.dsl.solver_options import BACKENDS, InvalidOptions, validate_options
 from rodplan.dsl.types import closest
@@ -395,7 +395,8 @@ def _check_obstacles(scenario: Scenario, s: np.ndarray, report: _Reporter) -> No
 
 def _check_separation(scenario: Scenario, report: _Reporter) -> None:
     """``formation.separation``: possible at all under the strain bound, and kept by both
-    formations' own agents (at most ``MAX_SEPARATED_AGENTS`` agents is the model's rule)."""
+    formations' own agents (every pair up to ``MAX_SEPARATED_AGENTS`` agents, the pairs up
+    to ``MAX_SEPARATION_CHORDS`` places apart above)."""
     scales = scenario.formation.separation_scales()
     if scales is None:
         return
@@ -414,7 +415,8 @@ def _check_separation(scenario: Scenario, report: _Reporter) -> None:
         formation: Formation = getattr(scenario.formations, key)
         points = geometry.formation_points(formation, scenario.formation.agent_positions(),
                                            scenario.length) / scales
-        gap, i, j = _closest_pair(points)
+        gap, i, j = (_closest_pair(points) if agents <= MAX_SEPARATED_AGENTS
+                     else _closest_near_pair(points, MAX_SEPARATION_CHORDS))
         if gap < 1 - 1e-9:
             distance = float(np.linalg.norm((points[i] - points[j]) * scales))
             report("error", path,
@@ -427,6 +429,19 @@ def _check_separation(scenario: Scenario, report: _Reporter) -> None:
 
 PAIR_ROWS = 256
 """Agents whose distances to all the others are measured at a time (bounds the memory)."""
+
+
+def _closest_near_pair(points: np.ndarray, gaps: int) -> tuple[float, int, int]:
+    """:func:`_closest_pair` among the pairs at most ``gaps`` places apart (above
+    ``MAX_SEPARATED_AGENTS`` agents: the certificate proves the others, the formations
+    being the plan's edges)."""
+    best, pair = np.inf, (0, 1)
+    for gap in range(1, min(gaps, len(points) - 1) + 1):
+        distance = np.linalg.norm(points[gap:] - points[:-gap], axis=1)
+        k = int(np.argmin(distance))
+        if distance[k] < best:
+            best, pair = float(distance[k]), (k, k + gap)
+    return best, *pair
 
 
 def _closest_pair(points: np.ndarray) -> tuple[float, int, int]:

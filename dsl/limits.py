@@ -47,8 +47,10 @@ sphere; degree (12, 12) elevated by 2 on 4 x 4 patches with 23 spheres) is state
 when this was chosen; see the git log of these lines)."""
 
 MAX_SEPARATED_AGENTS = 5_000
-"""``formation.agents`` with a ``formation.separation``: at most 5000, the most agents whose
-every pair the certificate checks (``solvers.certificate``)."""
+"""The most agents whose every pair the certificate compares one by one (and ``check``
+compares on the formations); above, the certificate proves every pair by a continuum
+bound (``solvers.separation_bound``) and ``check`` compares the pairs up to
+:data:`MAX_SEPARATION_CHORDS` places apart."""
 
 MAX_SEPARATION_CHORDS = 4
 """The chords of ``formation.separation`` given rows, at most 4 (``compiler.terms.separation``);

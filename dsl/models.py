@@ -45,7 +45,6 @@ from rodplan.dsl.limits import (
     MAX_PATCHES,
     MAX_POLYTOPE_VERTICES,
     MAX_PROBLEM_POINTS,
-    MAX_SEPARATED_AGENTS,
     MAX_SPLIT,
     MIN_SIZE,
     SEPARATION_FAMILIES,
@@ -603,20 +602,8 @@ class Rod(Model):
     separation: SeparationValue | None = None
     """The smallest distance between any two agents at every t: a number D (m, centre to
     centre), or `{horizontal, vertical}` (m) for an ellipsoid. Default: none. The NLP keeps
-    the agents that are close along the rod apart (rows that do not grow with `agents`); the
-    certificate proves it for every pair of the agents (at most 5000 agents with one)."""
-
-    @model_validator(mode="after")
-    def _separable(self) -> Rod:
-        """Every pair of the agents is certified apart: at most
-        :data:`~dsl.limits.MAX_SEPARATED_AGENTS` with a separation (a file, solution files
-        included, is refused at once, before any pair is looked at)."""
-        if self.separation is not None and self.agents > MAX_SEPARATED_AGENTS:
-            raise rule(f"a separation is certified for at most {MAX_SEPARATED_AGENTS} agents "
-                       "(every pair is checked)", path=("separation",),
-                       found=f"{self.agents} agents",
-                       expected=f"at most {MAX_SEPARATED_AGENTS} agents")
-        return self
+    the agents apart (rows that do not grow with `agents`); the certificate proves it for
+    every pair of the agents (one by one up to 5000 agents, by a continuum bound above)."""
 
     def separation_scales(self) -> np.ndarray | None:
         """The separation's semi-axes in x, y, z (m), or ``None`` without one."""

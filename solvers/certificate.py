@@ -54,6 +54,7 @@ from rodplan.dsl.sweep import parse_key_path
 from rodplan.solvers.clearance import surface_clearance
 from rodplan.solvers.findings import Finding
 from rodplan.solvers.rates import rate_range
+from rodplan.solvers.separation_bound import continuum_separation
 from rodplan.solvers.solution import Solution, advice
 
 TOL = 1e-6
@@ -63,8 +64,9 @@ EDGE_SAMPLES = 2001
 KINEMATIC_SAMPLES = 201
 """Samples along s and t of the kinematic residuals."""
 ALL_PAIRS_LIMIT = MAX_SEPARATED_AGENTS
-"""Above this many agents only neighbours are checked (all pairs would be N^2 / 2 curves);
-a separation is refused above it (``dsl.check``), so its every pair is always checked."""
+"""Above this many agents only neighbours are compared (all pairs would be N^2 / 2 curves);
+a separation's every pair is then proven by a continuum bound
+(``solvers.separation_bound``)."""
 PAIR_CHUNK = 50_000
 """Agent pairs per vectorized block (bounds the memory of the all-pairs check)."""
 
@@ -506,7 +508,10 @@ def separation_entries(solution: Solution, scenario: Scenario, tol: float,
     Two entries: neighbours along the whole rod (the chord r(s + delta) - r(s)
     for every s, a continuum bound by :func:`compiler.bernstein.surface_range` of
     its squared, scaled norm: what the NLP holds, reported), and every pair of
-    the agents (exact per pair, :func:`_pair_minimum`), judged.  Distances are
+    the agents, judged: exact per pair (:func:`_pair_minimum`) up to
+    :data:`ALL_PAIRS_LIMIT` agents, above by the continuum bound of
+    :func:`solvers.separation_bound.continuum_separation` (its upper end is the
+    closest neighbours', an achieved distance).  Distances are
     divided by the separation's semi-axes, so 1 is the separation; an isotropic
     separation D is reported in metres (times D).  ``any_two`` is
     :func:`agent_entries`' pair search of the same agents to within ``tol`` D
@@ -532,6 +537,16 @@ def separation_entries(solution: Solution, scenario: Scenario, tol: float,
                      "bernstein", None)]  # reported: what the NLP holds, beyond the agents
     quantity = "separation of any two agents" if isotropic else \
         "ellipsoidal separation of any two agents"
+    if agents > ALL_PAIRS_LIMIT:  # every pair at once, by the continuum bound
+        lower, _, _ = continuum_separation(solution.fields["r"], scales, agents, tol)
+        curves = solution.agent_curves(agents) / scales
+        neighbours = np.arange(agents - 1)
+        _, upper, pair, t_unit = _pair_minimum(curves, neighbours, neighbours + 1, tol)
+        s, t = float(solution.agent_positions(agents)[pair]), t_unit * solution.horizon
+        upper = max(upper, lower)
+        entries.append(Entry(key, f"{quantity} {suffix}", "min", unit, lower * unit,
+                             upper * unit, s, t, "bernstein", lower >= 1.0 - tol))
+        return entries
     if isotropic and any_two is not None:
         lower, upper, s, t = any_two.lower / unit, any_two.upper / unit, any_two.s, any_two.t
     else:

@@ -56,22 +56,22 @@ PLANE_BLOCK = "planes[formation.separation]"
 two control points in t, then the offset's n + 2."""
 
 
-def segments() -> list[tuple[float, float]]:
-    """The segments along s, as fractions of s_f."""
-    return [(i / SEGMENTS, (i + 1) / SEGMENTS) for i in range(SEGMENTS)]
+def segments(count: int = SEGMENTS) -> list[tuple[float, float]]:
+    """The ``count`` segments along s, as fractions of s_f."""
+    return [(i / count, (i + 1) / count) for i in range(count)]
 
 
-def unions() -> list[tuple[float, float]]:
+def unions(count: int = SEGMENTS) -> list[tuple[float, float]]:
     """The intervals of s of two adjacent segments (the whole rod for fewer than 3)."""
-    parts = segments()
+    parts = segments(count)
     if len(parts) < 3:
         return [(0.0, 1.0)]
     return [(parts[i][0], parts[i + 1][1]) for i in range(len(parts) - 1)]
 
 
-def plane_pairs() -> list[tuple[int, int]]:
+def plane_pairs(count: int = SEGMENTS) -> list[tuple[int, int]]:
     """The pairs of segments ``(i, j)``, ``j >= i + 2``, that a plane separates."""
-    return [(i, j) for i in range(SEGMENTS) for j in range(i + 2, SEGMENTS)]
+    return [(i, j) for i in range(count) for j in range(i + 2, count)]
 
 
 def pieces(patches: Patches) -> list[tuple[float, float]]:
@@ -117,16 +117,18 @@ def _linear_in_t(block: ca.SX, row: int) -> list[ca.SX]:
 
 
 def reach_rows(surfaces: Surfaces, scales, agents: int, chords: int, directions: ca.SX,
-               patches: Patches, origin: Origin, lift: Lift = None) -> list[Rows]:
+               patches: Patches, origin: Origin, lift: Lift = None,
+               segments_count: int = SEGMENTS) -> list[Rows]:
     """``w(t) . d(r / a)/ds >= nu`` on each union and piece of t, and ``|w| <= 1``.
 
     With a ``lift``, each restriction of r is a block of auxiliary variables, so
     each row couples two directions with a few of them (inline, every row
-    would couple a column of r's control points and the KKT system fills in)."""
+    would couple a column of r's control points and the KKT system fills in).
+    ``segments_count``: the segments (the certificate tries more than the NLP's)."""
     nu = reach(agents, chords)
     count = len(pieces(patches))
     products, points, units, centres = [], [], [], []
-    for u, (s0, s1) in enumerate(unions()):
+    for u, (s0, s1) in enumerate(unions(segments_count)):
         for p, (t0, t1) in enumerate(pieces(patches)):
             row = u * count + p
             tangent = [bz.derivative_surface(c, 0) for c in
@@ -147,15 +149,15 @@ def reach_rows(surfaces: Surfaces, scales, agents: int, chords: int, directions:
 
 
 def plane_rows(surfaces: Surfaces, scales, planes: ca.SX, patches: Patches,
-               origin: Origin, lift: Lift = None) -> list[Rows]:
+               origin: Origin, lift: Lift = None, segments_count: int = SEGMENTS) -> list[Rows]:
     """``n . r / a - b >= 1/2`` on segment j, ``b - n . r / a >= 1/2`` on segment i, for
     each pair of :func:`plane_pairs` and piece of t, and ``|n| <= 1`` (``lift`` as for
     :func:`reach_rows`; each segment's restriction is lifted once)."""
-    parts = segments()
+    parts = segments(segments_count)
     count = len(pieces(patches))
     restricted: dict[tuple[int, int], list] = {}
     sides, points, units, centres = [], [], [], []
-    for q, (i, j) in enumerate(plane_pairs()):
+    for q, (i, j) in enumerate(plane_pairs(segments_count)):
         for p, (t0, t1) in enumerate(pieces(patches)):
             row = q * count + p
             normal = _linear_in_t(planes, row)
@@ -187,7 +189,8 @@ def _unit(vector: np.ndarray, fallback=(1.0, 0.0, 0.0)) -> np.ndarray:
     return vector / norm if norm > 1e-12 else np.asarray(fallback, dtype=float)
 
 
-def guess(r: np.ndarray, scales: np.ndarray, patches: Patches) -> dict[str, np.ndarray]:
+def guess(r: np.ndarray, scales: np.ndarray, patches: Patches,
+          segments_count: int = SEGMENTS) -> dict[str, np.ndarray]:
     """Reach directions and planes for a numeric r ``(m+1, n+1, 3)``.
 
     A reach direction is the mean unit tangent of its union at each end of the
@@ -198,8 +201,8 @@ def guess(r: np.ndarray, scales: np.ndarray, patches: Patches) -> dict[str, np.n
     n = r.shape[1] - 1
     tangent = bz.derivative_surface(scaled, 0)
     spans = pieces(patches)
-    reach_out = np.zeros((len(unions()) * len(spans), 2, 3))
-    for u, (s0, s1) in enumerate(unions()):
+    reach_out = np.zeros((len(unions(segments_count)) * len(spans), 2, 3))
+    for u, (s0, s1) in enumerate(unions(segments_count)):
         for p, span in enumerate(spans):
             values = bz.evaluate_surface(tangent, np.linspace(s0, s1, 9), np.array(span))
             for end in range(2):
@@ -208,11 +211,11 @@ def guess(r: np.ndarray, scales: np.ndarray, patches: Patches) -> dict[str, np.n
                 mean = (along / np.maximum(norms, 1e-12)).mean(axis=0)
                 reach_out[u * len(spans) + p, end] = _unit(mean)
     out = {REACH_BLOCK: reach_out}
-    if not plane_pairs():
+    if not plane_pairs(segments_count):
         return out
-    parts = segments()
-    planes = np.zeros((len(plane_pairs()) * len(spans), 6 + n + 2))
-    for q, (i, j) in enumerate(plane_pairs()):
+    parts = segments(segments_count)
+    planes = np.zeros((len(plane_pairs(segments_count)) * len(spans), 6 + n + 2))
+    for q, (i, j) in enumerate(plane_pairs(segments_count)):
         for p, span in enumerate(spans):
             row = q * len(spans) + p
             near = _restricted([scaled[..., c] for c in range(3)], parts[i], span, np.ones(3))

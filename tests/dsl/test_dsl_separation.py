@@ -64,12 +64,21 @@ def test_check_refuses_formations_whose_own_agents_are_too_close():
                                                                  "vertical": 0.025})))
 
 
-def test_more_agents_than_the_certificate_proves_apart_are_refused_on_loading():
-    """A rule of the model: a solution file with them is refused before a pair is looked at."""
-    with pytest.raises(ScenarioError, match=r"formation\.separation: a separation is "
-                                            r"certified for at most 5000 agents"):
-        with_formation(agents=5001, separation=1e-6)
-    assert errors(with_formation(agents=5000, separation=1e-6)) == []
+def test_more_agents_than_are_compared_pair_by_pair_are_checked_near_along_the_rod():
+    """Above 5000 agents ``check`` compares the pairs up to 4 places apart (the certificate
+    proves the others by its continuum bound)."""
+    assert errors(with_formation(agents=5001, separation=1e-6)) == []
+    assert errors(with_formation(agents=20_000, separation=1e-6)) == []
+    from rodplan.dsl.check import _closest_near_pair, _closest_pair
+
+    rng = np.random.default_rng(7)
+    points = np.cumsum(rng.normal(size=(40, 3)), axis=0)
+    gap, i, j = _closest_near_pair(points, 4)
+    assert j - i <= 4
+    near = min(np.linalg.norm(points[a] - points[b]) for a in range(40)
+               for b in range(a + 1, min(a + 5, 40)))
+    assert gap == pytest.approx(near)
+    assert _closest_pair(points)[0] <= gap
 
 
 def test_the_closest_pair_is_found_in_blocks_as_all_at_once():

@@ -34,7 +34,6 @@ from rodplan.dsl.limits import (
     MAX_POLYTOPE_VERTICES,
     MAX_PROBLEM_POINTS,
     MAX_SAMPLES,
-    MAX_SEPARATED_AGENTS,
     MAX_SPLIT,
     MIN_SIZE,
 )
@@ -96,8 +95,6 @@ HOSTILE = {
     "problem points, separation": ("discretization: {degree: [12, 12], split: [8, 8]}\n"
                                    "formation: {separation: 0.001}\n" + _spheres(5),
                                    f"more than the limit of {MAX_PROBLEM_POINTS}"),
-    "separated agents": ("formation: {agents: 5001, separation: 1e-6}\n",
-                         f"a separation is certified for at most {MAX_SEPARATED_AGENTS} agents"),
     "separation 1e13": ("formation: {separation: 1e13}\n", "the number is not finite or too large"),
     "obstacles": (_spheres(MAX_OBSTACLES + 1), f"expected at most {MAX_OBSTACLES}"),
     "name 300": ("name: " + "n" * 300 + "\n",
@@ -214,7 +211,7 @@ def test_the_language_reference_states_every_limit():
         "MAX_WORKERS": "256 local workers", "MAX_OBSTACLES": "| 1000 |",
         "MAX_POLYTOPE_VERTICES": "| 32 |", "MAX_BEZIER_POINTS": "100 (degree 99)",
         "MIN_SIZE": "10^-6 m", "MAX_COORDINATE": "at most 10^6 m in magnitude",
-        "MAX_SEPARATED_AGENTS": "| 5000 (every pair is certified) |",
+        "MAX_SEPARATED_AGENTS": "| 5000 (above, a continuum bound proves every pair) |",
         "MAX_SEPARATION_CHORDS": "its chords, at most 4,",
         "SEPARATION_FAMILIES": "and 6 with a `formation.separation`",
     }

@@ -717,14 +717,16 @@ def test_check_reads_no_device_or_fifo_while_telling_a_sweep_from_a_scenario(tmp
     assert time.perf_counter() - start < HANG
 
 
-def test_a_solution_asking_to_separate_a_million_agents_is_refused_at_once(good, tmp_path):
-    """10^12 pairs would never be checked: the scenario in the file is refused on reading."""
+def test_a_solution_asking_to_separate_a_million_agents_is_judged_without_their_pairs(
+        good, tmp_path):
+    """10^12 pairs are never compared one by one: the continuum bound judges them all."""
     document = json.loads(good.read_text())
     document["scenario"]["formation"].update(agents=1_000_000, separation=1e-9)
     path = tmp_path / "many.json"
     path.write_text(json.dumps(document))
     start = time.perf_counter()
     result = invoke("verify", path)
-    assert result.exit_code == 2
-    one_line(result, "a separation is certified for at most 5000 agents")
+    assert result.exit_code == 0, result.output
+    assert "separation of any two agents" in result.output
+    assert "Traceback" not in result.output
     assert time.perf_counter() - start < HANG
