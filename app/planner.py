@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from rodplan.compiler import bernstein as bz
+from rodplan.compiler.bernstein import NotDecided
 from rodplan.compiler.compile import compile_scenario
 from rodplan.compiler.hull import Patches
 from rodplan.compiler.nlp import CompiledNLP
@@ -42,6 +43,7 @@ from rodplan.dsl.loader import validate_data
 from rodplan.pipeline import Plan, plan
 from rodplan.solvers.backends import SolveOptions, SolverCache, WarmStart, solve
 from rodplan.solvers.certificate import Certificate, certify, judge
+from rodplan.solvers.findings import Finding
 from rodplan.solvers.solution import Solution, invert
 
 
@@ -174,6 +176,8 @@ class Planner:
         self.patches = Patches(tuple(tuple(p) for p in refinement["patches"])) \
             if refinement.get("patches") else None
         """The patches of the first plan, which every replan solves on (one structure)."""
+        self.pairs = refinement.get("pairs", "near")
+        """The separation's rows of the first plan (``compiler.terms.separation``)."""
         self._warm: tuple[Any, Any] | None = None  # (nlp, raw) of the last replan
         self._signature: tuple | None = None  # of the scenario the last replan solved
         self.cache = SolverCache()
@@ -212,14 +216,15 @@ class Planner:
             options = replace(options, warm=WarmStart.of(previous))
         if nlp is None:
             start = Start(state.position, state.velocity, state.theta)
-            nlp = compile_scenario(scenario, patches=self.patches, start=start, guess=guess)
+            nlp = compile_scenario(scenario, patches=self.patches, start=start, guess=guess,
+                                   pairs=self.pairs)
             options = self.options
         compiled = clock.perf_counter()
         raw = solve(nlp, scenario.solver.name, options, cache=self.cache)
         solution = invert(nlp, raw, 0.0, options.tol)
         if self.patches is not None:
             solution = replace(solution, refinement={
-                "split": "fixed", "patches": self.patches.as_list(), "pairs": "near",
+                "split": "fixed", "patches": self.patches.as_list(), "pairs": self.pairs,
                 "rounds": [{"patches": len(self.patches), "status": raw.status,
                             "return_status": raw.return_status, "iterations": raw.iterations,
                             "build_seconds": 0.0, "setup_seconds": raw.setup_seconds,
@@ -227,8 +232,13 @@ class Planner:
         certificate = None
         solved = clock.perf_counter()
         if solution.status == "solved":
-            certificate = certify(solution, scenario, kinematics=False)
-            solution = judge(solution, certificate, scenario)
+            try:
+                certificate = certify(solution, scenario, kinematics=False)
+            except NotDecided as error:  # a bound not decided: the replan is not taken
+                solution = replace(solution, status="failed", diagnosis=(
+                    Finding(key="certificate", constraint=f"not decided: {error}"),))
+            else:
+                solution = judge(solution, certificate, scenario)
         if solution.status == "solved":
             self.current, self.started, self._warm = solution, at, (nlp, raw)
             self._signature = _signature(scenario)
@@ -240,8 +250,6 @@ class Planner:
         return outcome
 
     def _refused(self, at: float, began: float, reason: str) -> Replan:
-        from rodplan.solvers.findings import Finding
-
         failed = replace(self.current, status="failed",
                          diagnosis=(Finding(key="replan", constraint=reason),))
         outcome = Replan(at, "failed", failed, None, clock.perf_counter() - began, 0, 0.0)
