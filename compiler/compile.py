@@ -272,10 +272,10 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
     x0 = layout.pack({name: values.get(name, 0.0) for name in layout.names})
     for pin in pins:
         lbx[pin.indices] = ubx[pin.indices] = x0[pin.indices] = pin.values
-    start = layout.unpack(x0)
-    guessed = float(start["horizon"][0]) if "horizon" in start else horizon_guess
-    x0 = layout.pack({**start, **_guess_separations(scenario, start["r"], patches, layout,
-                                                    guessed)})
+    pinned = layout.unpack(x0)
+    guessed = float(pinned["horizon"][0]) if "horizon" in pinned else horizon_guess
+    x0 = layout.pack({**pinned, **_guess_separations(scenario, pinned["r"], patches, layout,
+                                                     guessed)})
     p, p0 = parameters.vector(), parameters.numbers()
     if lifting is not None and lifting.size:
         constraints.extend(lifting.rows())
