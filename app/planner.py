@@ -28,6 +28,7 @@ import time as clock
 from dataclasses import dataclass, replace
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from rodplan.compiler import bernstein as bz
@@ -42,7 +43,7 @@ from rodplan.dsl import Scenario, ScenarioError, geometry
 from rodplan.dsl.loader import validate_data
 from rodplan.pipeline import Plan, plan
 from rodplan.solvers.backends import SolveOptions, SolverCache, WarmStart, solve
-from rodplan.solvers.certificate import Certificate, certify, judge
+from rodplan.solvers.certificate import CannotCertify, Certificate, certify, judge
 from rodplan.solvers.findings import Finding
 from rodplan.solvers.solution import Solution, invert
 
@@ -113,6 +114,9 @@ class Replan:
         return self.status == "solved"
 
 
+MAX_LIFTING_DEPTH = 8
+"""Rounds of making the auxiliary variables consistent (stages lifted through others)."""
+
 SHAPE_PLACES = {"sphere": "center", "ellipsoid": "center", "box": "center",
                 "polytope": "vertices", "halfspace": "point"}
 """Where each obstacle shape says where it is: what a clock shift moves."""
@@ -180,6 +184,7 @@ class Planner:
         """The separation's rows of the first plan (``compiler.terms.separation``)."""
         self._warm: tuple[Any, Any] | None = None  # (nlp, raw) of the last replan
         self._signature: tuple | None = None  # of the scenario the last replan solved
+        self._lifting: tuple[Any, Any] | None = None  # (g, its lifting rows' Function)
         self.cache = SolverCache()
         """The planner's own solvers (IPOPT, cold and warm), kept whatever else runs."""
 
@@ -202,6 +207,9 @@ class Planner:
             raise ValueError(f"mission time {at} s is outside the current plan "
                              f"[{self.started}, {self.started + current.horizon}] s")
         state = state or State.of_plan(current, local)
+        if state.position.shape != current.fields["r"][:, 0].shape:
+            return self._refused(at, began, f"a state of degree {state.position.shape[0] - 1} "
+                                 f"for plans of degree m = {current.degree[0]}")
         remaining = current.horizon - local
         try:
             scenario = replanned_scenario(self.scenario, state, at, remaining, obstacles)
@@ -213,6 +221,8 @@ class Planner:
         if self._warm is not None and _signature(scenario) == self._signature:
             previous_nlp, previous = self._warm  # the same structure: new numbers only
             nlp = renumbered(previous_nlp, scenario, state, guess, previous.x)
+            if nlp is not None:
+                nlp = replace(nlp, x0=self._auxiliaries(nlp))
             options = replace(options, warm=WarmStart.of(previous))
         if nlp is None:
             start = Start(state.position, state.velocity, state.theta)
@@ -234,7 +244,7 @@ class Planner:
         if solution.status == "solved":
             try:
                 certificate = certify(solution, scenario, kinematics=False)
-            except NotDecided as error:  # a bound not decided: the replan is not taken
+            except (NotDecided, CannotCertify) as error:  # the replan is not taken
                 solution = replace(solution, status="failed", diagnosis=(
                     Finding(key="certificate", constraint=f"not decided: {error}"),))
             else:
@@ -248,6 +258,26 @@ class Planner:
                          done - solved)
         self.history.append(outcome)
         return outcome
+
+    def _auxiliaries(self, nlp: CompiledNLP) -> np.ndarray:
+        """``nlp.x0`` with its auxiliary variables (``compiler.lifting``) made consistent with
+        the rest: each is defined by a row ``z - expr = 0``, the last rows of g in the
+        order of the ``auxiliary`` block, so ``z - g`` is ``expr``; repeated for
+        auxiliaries defined through others."""
+        x = np.array(nlp.x0, dtype=float, copy=True)
+        if "auxiliary" not in nlp.layout:
+            return x
+        block = nlp.layout.block("auxiliary").slice
+        size = block.stop - block.start
+        if self._lifting is None or self._lifting[0] is not nlp.g:
+            self._lifting = (nlp.g, ca.Function("lifting", [nlp.x, nlp.p], [nlp.g[-size:]]))
+        rows = self._lifting[1]
+        for _ in range(MAX_LIFTING_DEPTH):
+            residual = np.array(rows(x, nlp.p0)).reshape(-1)
+            x[block] -= residual
+            if np.max(np.abs(residual), initial=0.0) <= 1e-14 * max(1.0, np.abs(x).max()):
+                break
+        return x
 
     def _refused(self, at: float, began: float, reason: str) -> Replan:
         failed = replace(self.current, status="failed",

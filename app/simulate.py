@@ -123,7 +123,7 @@ def simulate(scenario: Scenario, replan_every: float, *, disturb: float = 0.0,
     truth = true_obstacles(scenario, disturb, seed)
     pieces: list[Piece] = []
     replans: list[Replan] = []
-    now = 0.0
+    now = planner.started  # a planner that has replanned already flies on from its plan
     while True:
         current, started = planner.current, planner.started
         end = started + current.horizon

@@ -77,6 +77,22 @@ def test_a_second_replan_reuses_the_solver_and_the_primal_dual_point(planner):
     assert second.accepted
     assert second.setup_seconds < 0.05  # the cached solver: no derivative setup
     assert len(planner.history) >= 4
+    # the renumbered start's auxiliary variables agree with its fields
+    nlp, _ = planner._warm
+    if "auxiliary" in nlp.layout:
+        size = nlp.layout.block("auxiliary").size
+        assert np.abs(nlp.g_at(planner._auxiliaries(nlp))[-size:]).max() < 1e-9
+
+
+def test_a_state_of_another_degree_is_a_refused_replan(planner):
+    current = planner.current
+    line = np.outer(np.linspace(0, 1, 3), [0.0, 0.0, 0.24])
+    wrong = State(line, np.zeros((3, 3)), np.zeros((3, 3)))
+    outcome = planner.replan(planner.started + 0.01, state=wrong)
+    assert outcome.status == "failed"
+    assert not outcome.accepted
+    assert "degree" in outcome.solution.diagnosis[0].constraint
+    assert planner.current is current
 
 
 def test_a_replan_that_cannot_solve_is_a_status_and_the_plan_stays(planner):
