@@ -72,13 +72,7 @@ def plan(scenario: Scenario, scenario_path: str | None = None, agents: int | Non
         if options.max_time is None or spent < options.max_time:
             remaining = None if options.max_time is None else options.max_time - spent
             again = solve_refined(scenario, replace(options, max_time=remaining), pairs="every")
-            rounds = refined.rounds + again.rounds
-            refined = replace(again, rounds=rounds,
-                              build_seconds=refined.build_seconds + again.build_seconds,
-                              raw=replace(again.raw,
-                                          iterations=sum(r.iterations for r in rounds),
-                                          setup_seconds=sum(r.setup_seconds for r in rounds),
-                                          solve_seconds=sum(r.solve_seconds for r in rounds)))
+            refined = again.after(refined)
             solution, certificate = _certified(refined, scenario, options, agents)
     margins = motion_margins(solution, scenario)
     document = solution_document(solution, scenario, scenario_path, margins,

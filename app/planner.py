@@ -28,7 +28,6 @@ import time as clock
 from dataclasses import dataclass, replace
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
 from rodplan.compiler import bernstein as bz
@@ -45,6 +44,7 @@ from rodplan.pipeline import Plan, plan
 from rodplan.solvers.backends import SolveOptions, SolverCache, WarmStart, solve
 from rodplan.solvers.certificate import CannotCertify, Certificate, certify, judge
 from rodplan.solvers.findings import Finding
+from rodplan.solvers.refine import Refined, Round
 from rodplan.solvers.solution import Solution, invert
 
 
@@ -114,9 +114,6 @@ class Replan:
         return self.status == "solved"
 
 
-MAX_LIFTING_DEPTH = 8
-"""Rounds of making the auxiliary variables consistent (stages lifted through others)."""
-
 SHAPE_PLACES = {"sphere": "center", "ellipsoid": "center", "box": "center",
                 "polytope": "vertices", "halfspace": "point"}
 """Where each obstacle shape says where it is: what a clock shift moves."""
@@ -184,7 +181,6 @@ class Planner:
         """The separation's rows of the first plan (``compiler.terms.separation``)."""
         self._warm: tuple[Any, Any] | None = None  # (nlp, raw) of the last replan
         self._signature: tuple | None = None  # of the scenario the last replan solved
-        self._lifting: tuple[Any, Any] | None = None  # (g, its lifting rows' Function)
         self.cache = SolverCache()
         """The planner's own solvers (IPOPT, cold and warm), kept whatever else runs."""
 
@@ -222,7 +218,7 @@ class Planner:
             previous_nlp, previous = self._warm  # the same structure: new numbers only
             nlp = renumbered(previous_nlp, scenario, state, guess, previous.x)
             if nlp is not None:
-                nlp = replace(nlp, x0=self._auxiliaries(nlp))
+                nlp = replace(nlp, x0=nlp.consistent_start(nlp.x0))
             options = replace(options, warm=WarmStart.of(previous))
         if nlp is None:
             start = Start(state.position, state.velocity, state.theta)
@@ -232,13 +228,12 @@ class Planner:
         compiled = clock.perf_counter()
         raw = solve(nlp, scenario.solver.name, options, cache=self.cache)
         solution = invert(nlp, raw, 0.0, options.tol)
-        if self.patches is not None:
-            solution = replace(solution, refinement={
-                "split": "fixed", "patches": self.patches.as_list(), "pairs": self.pairs,
-                "rounds": [{"patches": len(self.patches), "status": raw.status,
-                            "return_status": raw.return_status, "iterations": raw.iterations,
-                            "build_seconds": 0.0, "setup_seconds": raw.setup_seconds,
-                            "solve_seconds": raw.solve_seconds}]})
+        if self.patches is not None:  # one round on the first plan's patches
+            round_ = Round(len(self.patches), raw.status, raw.return_status, raw.iterations,
+                           compiled - began, raw.setup_seconds, raw.solve_seconds)
+            solution = replace(solution, refinement=Refined(
+                nlp, raw, self.patches, (round_,), compiled - began, False,
+                self.pairs).to_dict())
         certificate = None
         solved = clock.perf_counter()
         if solution.status == "solved":
@@ -258,26 +253,6 @@ class Planner:
                          done - solved)
         self.history.append(outcome)
         return outcome
-
-    def _auxiliaries(self, nlp: CompiledNLP) -> np.ndarray:
-        """``nlp.x0`` with its auxiliary variables (``compiler.lifting``) made consistent with
-        the rest: each is defined by a row ``z - expr = 0``, the last rows of g in the
-        order of the ``auxiliary`` block, so ``z - g`` is ``expr``; repeated for
-        auxiliaries defined through others."""
-        x = np.array(nlp.x0, dtype=float, copy=True)
-        if "auxiliary" not in nlp.layout:
-            return x
-        block = nlp.layout.block("auxiliary").slice
-        size = block.stop - block.start
-        if self._lifting is None or self._lifting[0] is not nlp.g:
-            self._lifting = (nlp.g, ca.Function("lifting", [nlp.x, nlp.p], [nlp.g[-size:]]))
-        rows = self._lifting[1]
-        for _ in range(MAX_LIFTING_DEPTH):
-            residual = np.array(rows(x, nlp.p0)).reshape(-1)
-            x[block] -= residual
-            if np.max(np.abs(residual), initial=0.0) <= 1e-14 * max(1.0, np.abs(x).max()):
-                break
-        return x
 
     def _refused(self, at: float, began: float, reason: str) -> Replan:
         failed = replace(self.current, status="failed",

@@ -18,7 +18,7 @@ from rodplan.compiler import guess
 from rodplan.compiler.formations import EdgeTarget, NotRepresentable, edge_target
 from rodplan.compiler.hull import Patches
 from rodplan.compiler.layout import Layout
-from rodplan.compiler.lifting import Lifting
+from rodplan.compiler.lifting import Lifting, consistent_values
 from rodplan.compiler.nlp import CompiledNLP, assemble
 from rodplan.compiler.parameters import Parameters
 from rodplan.compiler.presolve import edge_pieces
@@ -41,7 +41,12 @@ from rodplan.compiler.terms import far_pairs, separation
 from rodplan.compiler.terms.bounds import direction_guess, direction_shape
 from rodplan.compiler.terms.edges import Pin
 from rodplan.compiler.terms.kinematics import consistent_strains
-from rodplan.compiler.terms.obstacles import center_columns, obstacle_frame, plane_guess
+from rodplan.compiler.terms.obstacles import (
+    center_columns,
+    obstacle_frame,
+    plane_guess,
+    seen_from,
+)
 from rodplan.compiler.terms.start import Start, start_rows
 from rodplan.dsl import geometry
 from rodplan.dsl.errors import Diagnostic, ScenarioError
@@ -277,9 +282,11 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
     x0 = layout.pack({**pinned, **_guess_separations(scenario, pinned["r"], patches, layout,
                                                      guessed)})
     p, p0 = parameters.vector(), parameters.numbers()
+    auxiliaries, depth = None, 0
     if lifting is not None and lifting.size:
         constraints.extend(lifting.rows())
-        aux_x0 = lifting.initial_values(x, x0, p, p0)
+        auxiliaries, depth = lifting.definitions_function(x, p), len(lifting.symbols)
+        aux_x0 = consistent_values(auxiliaries, x0, np.zeros(lifting.size), p0, depth)
         layout = Layout.of({**{b.name: b.shape for b in layout.blocks},
                             "auxiliary": (lifting.size,)})
         x, x0 = ca.vertcat(x, lifting.vector()), np.concatenate([x0, aux_x0])
@@ -291,7 +298,8 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
                     p=p, p0=p0, parameters=tuple(parameters.entries), pins=tuple(pins),
                     degree=(m, n), length=length,
                     horizon=None if free else float(scenario.time.horizon),
-                    formulation=discretization.formulation)
+                    formulation=discretization.formulation, auxiliaries=auxiliaries,
+                    lifting_depth=depth)
 
 
 def _unique_pins(pins: list[Pin], x: ca.SX) -> tuple[list[Pin], list[Rows]]:
@@ -334,13 +342,9 @@ def _guess_separations(scenario: Scenario, r: np.ndarray, patches: Patches,
         derivative = bz.derivative_surface(r, 0)
         out[STRAIN_DIRECTIONS] = direction_guess(derivative, patches)
     for index, obstacle in enumerate(scenario.obstacles):
-        if needs_planes(obstacle.shape):
-            seen = r  # a moving obstacle's planes separate it from r - v t
-            if geometry.is_moving(obstacle.shape):
-                seen = r - center_columns(np.zeros(3), geometry.obstacle_velocity(obstacle.shape),
-                                          horizon, r.shape[1] - 1)[None]
-            out[plane_block(index)] = plane_guess(seen, obstacle_vertices(obstacle.shape),
-                                                  patches)
+        if needs_planes(obstacle.shape):  # a moving obstacle's planes: against r - v t
+            out[plane_block(index)] = plane_guess(seen_from(r, obstacle.shape, horizon),
+                                                  obstacle_vertices(obstacle.shape), patches)
         elif needs_directions(obstacle.shape):
             center, matrix = _moving_frame(obstacle, scenario, horizon, r.shape[1] - 1)
             out[direction_block(index)] = direction_guess((r - center) @ matrix.T, patches)

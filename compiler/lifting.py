@@ -50,17 +50,28 @@ class Lifting:
             out.append(rows(ca.vec(symbol - expr), 0.0, 0.0, origin, np.full((count, 2), np.nan)))
         return out
 
+    def definitions_function(self, x: ca.SX, p: ca.SX) -> ca.Function:
+        """``(x, z, p) -> `` the auxiliaries' definitions (what ``z`` must equal)."""
+        return ca.Function("lifted", [x, self.vector(), p],
+                           [ca.vertcat(*[ca.vec(d) for d in self.definitions])])
+
     def initial_values(self, x: ca.SX, x0: np.ndarray, p: ca.SX, p0: np.ndarray) -> np.ndarray:
         """Values of the auxiliary variables consistent with ``x0`` (parameters ``p0``)."""
         if not self.symbols:
             return np.zeros(0)
-        values = np.zeros(self.size)
-        evaluate = ca.Function("lifted", [x, self.vector(), p],
-                               [ca.vertcat(*[ca.vec(d) for d in self.definitions])])
-        # definitions may use earlier auxiliaries: fix-point in definition order
-        for _ in range(len(self.symbols)):
-            updated = np.array(evaluate(x0, values, p0)).reshape(-1)
-            if np.allclose(updated, values, rtol=0, atol=0):
-                break
-            values = updated
-        return values
+        return consistent_values(self.definitions_function(x, p), x0, np.zeros(self.size), p0,
+                                 len(self.symbols))
+
+
+def consistent_values(definitions: ca.Function, x0: np.ndarray, z0: np.ndarray,
+                      p0: np.ndarray, depth: int) -> np.ndarray:
+    """Auxiliary values ``z`` equal to their definitions at ``x0`` (``definitions`` from
+    :meth:`Lifting.definitions_function`): definitions may use earlier auxiliaries, so a
+    fix-point in definition order, at most ``depth`` rounds."""
+    values = np.asarray(z0, dtype=float)
+    for _ in range(max(depth, 1)):
+        updated = np.array(definitions(x0, values, p0)).reshape(-1)
+        if np.allclose(updated, values, rtol=0, atol=0):
+            break
+        values = updated
+    return values

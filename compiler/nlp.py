@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 
 from rodplan.compiler.layout import Layout
+from rodplan.compiler.lifting import consistent_values
 from rodplan.compiler.parameters import Parameter
 from rodplan.compiler.rows import CostTerm, Origin, Rows
 from rodplan.compiler.surfaces import FIELDS as FIELD_ORDER
@@ -94,6 +95,23 @@ class CompiledNLP(NLP):
     length: float
     horizon: float | None
     formulation: str
+    auxiliaries: ca.Function | None = None
+    """``(x without the auxiliaries, z, p) ->`` the definitions of the auxiliary variables
+    (``compiler.lifting``; ``None`` without any), to make a start consistent
+    (:meth:`consistent_start`)."""
+    lifting_depth: int = 0
+    """Rounds of :func:`compiler.lifting.consistent_values` that settle every auxiliary."""
+
+    def consistent_start(self, x: np.ndarray) -> np.ndarray:
+        """``x`` with its auxiliary variables set to their definitions at the rest of ``x``
+        (a start assembled from pieces, e.g. a replan's, ``rodplan.planner``)."""
+        x = np.array(x, dtype=float, copy=True)
+        if self.auxiliaries is None:
+            return x
+        block = self.layout.block("auxiliary").slice
+        x[block] = consistent_values(self.auxiliaries, x[:block.start], x[block], self.p0,
+                                     self.lifting_depth)
+        return x
 
     def field_values(self, x: np.ndarray) -> dict[str, np.ndarray]:
         """Every field's control points ``(m+1, n+1, 3)`` at a numeric ``x``."""
@@ -129,7 +147,8 @@ def assemble(layout: Layout, constraints: Sequence[Rows], costs: Sequence[CostTe
              x: ca.SX, lbx: np.ndarray, ubx: np.ndarray, x0: np.ndarray, fields: ca.SX, *,
              p: ca.SX, p0: np.ndarray, parameters: tuple[Parameter, ...], pins: tuple[Pin, ...],
              degree: tuple[int, int], length: float, horizon: float | None,
-             formulation: str) -> CompiledNLP:
+             formulation: str, auxiliaries: ca.Function | None = None,
+             lifting_depth: int = 0) -> CompiledNLP:
     """Stack the rows and sum the costs into one :class:`CompiledNLP`."""
     blocks, start = [], 0
     for part in constraints:
@@ -160,4 +179,6 @@ def assemble(layout: Layout, constraints: Sequence[Rows], costs: Sequence[CostTe
         length=length,
         horizon=horizon,
         formulation=formulation,
+        auxiliaries=auxiliaries,
+        lifting_depth=lifting_depth,
     )

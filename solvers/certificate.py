@@ -46,7 +46,7 @@ from rodplan.compiler import bernstein as bz
 from rodplan.compiler import rotations
 from rodplan.compiler.formations import edge_target
 from rodplan.compiler.terms.kinematics import KEY as KINEMATICS_KEY
-from rodplan.compiler.terms.obstacles import center_columns
+from rodplan.compiler.terms.obstacles import seen_from
 from rodplan.compiler.terms.separation import chord_operator, chord_surface
 from rodplan.dsl import Scenario, geometry
 from rodplan.dsl.limits import MAX_SEPARATED_AGENTS
@@ -260,14 +260,10 @@ def bound_entries(solution: Solution, scenario: Scenario, tol: float) -> list[En
 
 def relative_surface(solution: Solution, shape: Any) -> np.ndarray:
     """r as seen from an obstacle that moves, ``r(s, t) - v t`` (control points: column j
-    less ``v T j / n``); r itself for one at rest.  Its clearance from the obstacle at
-    t = 0 is the clearance of r from the obstacle at every t."""
-    r = solution.fields["r"]
-    if not geometry.is_moving(shape):
-        return r
-    drift = center_columns(np.zeros(3), geometry.obstacle_velocity(shape), solution.horizon,
-                           r.shape[1] - 1)
-    return r - drift[None, :, :]
+    less ``v T j / n``; ``compiler.terms.obstacles.seen_from``); r itself for one at rest.
+    Its clearance from the obstacle at t = 0 is the clearance of r from the obstacle at
+    every t."""
+    return seen_from(solution.fields["r"], shape, solution.horizon)
 
 
 def obstacle_entries(solution: Solution, scenario: Scenario, tol: float) -> list[Entry]:
@@ -470,6 +466,7 @@ def _pair_minimum(curves: np.ndarray, first: np.ndarray, second: np.ndarray,
 
 
 ANY_TWO = "distance between any two agents (m)"
+NEIGHBOURS = "distance between neighbouring agents (m)"
 
 
 def agent_entries(solution: Solution, agents: int, tol: float) -> list[Entry]:
@@ -482,7 +479,7 @@ def agent_entries(solution: Solution, agents: int, tol: float) -> list[Entry]:
     s = solution.agent_positions(agents)
     entries = []
     neighbours = np.arange(agents - 1)
-    checks = [("distance between neighbouring agents (m)", (neighbours, neighbours + 1))]
+    checks = [(NEIGHBOURS, (neighbours, neighbours + 1))]
     if agents <= ALL_PAIRS_LIMIT:
         checks.append((ANY_TWO, np.triu_indices(agents, 1)))
     for quantity, (first, second) in checks:
@@ -502,7 +499,7 @@ class CannotCertify(ValueError):
 
 
 def separation_entries(solution: Solution, scenario: Scenario, tol: float,
-                       any_two: Entry | None = None) -> list[Entry]:
+                       searched: Entry | None = None) -> list[Entry]:
     """``formation.separation`` for the ``formation.agents`` agents, judged.
 
     Two entries: neighbours along the whole rod (the chord r(s + delta) - r(s)
@@ -513,10 +510,11 @@ def separation_entries(solution: Solution, scenario: Scenario, tol: float,
     :func:`solvers.separation_bound.continuum_separation` (its upper end is the
     closest neighbours', an achieved distance).  Distances are
     divided by the separation's semi-axes, so 1 is the separation; an isotropic
-    separation D is reported in metres (times D).  ``any_two`` is
+    separation D is reported in metres (times D).  ``searched`` is
     :func:`agent_entries`' pair search of the same agents to within ``tol`` D
-    metres, if done: for an isotropic separation it is the same search, so it is
-    not done twice.
+    metres, if done (of any two agents, or of the neighbours above
+    :data:`ALL_PAIRS_LIMIT`): for an isotropic separation it is the same search,
+    so it is not done twice.
     """
     rod = scenario.formation
     scales = rod.separation_scales()
@@ -539,16 +537,20 @@ def separation_entries(solution: Solution, scenario: Scenario, tol: float,
         "ellipsoidal separation of any two agents"
     if agents > ALL_PAIRS_LIMIT:  # every pair at once, by the continuum bound
         lower, _, _ = continuum_separation(solution.fields["r"], scales, agents, tol)
-        curves = solution.agent_curves(agents) / scales
-        neighbours = np.arange(agents - 1)
-        _, upper, pair, t_unit = _pair_minimum(curves, neighbours, neighbours + 1, tol)
-        s, t = float(solution.agent_positions(agents)[pair]), t_unit * solution.horizon
+        if isotropic and searched is not None:  # the neighbours, searched already
+            upper, s, t = searched.upper / unit, searched.s, searched.t
+        else:
+            curves = solution.agent_curves(agents) / scales
+            neighbours = np.arange(agents - 1)
+            _, upper, pair, t_unit = _pair_minimum(curves, neighbours, neighbours + 1, tol)
+            s, t = float(solution.agent_positions(agents)[pair]), t_unit * solution.horizon
         upper = max(upper, lower)
         entries.append(Entry(key, f"{quantity} {suffix}", "min", unit, lower * unit,
                              upper * unit, s, t, "bernstein", lower >= 1.0 - tol))
         return entries
-    if isotropic and any_two is not None:
-        lower, upper, s, t = any_two.lower / unit, any_two.upper / unit, any_two.s, any_two.t
+    if isotropic and searched is not None:
+        lower, upper, s, t = (searched.lower / unit, searched.upper / unit, searched.s,
+                              searched.t)
     else:
         curves = solution.agent_curves(agents) / scales
         first, second = np.triu_indices(agents, 1)
@@ -586,14 +588,15 @@ def certify(solution: Solution, scenario: Scenario, agents: int | None = None,
     shared = scales is not None and count == scenario.formation.agents and \
         bool(np.all(scales == scales[0]))  # the separation's pair search is this one
     agents_found = agent_entries(solution, count, min(tol, tol * scales[0]) if shared else tol)
-    any_two = next((entry for entry in agents_found if entry.quantity == ANY_TWO), None)
+    found = {entry.quantity: entry for entry in agents_found}
+    searched = found.get(ANY_TWO) or found[NEIGHBOURS]  # above ALL_PAIRS_LIMIT: neighbours
     entries = [
         *bound_entries(solution, scenario, tol),
         *obstacle_entries(solution, scenario, tol),
         *formation_entries(solution, scenario, tol),
         *(kinematic_entries(solution) if kinematics else ()),
         *agents_found,
-        *separation_entries(solution, scenario, tol, any_two if shared else None),
+        *separation_entries(solution, scenario, tol, searched if shared else None),
     ]
     return Certificate(tuple(entries), tol, count, time.perf_counter() - start)
 

@@ -105,12 +105,27 @@ class Refined:
     pairs: str = "near"
     """Which pairs of ``formation.separation`` had rows (``compiler.terms.separation``)."""
 
+    def after(self, earlier: Refined) -> Refined:
+        """This solve as the continuation of ``earlier`` (another of the same scenario): its
+        problem and result, every round of both, the iterations and times summed."""
+        rounds = earlier.rounds + self.rounds
+        return replace(self, rounds=rounds,
+                       build_seconds=earlier.build_seconds + self.build_seconds,
+                       raw=replace(self.raw, **_totals(rounds)))
+
     def to_dict(self) -> dict[str, Any]:
         """The ``refinement`` entry of ``solution.json``."""
         return {"split": "auto" if self.adaptive else "fixed",
                 "patches": self.patches.as_list(),
                 "rounds": [r.to_dict() for r in self.rounds],
                 "pairs": self.pairs}
+
+
+def _totals(rounds) -> dict[str, Any]:
+    """The iterations and solver seconds of ``rounds`` together (a ``RawResult``'s)."""
+    return {"iterations": sum(r.iterations for r in rounds),
+            "setup_seconds": sum(r.setup_seconds for r in rounds),
+            "solve_seconds": sum(r.solve_seconds for r in rounds)}
 
 
 def patch_scores(nlp: CompiledNLP, raw: RawResult, g: np.ndarray) -> np.ndarray:
@@ -201,8 +216,6 @@ def solve_refined(scenario: Scenario, options: SolveOptions,
                 raw = run(replace(nlp, x0=raw.x), options.max_iter - raw.iterations, 0.0)
             break
         patches = refined
-    total = replace(raw, iterations=sum(r.iterations for r in rounds),
-                    setup_seconds=sum(r.setup_seconds for r in rounds),
-                    solve_seconds=sum(r.solve_seconds for r in rounds))
+    total = replace(raw, **_totals(rounds))
     return Refined(nlp, total, patches, tuple(rounds), sum(r.build_seconds for r in rounds),
                    adaptive, pairs)

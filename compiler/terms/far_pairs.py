@@ -215,11 +215,19 @@ def guess(r: np.ndarray, scales: np.ndarray, patches: Patches,
         return out
     parts = segments(segments_count)
     planes = np.zeros((len(plane_pairs(segments_count)) * len(spans), 6 + n + 2))
+    components = [scaled[..., c] for c in range(3)]
+    restricted: dict[tuple[int, int], list] = {}  # each segment's, once per piece of t
+
+    def part(segment: int, p: int) -> list:
+        if (segment, p) not in restricted:
+            restricted[segment, p] = _restricted(components, parts[segment], spans[p],
+                                                 np.ones(3))
+        return restricted[segment, p]
+
     for q, (i, j) in enumerate(plane_pairs(segments_count)):
-        for p, span in enumerate(spans):
+        for p in range(len(spans)):
             row = q * len(spans) + p
-            near = _restricted([scaled[..., c] for c in range(3)], parts[i], span, np.ones(3))
-            far = _restricted([scaled[..., c] for c in range(3)], parts[j], span, np.ones(3))
+            near, far = part(i, p), part(j, p)
             normal = np.zeros((2, 3))
             for end, column in ((0, 0), (1, -1)):
                 centroid_i = np.array([near[c][:, column].mean() for c in range(3)])

@@ -27,6 +27,16 @@ def center_columns(center, velocity, horizon, n: int) -> np.ndarray:
                                                       np.asarray(velocity, dtype=float))
 
 
+def seen_from(r: np.ndarray, shape, horizon: float) -> np.ndarray:
+    """Numeric control points ``(m+1, n+1, 3)`` of r as seen from ``shape``: r - v t for
+    one that moves (:func:`drifted`'s surfaces in numbers), r itself for one at rest."""
+    if not geometry.is_moving(shape):
+        return r
+    drift = center_columns(np.zeros(3), geometry.obstacle_velocity(shape), horizon,
+                           r.shape[1] - 1)
+    return r - drift[None, :, :]
+
+
 def drifted(surfaces: Surfaces, velocity) -> Surfaces:
     """The surfaces as seen from an obstacle moving at ``velocity``: r(s, t) - v t.
 

@@ -81,7 +81,7 @@ def test_a_second_replan_reuses_the_solver_and_the_primal_dual_point(planner):
     nlp, _ = planner._warm
     if "auxiliary" in nlp.layout:
         size = nlp.layout.block("auxiliary").size
-        assert np.abs(nlp.g_at(planner._auxiliaries(nlp))[-size:]).max() < 1e-9
+        assert np.abs(nlp.g_at(nlp.consistent_start(nlp.x0))[-size:]).max() < 1e-9
 
 
 def test_a_state_of_another_degree_is_a_refused_replan(planner):
