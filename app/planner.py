@@ -39,6 +39,7 @@ from rodplan.compiler.table import needs_directions, obstacle_numbers
 from rodplan.compiler.terms.start import KEY as START_KEY
 from rodplan.compiler.terms.start import Start
 from rodplan.dsl import Scenario, ScenarioError, geometry
+from rodplan.dsl.geometry import SHAPE_PLACES
 from rodplan.dsl.loader import validate_data
 from rodplan.pipeline import Plan, plan
 from rodplan.solvers.backends import SolveOptions, SolverCache, WarmStart, solve
@@ -56,6 +57,11 @@ class State:
     position: np.ndarray
     velocity: np.ndarray
     theta: np.ndarray
+
+    def __post_init__(self) -> None:
+        """A state is untrusted input (a measurement): three finite ``(m+1, 3)`` arrays."""
+        Start(np.asarray(self.position, dtype=float), np.asarray(self.velocity, dtype=float),
+              np.asarray(self.theta, dtype=float))
 
     @classmethod
     def of_plan(cls, solution: Solution, at: float) -> State:
@@ -112,11 +118,6 @@ class Replan:
     def accepted(self) -> bool:
         """Whether the replan solved and certified (and so became the current plan)."""
         return self.status == "solved"
-
-
-SHAPE_PLACES = {"sphere": "center", "ellipsoid": "center", "box": "center",
-                "polytope": "vertices", "halfspace": "point"}
-"""Where each obstacle shape says where it is: what a clock shift moves."""
 
 
 def replanned_scenario(scenario: Scenario, state: State, at: float, remaining: float,

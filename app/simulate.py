@@ -29,7 +29,8 @@ import numpy as np
 
 from rodplan.compiler import bernstein as bz
 from rodplan.dsl import Scenario, geometry
-from rodplan.planner import SHAPE_PLACES, Planner, Replan
+from rodplan.dsl.geometry import SHAPE_PLACES
+from rodplan.planner import Planner, Replan
 from rodplan.solvers.solution import Solution
 
 MAX_REPLANS = 1000

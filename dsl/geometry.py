@@ -365,6 +365,17 @@ def obstacle_distance(shape: Any, points: ArrayLike) -> FloatArray:
     return distance(shape, x)
 
 
+SHAPE_PLACES = {"sphere": "center", "ellipsoid": "center", "box": "center",
+                "polytope": "vertices", "halfspace": "point"}
+"""The key of each obstacle shape that says where it is (what its ``velocity`` moves)."""
+
+
+def obstacle_places(shape: Any) -> FloatArray:
+    """Where an obstacle is at t = 0: its centre, its vertices or its plane's point,
+    ``(K, 3)``."""
+    return np.atleast_2d(np.asarray(getattr(shape, SHAPE_PLACES[shape.kind]), dtype=float))
+
+
 def obstacle_velocity(shape: Any) -> FloatArray:
     """The constant velocity of an obstacle's centre (m/s; zero for one at rest)."""
     velocity = getattr(shape, "velocity", None)

@@ -37,6 +37,7 @@ from rodplan.dsl.limits import (
     MAX_AGENTS,
     MAX_BEZIER_POINTS,
     MAX_BOUNDED_POINTS,
+    MAX_COORDINATE,
     MAX_DEGREE,
     MAX_ELEVATED_DEGREE,
     MAX_HORIZON,
@@ -1159,6 +1160,26 @@ class Scenario(Model):
     def model_post_init(self, context: Any, /) -> None:
         if isinstance(context, dict) and isinstance(context.get("source"), SourceMap):
             self._source = context["source"]
+
+    @model_validator(mode="after")
+    def _obstacles_within_reach(self) -> Scenario:
+        """A moving obstacle stays within :data:`~dsl.limits.MAX_COORDINATE` up to the
+        latest horizon (fixed, or the free one's upper bound), as every point must."""
+        latest = float(self.time.bounds[1] if self.time.is_free else self.time.horizon)
+        for index, obstacle in enumerate(self.obstacles):
+            shape = obstacle.shape
+            if not geometry.is_moving(shape):
+                continue
+            reached = (geometry.obstacle_places(shape)
+                       + latest * geometry.obstacle_velocity(shape))
+            if np.max(np.abs(reached)) > MAX_COORDINATE:
+                raise rule(
+                    "the obstacle moves beyond the coordinate limit within the horizon",
+                    path=("obstacles", index, obstacle.shape_key, "velocity"),
+                    found=f"{np.max(np.abs(reached)):.3g} m at t = {latest:g} s",
+                    expected=f"coordinates of at most {MAX_COORDINATE:g} m in magnitude up to "
+                             "the horizon (a smaller velocity or horizon)")
+        return self
 
     @model_validator(mode="after")
     def _within_limits(self) -> Scenario:

@@ -1,0 +1,99 @@
+"""Hostile inputs of moving obstacles, replanning and ``rodplan simulate``: each is refused
+at once with one line (exit 2) or a ``ValueError``, never a traceback or a hang."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import rodplan
+from rodplan.cli import build_app
+from rodplan.dsl.loader import loads_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENARIO = ROOT / "scenarios" / "crossing_ball.yaml"
+TEXT = SCENARIO.read_text(encoding="utf-8")
+HANG = 30.0
+"""A guard against hangs, not a speed measure."""
+runner = CliRunner()
+
+VELOCITIES = {
+    "[1, 2]": "wrong number of items",
+    "[.nan, 0, 0]": "the number is not finite or too large",
+    "fast": "not a list",
+    "{x: 1}": "not a list",
+    "[1e9, 0, 0]": "a coordinate beyond the limit",
+    # 2 km/s for the free horizon's 1000 s: 2e6 m away, beyond what a certificate resolves
+    "[0, -2000, 0]": "the obstacle moves beyond the coordinate limit within the horizon",
+}
+
+
+@pytest.mark.parametrize("velocity", list(VELOCITIES))
+def test_a_bad_velocity_is_one_error_at_its_key(velocity):
+    text = TEXT.replace("velocity: [0, -0.2, 0]", f"velocity: {velocity}")
+    with pytest.raises(rodplan.ScenarioError) as caught:
+        loads_scenario(text, "c.yaml")
+    (line,) = str(caught.value).splitlines()
+    assert line.startswith("c.yaml:")
+    assert "obstacles[0].sphere.velocity" in line
+    assert VELOCITIES[velocity] in line
+
+
+def simulate(*args: str):
+    start = time.perf_counter()
+    result = runner.invoke(build_app(), ["simulate", *args])
+    assert time.perf_counter() - start < HANG
+    assert "Traceback" not in result.output
+    return result
+
+
+@pytest.mark.parametrize(("options", "message"), [
+    (["--replan-every", "nan"], "--replan-every: expected seconds > 0"),
+    (["--replan-every", "-1"], "--replan-every: expected seconds > 0"),
+    (["--replan-every", "inf"], "--replan-every: expected seconds > 0"),
+    (["--replan-every", "1e-9"], "more than 1000"),
+    (["--replan-every", "0.5", "--disturb", "nan"], "--disturb: expected 0 to 100 m/s"),
+    (["--replan-every", "0.5", "--disturb", "-0.1"], "--disturb: expected 0 to 100 m/s"),
+    (["--replan-every", "0.5", "--disturb", "1e9"], "--disturb: expected 0 to 100 m/s"),
+])
+def test_simulate_refuses_bad_options(options, message, tmp_path):
+    result = simulate(str(SCENARIO), *options, "-o", str(tmp_path / "s.rrd"))
+    assert result.exit_code == 2, result.output
+    assert message in result.output
+    assert not (tmp_path / "s.rrd").exists()
+
+
+def test_simulate_refuses_outputs_it_must_not_write(tmp_path):
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    assert simulate(str(SCENARIO), "--replan-every", "0.5", "-o", str(folder)).exit_code == 2
+    copy = tmp_path / "crossing_ball.yaml"
+    copy.write_text(TEXT)
+    result = simulate(str(copy), "--replan-every", "0.5", "-o", str(copy))
+    assert result.exit_code == 2
+    assert copy.read_text() == TEXT  # the scenario is never overwritten
+
+
+def test_simulate_refuses_missing_and_invalid_scenarios(tmp_path):
+    assert simulate(str(tmp_path / "none.yaml"), "--replan-every", "0.5").exit_code == 2
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(TEXT.replace("velocity: [0, -0.2, 0]", "velocity: fast"))
+    result = simulate(str(bad), "--replan-every", "0.5", "-o", str(tmp_path / "s.rrd"))
+    assert result.exit_code == 2
+    assert "obstacles[0].sphere.velocity: not a list" in result.output
+
+
+def test_a_measured_state_is_checked():
+    good = np.zeros((7, 3))
+    with pytest.raises(ValueError, match="not finite"):
+        rodplan.State(good, np.full((7, 3), np.inf), good)
+    with pytest.raises(ValueError, match="three"):
+        rodplan.State(good, np.zeros((6, 3)), good)
+    with pytest.raises(ValueError, match="cannot fix"):
+        rodplan.State.measured(np.zeros((3, 3)), np.zeros((3, 3)), degree=6)
+    with pytest.raises(ValueError, match=r"\(N, 3\)"):
+        rodplan.State.measured(np.zeros((10, 2)), np.zeros((10, 2)), degree=6)
