@@ -34,6 +34,7 @@ from rodplan.compiler.presolve import edge_diagnostics
 from rodplan.dsl import Diagnostic, Scenario, ScenarioError, load_scenario, loads_scenario
 from rodplan.dsl import check as check_language
 from rodplan.dsl.loader import validate_data
+from rodplan.dsl.sheet import SheetScenario
 from rodplan.dsl.yaml_source import SourceMap
 from rodplan.interrupts import interrupt_flag
 from rodplan.pipeline import Plan
@@ -101,9 +102,10 @@ def _plain(values: dict[str, Any]) -> dict[str, Any]:
 
 def check(scenario: Scenario) -> list[Diagnostic]:
     """The language checks and, when they pass, the pre-solve proofs of infeasibility
-    (what ``rodplan check`` reports): errors, warnings and notes."""
+    (what ``rodplan check`` reports): errors, warnings and notes (a sheet's: those of
+    :func:`dsl.sheet.check_sheet`)."""
     diagnostics = check_language(scenario)
-    if not any(d.is_error for d in diagnostics):
+    if not any(d.is_error for d in diagnostics) and not isinstance(scenario, SheetScenario):
         diagnostics = [*diagnostics, *edge_diagnostics(scenario)]
     return diagnostics
 
@@ -121,7 +123,14 @@ def plan(scenario: Scenario, *, agents: int | None = None,
     stage begins (compiling, deriving, solving, certifying).  Ctrl-C or SIGTERM (in the
     main thread) stops the solver at its next iteration and raises
     ``KeyboardInterrupt`` once it has returned (:mod:`rodplan.interrupts`).
+
+    A sheet's scenario (``formation: {sheet: ...}``) gives a
+    :class:`rodplan.sheets.SheetPlan` (``plan.status``, ``plan.solution`` a
+    :class:`~solvers.sheet_solution.SheetSolution`, ``plan.certificate``); it takes no
+    ``agents`` or overrides (its grid and degrees are in the scenario).
     """
+    if isinstance(scenario, SheetScenario):
+        return _plan_sheet(scenario, agents, overrides)
     if overrides:
         scenario = with_overrides(scenario, **overrides)
     errors = [d for d in check(scenario) if d.is_error]
@@ -130,6 +139,24 @@ def plan(scenario: Scenario, *, agents: int | None = None,
     with interrupt_flag() as flag:
         result = plan_scenario(scenario, scenario.source_file, agents=agents, progress=progress,
                                stage=stage)
+    if flag["interrupted"]:
+        raise KeyboardInterrupt
+    return result
+
+
+def _plan_sheet(scenario, agents: int | None, overrides: dict[str, Any]):
+    """:func:`plan` of a sheet: checked, then ``rodplan.sheets.plan_sheet``."""
+    from rodplan.sheets import plan_sheet
+
+    if agents is not None or overrides:
+        given = ", ".join(["agents"] * (agents is not None) + sorted(overrides))
+        raise TypeError(f"{given}: not for a sheet (set formation.sheet.agents and "
+                        "discretization in the scenario)")
+    errors = [d for d in check(scenario) if d.is_error]
+    if errors:
+        raise ScenarioError(errors)
+    with interrupt_flag() as flag:
+        result = plan_sheet(scenario)
     if flag["interrupted"]:
         raise KeyboardInterrupt
     return result

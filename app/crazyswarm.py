@@ -103,7 +103,7 @@ def fit_pieces(solution: Solution, agents: int, tol: float = 1e-4, yaw_tol: floa
                max_pieces: int = MAX_PIECES, pieces: int | None = None) -> Pieces:
     """The pieces of every agent (see the module docstring): ``pieces`` equal ones if given,
     else the fewest within ``tol`` and ``yaw_tol``.  Raises :class:`TooManyPieces`."""
-    n = solution.degree[1]
+    n = solution.degree[-1]
     counts = [pieces] if pieces is not None else range(1, max_pieces + 1)
     if n <= DEGREE and pieces is None:
         counts = [1]

@@ -57,7 +57,7 @@ def agents_curves(solution: Solution, agents: int) -> bytes:
     buffer = io.BytesIO()
     np.savez(buffer, s=solution.agent_positions(agents),
              control_points=solution.agent_curves(agents),
-             duration=np.float64(solution.horizon), degree=np.int64(solution.degree[1]))
+             duration=np.float64(solution.horizon), degree=np.int64(solution.degree[-1]))
     return buffer.getvalue()
 
 
@@ -100,7 +100,7 @@ def bernstein_documents(solution: Solution, agents: int, which: slice | None = N
             "agent": int(i),
             "s": float(positions[i]),
             "duration": float(solution.horizon),
-            "degree": int(solution.degree[1]),
+            "degree": int(solution.degree[-1]),
             "parameter": "u = t / duration, in [0, 1]",
             "control_points": curve.tolist(),
         }

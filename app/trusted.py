@@ -33,7 +33,12 @@ from rodplan.compiler.bernstein import NotDecided
 from rodplan.dsl import Scenario
 from rodplan.solvers.certificate import TOL, CannotCertify, Certificate, Entry, certify
 from rodplan.solvers.solution import Solution
-from rodplan.solvers.solution_file import SolutionFileError, load_document, solution_from
+from rodplan.solvers.solution_file import (
+    FORMAT,
+    SolutionFileError,
+    load_document,
+    solution_from,
+)
 
 RECERTIFY_AGENTS = 2
 """Agents of the recomputed certificate.  The distances between agents are
@@ -181,8 +186,34 @@ def _certified(plan: SavedPlan, path: str, tol: float = TOL,
     return plan
 
 
+def _sheet_certified(document: dict[str, Any], path: str) -> SavedPlan:
+    """A sheet's document validated and re-certified
+    (:func:`solvers.sheet_certificate.certify_sheet`), refused as :func:`_certified` does."""
+    from rodplan.solvers.sheet_certificate import certify_sheet
+    from rodplan.solvers.sheet_solution import sheet_solution_from
+
+    solution, scenario = sheet_solution_from(document, path)
+    plan = SavedPlan(solution, scenario, document, None)  # type: ignore[arg-type]
+    try:
+        with np.errstate(all="ignore"):
+            certificate = certify_sheet(scenario, solution.r, solution.horizon)
+    except NotDecided as error:
+        raise PlanRefused(path, f"certificate: not decided ({_printable(str(error))})", plan,
+                          ("certificate",)) from None
+    plan = SavedPlan(solution, scenario, document, certificate)  # type: ignore[arg-type]
+    if not certificate.certified:
+        failing = [f for f in certificate.findings if not f.holds]
+        keys = tuple(dict.fromkeys(f.key for f in failing))
+        worst = max(failing, key=lambda f: f.ratio)
+        relation = "<=" if worst.kind == "max" else ">="
+        raise PlanRefused(path, f"{', '.join(keys)}: the recomputed certificate fails "
+                                f"({worst.label}: {worst.value:.6g} {relation} "
+                                f"{worst.limit:.6g})", plan, keys)
+    return plan
+
+
 def load_plan(path: str, *, unverified: bool = False, require_solved: bool = False,
-              use: str = "use") -> SavedPlan:
+              use: str = "use", sheets: bool = False) -> SavedPlan:
     """For the commands: read, validate and re-certify the solution file ``path``.
 
     A malformed file is a :class:`SolutionFileError` (exit 2) and a refused
@@ -190,18 +221,24 @@ def load_plan(path: str, *, unverified: bool = False, require_solved: bool = Fal
     ``require_solved`` refuses (3) a plan whose status is not ``solved`` even
     when ``unverified`` (it holds no plan to ``use``).  With ``unverified``, a
     plan whose certificate fails is used all the same after one warning line
-    on stderr.
+    on stderr.  With ``sheets``, a sheet's solution (``rodplan.sheet/1``) is read too: its
+    ``solution`` is then a :class:`~solvers.sheet_solution.SheetSolution`, its
+    ``certificate`` a :class:`~solvers.sheet_certificate.SheetCertificate`.
     """
     import typer
 
     from rodplan.errors import NOT_SOLVED, CommandFailed
+    from rodplan.solvers.sheet_solution import SHEET_FORMAT
 
-    plan = _validated(load_document(path), path)
-    if require_solved and plan.solution.status != "solved":
-        raise CommandFailed(f"{path}: status: {plan.solution.status}, not solved: no plan "
-                            f"to {use}", code=NOT_SOLVED)
+    document = load_document(path, (FORMAT, SHEET_FORMAT) if sheets else (FORMAT,))
+    sheet = document.get("format") == SHEET_FORMAT
+    status = document.get("status")
+    plan = None if sheet else _validated(document, path)
+    if require_solved and (status if sheet else plan.solution.status) != "solved":
+        raise CommandFailed(f"{path}: status: {status if sheet else plan.solution.status}, "
+                            f"not solved: no plan to {use}", code=NOT_SOLVED)
     try:
-        return _certified(plan, path)
+        return _sheet_certified(document, path) if sheet else _certified(plan, path)
     except PlanRefused as error:
         if unverified and error.plan is not None:
             typer.echo(f"{error.path}: warning: {error.detail}; used anyway (--unverified)",

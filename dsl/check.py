@@ -65,7 +65,12 @@ def check(scenario: Scenario) -> list[Diagnostic]:
     -------
     list of Diagnostic
         Errors, warnings and notes; the scenario is infeasible when any is an error.
+        A sheet's scenario gets :func:`dsl.sheet.check_sheet`'s.
     """
+    from rodplan.dsl.sheet import SheetScenario, check_sheet
+
+    if isinstance(scenario, SheetScenario):
+        return check_sheet(scenario)
     found: list[Diagnostic] = []
     report = _Reporter(scenario, found)
     s = np.linspace(0.0, scenario.length, SAMPLES)

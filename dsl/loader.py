@@ -23,6 +23,7 @@ from pydantic import BaseModel, ValidationError
 from rodplan.dsl.errors import Diagnostic, KeyPath, ScenarioError, sort_diagnostics
 from rodplan.dsl.limits import MAX_NAME_LENGTH
 from rodplan.dsl.models import UNION_TAGS, Scenario
+from rodplan.dsl.sheet import SheetScenario, is_sheet_data
 from rodplan.dsl.types import closest, describe
 from rodplan.dsl.untrusted import MAX_SCENARIO_BYTES, UntrustedFileError, read_bytes
 from rodplan.dsl.yaml_source import MAX_DEPTH, DocumentTooLarge, LoadedYaml, SourceMap, load_yaml
@@ -87,7 +88,7 @@ SCENARIO_EXPECTED = "a mapping with at least 'formations' and 'bounds'"
 """What the top level of a scenario file must be."""
 
 
-def load_scenario(path: str | Path) -> Scenario:
+def load_scenario(path: str | Path) -> Scenario | SheetScenario:
     """Read, validate and normalize a scenario file.
 
     Parameters
@@ -145,7 +146,7 @@ def read_text(path: str | Path) -> str:
     return text
 
 
-def loads_scenario(text: str, filename: str = "<string>") -> Scenario:
+def loads_scenario(text: str, filename: str = "<string>") -> Scenario | SheetScenario:
     """Validate and normalize a scenario given as YAML text.
 
     ``filename`` names the text in messages and gives the default ``name``
@@ -210,7 +211,7 @@ def read_mapping(text: str, filename: str, expected: str) -> LoadedYaml:
 
 def validate_data(data: dict[str, Any], source: SourceMap,
                   errors: list[Diagnostic] | tuple[Diagnostic, ...] = (),
-                  invalid_paths: set[KeyPath] | None = None) -> Scenario:
+                  invalid_paths: set[KeyPath] | None = None) -> Scenario | SheetScenario:
     """Validate plain scenario data whose positions ``source`` knows.
 
     ``errors`` are diagnostics already found while reading (they are raised
@@ -220,7 +221,8 @@ def validate_data(data: dict[str, Any], source: SourceMap,
     diagnostics = list(errors)
     invalid = invalid_paths or set()
     try:
-        scenario = Scenario.model_validate(data, context={"source": source})
+        root = _root_model(data)
+        scenario = root.model_validate(data, context={"source": source})
     except ValidationError as error:
         for item in error.errors(include_url=False):
             diagnostic = translate(item, source, data)
@@ -286,10 +288,18 @@ def reader_error(filename: str, text: str, error: yaml.YAMLError) -> Diagnostic:
 # --------------------------------------------------------------------------- translation
 
 
+def _root_model(data: Any) -> type[Scenario] | type[SheetScenario]:
+    """The model of a scenario's data: a sheet's (``formation.sheet`` given) or a rod's."""
+    return SheetScenario if is_sheet_data(data) else Scenario
+
+
 def translate(error: dict[str, Any], source: SourceMap, data: Any) -> Diagnostic:
     """One pydantic error (a dict of ``ValidationError.errors()``) -> a diagnostic."""
     kind = str(error["type"])
     loc = tuple(part for part in error["loc"] if part not in UNION_TAGS)
+    if kind == "extra_forbidden" and error["loc"]:  # the unknown key itself is never a tag
+        *parents, key = error["loc"]
+        loc = (*(part for part in parents if part not in UNION_TAGS), key)
     override = _ctx(error, "path")
     path: KeyPath = tuple(loc) + tuple(override) if override is not None else tuple(loc)
     translation = TRANSLATIONS.get(kind)
@@ -304,7 +314,7 @@ def translate(error: dict[str, Any], source: SourceMap, data: Any) -> Diagnostic
         found = describe(error.get("input"))
     suggestion = _ctx(error, "suggestion")
     if kind == "extra_forbidden":
-        allowed = allowed_keys(path[:-1])
+        allowed = allowed_keys(path[:-1], _root_model(data))
         expected = "one of " + ", ".join(f"'{key}'" for key in allowed) if allowed else None
         suggestion = closest(str(path[-1]), allowed)
     if kind == "missing":
@@ -336,9 +346,9 @@ def translate(error: dict[str, Any], source: SourceMap, data: Any) -> Diagnostic
     )
 
 
-def allowed_keys(path: KeyPath) -> list[str]:
-    """The keys a mapping at ``path`` accepts (the fields of its model)."""
-    candidates: list[Any] = [Scenario]
+def allowed_keys(path: KeyPath, root: type[BaseModel] = Scenario) -> list[str]:
+    """The keys a mapping at ``path`` of a ``root`` document accepts (its model's fields)."""
+    candidates: list[Any] = [root]
     for part in path:
         following: list[Any] = []
         for candidate in candidates:

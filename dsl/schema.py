@@ -6,6 +6,7 @@ import re
 from typing import Any
 
 from rodplan.dsl.models import Scenario
+from rodplan.dsl.sheet import SheetScenario
 
 SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
 
@@ -20,7 +21,8 @@ def scenario_json_schema() -> dict[str, Any]:
     :mod:`~dsl.models`), which editors show on hover; a docstring's line breaks
     are joined, so that each paragraph is one line.
     """
-    schema = Scenario.model_json_schema(mode="validation")
+    schema = _with_sheets(Scenario.model_json_schema(mode="validation"),
+                          SheetScenario.model_json_schema(mode="validation"))
     return {
         "$schema": SCHEMA_DIALECT,
         "title": "rodplan scenario",
@@ -31,6 +33,27 @@ def scenario_json_schema() -> dict[str, Any]:
         **{key: _unwrap(value) for key, value in schema.items()
            if key not in ("title", "description")},
     }
+
+
+SHEET_KEYS = ("formation", "formations", "bounds", "cost", "discretization")
+"""The top-level keys whose models differ between a rod and a sheet."""
+
+
+def _with_sheets(rod: dict[str, Any], sheet: dict[str, Any]) -> dict[str, Any]:
+    """The rod's schema, whose :data:`SHEET_KEYS` also take a sheet's model (``anyOf``,
+    the description beside it), with every definition of both in ``$defs``."""
+    defs = {**sheet.get("$defs", {}), **rod.get("$defs", {})}
+    properties = dict(rod["properties"])
+    for key in SHEET_KEYS:
+        rods, sheets = dict(properties[key]), dict(sheet["properties"][key])
+        description = rods.pop("description", "")
+        sheets.pop("description", None)
+        rods.pop("default", None)
+        sheets.pop("default", None)
+        properties[key] = {"description": f"{description} For a sheet (`formation: {{sheet: "
+                                          f"...}}`): {sheet['properties'][key]['description']}",
+                           "anyOf": [rods, sheets]}
+    return {**rod, "properties": properties, "$defs": defs}
 
 
 def _unwrap(node: Any) -> Any:

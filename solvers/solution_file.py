@@ -165,8 +165,10 @@ def write_solution(path: str | os.PathLike[str], document: dict[str, Any]) -> Pa
     return atomic_write_text(path, dumps(document))
 
 
-def load_document(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """The JSON document at ``path``, checked to be ``rodplan.solution/1``.
+def load_document(path: str | os.PathLike[str],
+                  formats: tuple[str, ...] = (FORMAT,)) -> dict[str, Any]:
+    """The JSON document at ``path``, checked to be one of ``formats`` (by default
+    ``rodplan.solution/1``; a sheet's is ``rodplan.sheet/1``).
 
     The file is untrusted (:func:`dsl.untrusted.read_json`): only a regular
     file is read (``/dev/zero`` and a FIFO are refused at once), its size is
@@ -185,10 +187,11 @@ def load_document(path: str | os.PathLike[str]) -> dict[str, Any]:
     except ValueError as error:  # e.g. an integer literal beyond Python's digit limit
         raise SolutionFileError(f"{path}: not JSON: {_short(str(error), 120)}") from None
     found = document.get("format") if isinstance(document, dict) else None
-    if found != FORMAT:
+    if found not in formats:
+        expected = " or ".join(repr(name) for name in formats)
         raise SolutionFileError(
             f"{path}: format: not a rodplan solution file (found {_describe(found)}, "
-            f"expected {FORMAT!r})")
+            f"expected {expected})")
     return document
 
 

@@ -60,15 +60,25 @@ def check_report(name: str) -> str:
     alone: the errors, or the summary line and the diagnostics (the golden files' text)."""
     from rodplan.commands.check import summary
     from rodplan.dsl import ScenarioError, check
+    from rodplan.dsl.sheet import SheetScenario, check_sheet
 
     try:
         scenario = load_scenario(name)
     except ScenarioError as error:
         return "\n".join(d.render() for d in error.diagnostics) + "\n"
-    return "\n".join([summary(name, scenario), *(d.render() for d in check(scenario))]) + "\n"
+    checked = check_sheet(scenario) if isinstance(scenario, SheetScenario) else check(scenario)
+    return "\n".join([summary(name, scenario), *(d.render() for d in checked)]) + "\n"
 
 
 @pytest.fixture(name="check_report")
 def check_report_fixture():
     """:func:`check_report`, for the golden-file tests."""
     return check_report
+
+
+@pytest.fixture(scope="session")
+def sheet_dome_plan():
+    """``scenarios/sheet_dome.yaml`` planned once (``rodplan.sheets.plan_sheet``)."""
+    from rodplan.sheets import plan_sheet
+
+    return plan_sheet(load_scenario(SCENARIOS / "sheet_dome.yaml"))

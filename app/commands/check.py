@@ -11,12 +11,15 @@ from rodplan.compiler.compile import compile_scenario
 from rodplan.compiler.nlp import CompiledNLP
 from rodplan.compiler.presolve import edge_diagnostics
 from rodplan.dsl import Diagnostic, Scenario, ScenarioError, check, load_scenario
+from rodplan.dsl.sheet import SheetScenario, check_sheet
 from rodplan.dsl.sweep import is_sweep_file, load_sweep, variants
 from rodplan.errors import BAD_INPUT
 
 
-def summary(file: str, scenario: Scenario) -> str:
-    """One line: name, rod length, agents, degrees, obstacles and horizon."""
+def summary(file: str, scenario: Scenario | SheetScenario) -> str:
+    """One line: name, rod length (or sheet size), agents, degrees, obstacles and horizon."""
+    if isinstance(scenario, SheetScenario):
+        return sheet_summary(file, scenario)
     m, n = scenario.discretization.degree
     count = len(scenario.obstacles)
     time = scenario.time
@@ -46,12 +49,43 @@ def describe_size(size: dict[str, Any]) -> str:
             f"rows ({rows})")
 
 
+def sheet_summary(file: str, scenario: SheetScenario) -> str:
+    """One line of a sheet: name, size, agents, degrees and obstacles."""
+    (n1, n2), count = scenario.formation.sheet.agents, len(scenario.obstacles)
+    return (f"{file}: {scenario.name}: sheet {scenario.size[0]:.4g} x {scenario.size[1]:.4g} m, "
+            f"{n1} x {n2} agents, degree {tuple(scenario.discretization.degree)}, {count} "
+            f"obstacle{'s' if count != 1 else ''}")
+
+
+def _sheet_report(file: str, scenario: SheetScenario, quiet: bool) -> dict[str, Any]:
+    """Check a sheet scenario and compile it for its size: its JSON report."""
+    from rodplan.compiler.sheet import compile_sheet
+
+    diagnostics = check_sheet(scenario)
+    ok = not any(d.is_error for d in diagnostics)
+    size = None
+    if ok:
+        nlp = compile_sheet(scenario)
+        size = {"variables": nlp.variables, "constraints": nlp.constraints,
+                "rows": nlp.rows_by_key(), "pinned": {}}
+    if not quiet:
+        typer.echo(sheet_summary(file, scenario))
+        if size is not None:
+            typer.echo(describe_size(size))
+        for diagnostic in diagnostics:
+            typer.echo(diagnostic.render())
+    return {"file": file, "valid": ok, "scenario": scenario.model_dump(mode="json"),
+            "diagnostics": [d.to_json() for d in diagnostics], "problem": size}
+
+
 def check_file(file: str) -> tuple[Scenario | None, list[Diagnostic]]:
     """Load and check one file: the scenario (``None`` if it does not load) and diagnostics."""
     try:
         scenario = load_scenario(file)
     except ScenarioError as error:
         return None, list(error.diagnostics)
+    if isinstance(scenario, SheetScenario):
+        return scenario, check_sheet(scenario)
     return scenario, check(scenario)
 
 
@@ -115,6 +149,8 @@ def _scenario_report(file: str, quiet: bool) -> dict[str, Any]:
     """Check a scenario file, compile it for its size (printing unless ``quiet``): its
     JSON report."""
     scenario, diagnostics = check_file(file)
+    if isinstance(scenario, SheetScenario):
+        return _sheet_report(file, scenario, quiet)
     ok = scenario is not None and not any(d.is_error for d in diagnostics)
     size = None
     if ok:

@@ -51,6 +51,7 @@ from rodplan.preflight import (
     check_samples,
 )
 from rodplan.solvers.files import atomic_write_bytes
+from rodplan.solvers.sheet_solution import SheetSolution
 from rodplan.trusted import load_plan
 
 
@@ -113,9 +114,17 @@ def _crazyswarm(target: Path, solution, agents: int, tol: float, yaw_tol: float,
                f"and {CRAZYSWARM_POSITIONS} to {target}")
 
 
+def _read(path: str, unverified: bool):
+    """The re-certified plan of a rod's or a sheet's solution file (exit 2 or 3 if not)."""
+    return load_plan(path, unverified=unverified, require_solved=True, use="export",
+                     sheets=True).solution
+
+
 def export_command(
     solution_file: Annotated[str, typer.Argument(help="A solution.json.", metavar="SOLUTION")],
-    agents: Annotated[int, typer.Option("--agents", min=2, help="Number of agents.")],
+    agents: Annotated[int | None, typer.Option(
+        "--agents", min=2, help="Number of agents (required for a rod; a sheet exports its "
+                                "own grid, formation.sheet.agents).")] = None,
     rate: Annotated[float | None, typer.Option(
         "--rate", help="Samples per second (default 20).",
         metavar="HZ")] = None,
@@ -149,12 +158,20 @@ def export_command(
     per_second = check_rate(rate)
     if rate is not None and times is not None:
         raise bad_option("--rate", "give --rate or --times, not both")
-    check_agents(agents)
+    if agents is not None:
+        check_agents(agents)
     fmt = output_format.value
     folder = Path(solution_file).parent
     if not (math.isfinite(tol) and tol > 0 and math.isfinite(yaw_tol) and yaw_tol > 0):
         raise bad_option("--tol" if not (math.isfinite(tol) and tol > 0) else "--yaw-tol",
                          "expected a tolerance > 0")
+    solution = None
+    if agents is None:  # a sheet's own grid: the target's name needs the count, read first
+        solution = _read(solution_file, unverified)
+        if not isinstance(solution, SheetSolution):
+            raise bad_option("--agents", "required for a rod's solution (the number of "
+                                         "agents to export)")
+        agents = solution.agent_count
     if fmt in ("bernstein", "crazyswarm"):
         target = Path(out) if out else folder / f"{fmt}-{agents}"
         check_folder_target(target)
@@ -162,10 +179,14 @@ def export_command(
         name = f"curves-{agents}.npz" if fmt == "curves" else f"agents-{agents}.{fmt}"
         target = Path(out) if out else folder / name
         check_file_target(target, source=solution_file)
-    solution = load_plan(solution_file, unverified=unverified, require_solved=True,
-                         use="export").solution
+    if solution is None:
+        solution = _read(solution_file, unverified)
+    if isinstance(solution, SheetSolution) and agents != solution.agent_count:
+        raise bad_option("--agents", f"a sheet exports its own grid of {solution.grid[0]} x "
+                                     f"{solution.grid[1]} = {solution.agent_count} agents, "
+                                     f"not {agents}")
     if fmt == "bernstein":
-        check_samples(agents, solution.degree[1] + 1, "--agents")
+        check_samples(agents, solution.degree[-1] + 1, "--agents")
         names = bernstein_names(agents)
         check_names_in(target, names)
         try:
@@ -182,12 +203,12 @@ def export_command(
         _crazyswarm(target, solution, agents, tol, yaw_tol, max_pieces)
         return
     if fmt == "curves":
-        check_samples(agents, solution.degree[1] + 1, "--agents")
+        check_samples(agents, solution.degree[-1] + 1, "--agents")
         try:
             atomic_write_bytes(target, agents_curves(solution, agents))
         except OSError as error:
             raise cannot_write(target, error) from None
-        typer.echo(f"wrote {target} ({agents} agents' exact curves, degree {solution.degree[1]})")
+        typer.echo(f"wrote {target} ({agents} agents' exact curves, degree {solution.degree[-1]})")
         return
     if times is not None:
         samples = parse_times(times, solution.horizon)

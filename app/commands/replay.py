@@ -33,6 +33,7 @@ import typer
 from rodplan.agents import RATE, sample_count
 from rodplan.errors import CommandFailed, cannot_write
 from rodplan.preflight import check_samples
+from rodplan.solvers.sheet_solution import SheetSolution
 from rodplan.trusted import load_plan
 
 LOCAL = "127.0.0.1"
@@ -175,6 +176,18 @@ def _view(path: Path, web: bool, web_port: int, grpc_port: int, bind: str) -> in
     return run_viewer(viewer_command(path, web, web_port, grpc_port, bind))
 
 
+def _record(plan, target: Path) -> Path:
+    """The recording of a re-certified plan, a rod's or a sheet's, written to ``target``."""
+    if isinstance(plan.solution, SheetSolution):
+        from rodplan.sheets import record_sheet
+
+        return record_sheet(plan.solution, plan.scenario, target)
+    from rodplan.recording import record
+
+    return record(plan.solution, plan.scenario, target, rate=RATE,
+                  certificate=plan.certificate)
+
+
 def replay_command(
     file: Annotated[str, typer.Argument(help="A recording (.rrd) or a solution.json.",
                                         metavar="FILE")],
@@ -209,18 +222,16 @@ def replay_command(
             raise CommandFailed(f"{file}: no such recording")
         code = _view(path, web, web_port, grpc_port, bind)
     else:
-        plan = load_plan(file, unverified=unverified, use="replay")
+        plan = load_plan(file, unverified=unverified, use="replay", sheets=True)
         solution, scenario = plan.solution, plan.scenario
-        if math.isfinite(solution.horizon):  # else record says it cannot be drawn (exit 3)
+        sheet = isinstance(solution, SheetSolution)  # a sheet (issue 18): its own drawing
+        if not sheet and math.isfinite(solution.horizon):  # else record says it cannot be
             check_samples(scenario.formation.agents, sample_count(solution.horizon, RATE),
-                          f"{file}: formation.agents")
-        from rodplan.recording import record
-
+                          f"{file}: formation.agents")  # drawn (exit 3)
         with tempfile.TemporaryDirectory(prefix="rodplan-replay-") as folder:
             target = Path(folder) / "recording.rrd"
             try:
-                recorded = record(solution, scenario, target, rate=RATE,
-                                  certificate=plan.certificate)
+                recorded = _record(plan, target)
             except OSError as error:  # a full temporary folder
                 raise cannot_write(target, error) from None
             code = _view(recorded, web, web_port, grpc_port, bind)

@@ -26,6 +26,7 @@ from rodplan.api import check as check_scenario
 from rodplan.commands.verify import certificate_lines
 from rodplan.dsl import load_scenario
 from rodplan.dsl.limits import MAX_AGENTS
+from rodplan.dsl.sheet import SheetScenario
 from rodplan.errors import NOT_SOLVED, CommandFailed
 from rodplan.interrupts import INTERRUPT_CODES
 from rodplan.preflight import check_rate
@@ -222,8 +223,13 @@ def solve_command(
     interrupted.
     """
     samples_per_second = check_rate(rate)
+    loaded = load_scenario(scenario_file)
+    if isinstance(loaded, SheetScenario):
+        return _solve_sheet(loaded, out, samples_per_second, no_record, quiet,
+                            degree=degree, elevate=elevate, split=split, solver=solver,
+                            max_time=max_time)
     overrides = _overrides(degree, elevate, split, solver, max_time)
-    scenario = with_overrides(load_scenario(scenario_file), **overrides)  # validated alike
+    scenario = with_overrides(loaded, **overrides)  # validated alike
     diagnostics = check_scenario(scenario)
     for diagnostic in diagnostics:
         if not diagnostic.is_error:  # the errors are the ScenarioError solve_into raises
@@ -256,6 +262,41 @@ def solve_command(
                            else where, saved.notes):
         typer.echo(line)
     if saved.plan.document["status"] != "solved":
+        raise typer.Exit(code=NOT_SOLVED)
+
+
+def _solve_sheet(scenario: SheetScenario, out: str | None, rate: float, no_record: bool,
+                 quiet: bool, **options: str | float | None) -> None:
+    """``rodplan solve`` of a sheet (issue 18): check, plan, certify, write one set."""
+    from rodplan.sheets import sheet_solve_into, summary_lines
+
+    given = [f"--{name.replace('_', '-')}" for name, value in options.items()
+             if value is not None and name != "max_time"]
+    if given:
+        raise CommandFailed(f"{', '.join(given)}: not for a sheet; set "
+                            "discretization.degree and discretization.cells in the file")
+    if options.get("max_time") is not None:
+        scenario = scenario.model_copy(update={"solver": scenario.solver.model_copy(
+            update={"max_time": float(options["max_time"])})})
+    folder = Path(out) if out is not None else Path("runs") / scenario.name
+    try:
+        planned, written, notes = sheet_solve_into(scenario, folder, rate=rate,
+                                                   record=not no_record)
+    except Stopped as stopped:
+        where = f"the files of this run were written to {folder}" if stopped.committed else \
+            f"stopped the solve; {folder} is as it was"
+        raise CommandFailed(f"interrupted: {where}",
+                            code=INTERRUPT_CODES.get(stopped.signal, 130)) from None
+    except NotSaved as error:
+        raise CommandFailed(error.reason, f"no files written: {folder} is as it was") from None
+    if quiet:
+        typer.echo(f"status: {planned.status}, horizon {planned.horizon:.6g} s: wrote "
+                   f"{folder}")
+    else:
+        for line in [*summary_lines(planned), *notes]:
+            typer.echo(line)
+        typer.echo(f"wrote {', '.join(str(path) for path in written)}")
+    if planned.status != "solved":
         raise typer.Exit(code=NOT_SOLVED)
 
 

@@ -17,8 +17,9 @@ from rodplan.compiler.bernstein import NotDecided
 from rodplan.errors import NOT_SOLVED, CommandFailed, bad_option
 from rodplan.preflight import check_agents, check_samples
 from rodplan.solvers.certificate import TOL, CannotCertify, Certificate, Entry, certify
+from rodplan.solvers.sheet_solution import SHEET_FORMAT
 from rodplan.solvers.solution import Solution
-from rodplan.solvers.solution_file import read_certificate
+from rodplan.solvers.solution_file import FORMAT, load_document, read_certificate
 from rodplan.trusted import read_plan
 
 MIN_TOL = 1e-12
@@ -62,6 +63,28 @@ def load(solution_file: str) -> tuple[Solution, Any, Certificate | None]:
     return plan.solution, plan.scenario, certificate
 
 
+def _verify_sheet(document: dict[str, Any], path: str) -> None:
+    """``rodplan verify`` of a sheet: the certificate recomputed from the file's volume and
+    scenario (:func:`solvers.sheet_certificate.certify_sheet`), one line per finding."""
+    from rodplan.solvers.sheet_certificate import certify_sheet
+    from rodplan.solvers.sheet_solution import sheet_solution_from
+
+    solution, scenario = sheet_solution_from(document, path)
+    try:
+        with np.errstate(all="ignore"):
+            certificate = certify_sheet(scenario, solution.r, solution.horizon)
+    except NotDecided as error:
+        raise CommandFailed(f"{path}: not decided: {error}", code=NOT_SOLVED) from None
+    for finding in certificate.findings:
+        relation = "<=" if finding.kind == "max" else ">="
+        typer.echo(f"  {finding.key:<20} {finding.label:<32} {finding.value:.6g} {relation} "
+                   f"{finding.limit:.6g}  {'ok' if finding.holds else 'FAILS'}")
+    verdict = "passed" if certificate.certified else "FAILED"
+    typer.echo(f"certificate of the sheet (on the continuum of (s1, s2, t)): {verdict}")
+    if not certificate.certified:
+        raise typer.Exit(code=NOT_SOLVED)
+
+
 def verify_command(
     solution_file: Annotated[str, typer.Argument(help="A solution.json.", metavar="SOLUTION")],
     agents: Annotated[int | None, typer.Option(
@@ -79,6 +102,10 @@ def verify_command(
     if not MIN_TOL <= tol <= 1.0:
         raise bad_option("--tol", f"expected a tolerance in [{MIN_TOL:g}, 1], found {tol:g}")
     check_agents(agents)
+    document = load_document(solution_file, (FORMAT, SHEET_FORMAT))
+    if document.get("format") == SHEET_FORMAT:
+        _verify_sheet(document, solution_file)
+        return
     solution, scenario, _ = load(solution_file)
     if agents is None:  # the file's own count, within the same limits as --agents
         check_samples(scenario.formation.agents, 1, f"{solution_file}: formation.agents")

@@ -155,13 +155,20 @@ def _constant_rows(values: ca.SX, rows: np.ndarray, x: ca.SX, x0: np.ndarray) ->
 
 
 def per_agent_nlp(scenario: Scenario, agents: int, separation: float,
-                  degree: int | None = None, energy_weight: float = 1.0) -> PerAgentNLP:
+                  degree: int | None = None, energy_weight: float = 1.0, *,
+                  boundary: tuple[np.ndarray, np.ndarray] | None = None,
+                  horizon_start: float | None = None,
+                  time_weight: float = 0.0) -> PerAgentNLP:
     """The per-agent problem of ``scenario`` for ``agents`` vehicles (see the module docstring).
 
     ``degree`` defaults to the scenario's n (its degree in t); ``separation``
     is d_min (metres) between every two vehicles; ``energy_weight`` multiplies
     the sum of the velocity integrals (1: the sum itself, as the scaling
-    benchmark defines the baseline; 1 / N would make it a mean).
+    benchmark defines the baseline; 1 / N would make it a mean).  For a
+    scenario that is not a rod's (a sheet's, ``bench/sheet.py``): ``boundary``
+    gives the vehicles' start and end points ``(N, 3)``, ``horizon_start`` the
+    start's T (default ``time.guess``), ``time_weight`` a cost on T; a scenario
+    without ``elevate``/``split`` or leader tracking has neither.
 
     Raises
     ------
@@ -176,7 +183,7 @@ def per_agent_nlp(scenario: Scenario, agents: int, separation: float,
         if obstacle.shape.kind != "sphere":
             raise ValueError(f"obstacles[{index}]: the per-agent baseline takes spheres only, "
                              f"got {obstacle.shape.kind}")
-    start, end = boundary_points(scenario, agents)
+    start, end = boundary_points(scenario, agents) if boundary is None else boundary
     fixed_first = 2 if scenario.formations.initial.at_rest else 1
     fixed_last = 2 if scenario.formations.final.at_rest else 1
     interior = n + 1 - fixed_first - fixed_last
@@ -201,10 +208,13 @@ def per_agent_nlp(scenario: Scenario, agents: int, separation: float,
     lbx, ubx = np.full(x0.size, -np.inf), np.full(x0.size, np.inf)
     if free_horizon:
         low, high = scenario.time.bounds
-        x0 = np.append(x0, float(np.clip(scenario.time.guess, low, high)))
+        guessed = scenario.time.guess if horizon_start is None else horizon_start
+        x0 = np.append(x0, float(np.clip(guessed, low, high)))
         lbx, ubx = np.append(lbx, low), np.append(ubx, high)
 
-    elevate, split = scenario.discretization.elevate[1], scenario.discretization.grid[1]
+    rod_like = hasattr(scenario.discretization, "elevate")
+    elevate, split = (scenario.discretization.elevate[1], scenario.discretization.grid[1]) \
+        if rod_like else (0, 1)
 
     def refinement(count: int) -> np.ndarray | None:
         if (elevate, split) == (0, 1):
@@ -257,7 +267,7 @@ def per_agent_nlp(scenario: Scenario, agents: int, separation: float,
 
     # cost: leader tracking (positions) and the velocity integrals
     cost = ca.SX(0.0)
-    tracking = scenario.cost.leader_tracking
+    tracking = getattr(scenario.cost, "leader_tracking", None)
     if tracking is not None:
         total = ca.SX(0.0)
         for vehicle, target in ((0, tracking.targets.first), (agents - 1, tracking.targets.last)):
@@ -266,6 +276,8 @@ def per_agent_nlp(scenario: Scenario, agents: int, separation: float,
             total = total + ca.sum2(bz.integral_curve(bz.product_curve(offset, offset)))
         cost = cost + float(tracking.weight) * horizon * total
     cost = cost + energy_weight * ca.sum2(bz.integral_curve(speed_squared)) / horizon
+    if time_weight and free_horizon:
+        cost = cost + time_weight * horizon
 
     families, g_parts, lbg, ubg, row = [], [], [], [], 0
     for name, expr, lower, upper in blocks:

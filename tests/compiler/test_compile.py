@@ -166,7 +166,12 @@ def test_boxes_and_polytopes_get_one_separating_plane_per_patch(load_case):
 
 @pytest.mark.parametrize("name", sorted(p.stem for p in SCENARIOS.glob("*.yaml")))
 def test_every_shipped_scenario_compiles(name, load_case):
-    nlp = compile_scenario(load_case(name))
+    from rodplan.compiler.sheet import compile_sheet
+    from rodplan.dsl.sheet import SheetScenario
+
+    scenario = load_case(name)
+    nlp = compile_sheet(scenario) if isinstance(scenario, SheetScenario) else \
+        compile_scenario(scenario)
     assert nlp.constraints > 0
     assert np.all(np.isfinite(nlp.x0))
 

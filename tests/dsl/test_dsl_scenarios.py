@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from rodplan.dsl import check, load_scenario, scenario_json_schema
+from rodplan.dsl.sheet import SheetScenario
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = sorted((ROOT / "scenarios").glob("*.yaml"))
@@ -33,7 +34,12 @@ def test_shipped_scenario_is_valid_and_points_at_the_schema(path):
 
 
 def test_the_shipped_scenarios_exercise_the_language():
-    scenarios = [load_scenario(path) for path in SCENARIOS]
+    loaded = [load_scenario(path) for path in SCENARIOS]
+    scenarios = [s for s in loaded if not isinstance(s, SheetScenario)]
+    sheets = [s for s in loaded if isinstance(s, SheetScenario)]
+    surfaces = {f.surface_key for s in sheets for f in (s.formations.initial, s.formations.final)}
+    assert surfaces >= {"plane", "cap"}
+    assert {o.shape_key for s in sheets for o in s.obstacles} >= {"sphere", "box"}
     shapes = {o.shape_key for s in scenarios for o in s.obstacles}
     assert shapes >= {"sphere", "box", "polytope", "halfspace"}
     curves = {f.curve_key for s in scenarios for f in (s.formations.initial, s.formations.final)}

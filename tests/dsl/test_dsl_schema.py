@@ -27,6 +27,8 @@ from rodplan.dsl.models import (
     Obstacle,
     Scenario,
 )
+from rodplan.dsl.schema import SHEET_KEYS
+from rodplan.dsl.sheet import SURFACE_KEYS, InitialSheetEdge, SheetScenario
 
 ROOT = Path(__file__).resolve().parents[2]
 REFERENCE = ROOT / "docs" / "scenario-language.md"
@@ -106,7 +108,9 @@ def _models(model: type[BaseModel], seen: set[type[BaseModel]]) -> None:
 def test_every_field_of_every_model_has_a_description():
     seen: set[type[BaseModel]] = set()
     _models(Scenario, seen)
+    _models(SheetScenario, seen)
     assert InitialFormation in seen
+    assert InitialSheetEdge in seen
     assert Obstacle in seen
     missing = [f"{model.__name__}.{name}" for model in seen
                for name, info in model.model_fields.items()
@@ -120,7 +124,10 @@ def test_descriptions_are_beside_refs(schema):
     for key in ("formation", "formations", "bounds", "time", "cost", "discretization",
                 "solver"):
         prop = schema["properties"][key]
-        assert "$ref" in prop, key
+        # a key whose model a sheet replaces takes either (anyOf), the description beside
+        refs = [prop] if key not in SHEET_KEYS else prop["anyOf"]
+        assert all("$ref" in ref for ref in refs), key
+        assert len(refs) == (2 if key in SHEET_KEYS else 1), key
         assert prop["description"].strip(), key
     for key in CURVE_KEYS:
         prop = schema["$defs"]["FinalFormation"]["properties"][key]
@@ -158,7 +165,8 @@ def _reference_keys(heading: str) -> dict[str, set[str]]:
 @pytest.mark.parametrize(
     ("heading", "keys", "holder"),
     [("`formations.initial` and `formations.final`", CURVE_KEYS, InitialFormation),
-     ("`obstacles`", SHAPE_KEYS, Obstacle)],
+     ("`obstacles`", SHAPE_KEYS, Obstacle),
+     ("Sheets", SURFACE_KEYS, InitialSheetEdge)],
 )
 def test_the_reference_lists_every_key_of_every_curve_and_shape(heading, keys, holder):
     tables = _reference_keys(heading)

@@ -34,7 +34,8 @@ def test_every_shipped_scenario_checks_with_exit_0(monkeypatch):
     names = [str(path.relative_to(ROOT)) for path in VALID]
     result = invoke("check", *names)
     assert result.exit_code == 0, result.output
-    summaries = [line for line in result.output.splitlines() if ": rod length " in line]
+    summaries = [line for line in result.output.splitlines()
+                 if ": rod length " in line or ": sheet " in line]
     assert len(summaries) == len(VALID)
     assert summaries[0].startswith(f"{names[0]}: {VALID[0].stem}: rod length ")
     case1 = next(line for line in result.output.splitlines() if "paper_case1_ellipse:" in line)

@@ -1,0 +1,245 @@
+"""The certificate of a sheet's plan: every bound proven on the continuum (s1, s2, t).
+
+Each bound is proven on the solved volume's own polynomials, not on the NLP's
+rows (which are stricter):
+
+* speed, stretch and shear: the extremes of the polynomial volumes ``|r_t|^2``,
+  ``|r_si|^2`` and ``r_s1 . r_s2`` by branch and bound
+  (:func:`compiler.volume.volume_minimum`);
+* bending and angular rate: the module docstring of :mod:`compiler.sheet` gives
+  the bounds ``|r_ss| / |r_s|^2`` and the frame's rate from ``|r_st|``; each is
+  evaluated on cells, halved where it does not yet prove the bound, with the
+  cell's control-point hulls for the maxima and minima;
+* a sphere or ellipsoid: the minimum of ``||M (r - v t - c)||^2 - 1`` (exact);
+  a box or polytope: GJK between each cell's control-point hull and the shape;
+  a halfspace: the minimum of the linear height.
+
+A plan is certified when every finding holds within ``tol`` (relative, like the
+rods' certificate).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from rodplan.compiler import volume as vol
+from rodplan.compiler.terms.obstacles import ellipsoid_scale
+from rodplan.dsl import geometry
+from rodplan.dsl.sheet import SheetScenario
+from rodplan.solvers import gjk
+
+TOLERANCE = 1e-4
+"""Relative slack of every finding (the NLP is solved to 1e-6; rows are stricter)."""
+
+MAX_DEPTH = 6
+"""Halvings of a cell before a bound on cells gives up (8^6 cells at most)."""
+
+
+@dataclass(frozen=True)
+class SheetFinding:
+    """One proven quantity: ``value`` against ``limit`` (``kind`` ``"max"`` or ``"min"``),
+    at ``where`` = (s1, s2, t) in metres and seconds."""
+
+    key: str
+    label: str
+    kind: str
+    value: float
+    limit: float
+    where: tuple[float, float, float]
+
+    @property
+    def holds(self) -> bool:
+        slack = TOLERANCE * max(abs(self.limit), 1e-9)
+        if self.kind == "max":
+            return bool(self.value <= self.limit + slack)
+        return bool(self.value >= self.limit - slack)
+
+    @property
+    def ratio(self) -> float:
+        """value / limit for a maximum, limit / value for a minimum: at most 1 holds."""
+        if self.kind == "max":
+            return self.value / self.limit if self.limit > 0 else math.inf
+        return self.limit / self.value if self.value > 0 else math.inf
+
+
+@dataclass(frozen=True)
+class SheetCertificate:
+    """Every finding of one plan; :attr:`certified` when all hold."""
+
+    findings: tuple[SheetFinding, ...]
+
+    @property
+    def certified(self) -> bool:
+        """Whether every finding holds."""
+        return all(finding.holds for finding in self.findings)
+
+    def worst(self) -> SheetFinding | None:
+        """The finding of the highest ratio."""
+        return max(self.findings, key=lambda f: f.ratio, default=None)
+
+    def table(self) -> list[dict]:
+        """Plain rows for a summary or a solution file."""
+        def number(value: float) -> float | None:  # JSON has no infinity
+            return float(value) if math.isfinite(value) else None
+
+        return [{"key": f.key, "label": f.label, "kind": f.kind, "value": number(f.value),
+                 "limit": float(f.limit), "ratio": number(f.ratio), "holds": bool(f.holds),
+                 "where": [float(x) for x in f.where]} for f in self.findings]
+
+
+def squared_norm(v: np.ndarray) -> np.ndarray:
+    """Control points of ``|v|^2`` of a vector volume ``(..., 3)``."""
+    return sum(vol.product_volume(v[..., k], v[..., k]) for k in range(3))
+
+
+def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Control points of ``a . b``."""
+    return sum(vol.product_volume(a[..., k], b[..., k]) for k in range(3))
+
+
+def _scaled(where: tuple[float, float, float], size, horizon) -> tuple[float, float, float]:
+    return (where[0] * size[0], where[1] * size[1], where[2] * horizon)
+
+
+def _maximum(volume: np.ndarray, tol: float) -> vol.VolumeBound:
+    """A proven bound of the maximum: the returned ``lower`` is ``-(max upper bound)``."""
+    return vol.volume_minimum(-volume, tol=tol)
+
+
+def drifted(r: np.ndarray, velocity: np.ndarray, horizon: float) -> np.ndarray:
+    """Control points of r - v t (t = T tau; v t has the coefficients v T k / n)."""
+    n = r.shape[2] - 1
+    return r - (np.arange(n + 1) / n * horizon)[None, None, :, None] * velocity
+
+
+def _cell_bound(volumes: list[np.ndarray], bound, limit: float, depth: int = 0,
+                box=((0.0, 1.0), (0.0, 1.0), (0.0, 1.0))) -> tuple[float, tuple]:
+    """The largest of ``bound(cells)`` over cells, halving a cell (along every axis)
+    while its bound exceeds ``limit`` (up to :data:`MAX_DEPTH`): ``(value, box centre)``."""
+    value = bound(volumes)
+    centre = tuple(0.5 * (lo + hi) for lo, hi in box)
+    if value <= limit or depth >= MAX_DEPTH:
+        return value, centre
+    worst, where = -math.inf, centre
+    for child in vol.cells((2, 2, 2)):
+        inner = tuple((lo + (hi - lo) * a, lo + (hi - lo) * b_)
+                      for (lo, hi), (a, b_) in zip(box, child, strict=True))
+        pieces = [vol.restrict_volume(v, child) for v in volumes]
+        got, at = _cell_bound(pieces, bound, limit, depth + 1, inner)
+        if got > worst:
+            worst, where = got, at
+    return worst, where
+
+
+def certify_sheet(scenario: SheetScenario, r: np.ndarray, horizon: float,
+                  tol: float = 1e-7) -> SheetCertificate:
+    """Prove every bound and clearance of ``scenario`` for the volume ``r`` over [0, T]."""
+    l1, l2 = scenario.size
+    size = (l1, l2)
+    T = float(horizon)
+    bounds = scenario.bounds
+    findings: list[SheetFinding] = []
+    lo, hi = bounds.stretch
+
+    speed_sq = squared_norm(vol.derivative_volume(r, 2))
+    top = _maximum(speed_sq, tol)
+    findings.append(SheetFinding("bounds.speed", "speed", "max",
+                                 math.sqrt(max(-top.lower, 0.0)) / T, bounds.speed,
+                                 _scaled(top.where, size, T)))
+    firsts = {}
+    for axis, length in ((0, l1), (1, l2)):
+        d = vol.derivative_volume(r, axis)
+        firsts[axis] = d
+        sq = squared_norm(d)
+        top, bottom = _maximum(sq, tol), vol.volume_minimum(sq, tol=tol)
+        name = f"s{axis + 1}"
+        findings.append(SheetFinding("bounds.stretch", f"stretch along {name} (max)", "max",
+                                     math.sqrt(max(-top.lower, 0.0)) / length, hi,
+                                     _scaled(top.where, size, T)))
+        findings.append(SheetFinding("bounds.stretch", f"stretch along {name} (min)", "min",
+                                     math.sqrt(max(bottom.lower, 0.0)) / length, lo,
+                                     _scaled(bottom.where, size, T)))
+        dd = vol.derivative_volume(d, axis)
+
+        def bending(parts, length=length):
+            first, second = parts
+            low = squared_norm(first).min()
+            if low <= 0:
+                return math.inf
+            return math.sqrt(max(squared_norm(second).max(), 0.0)) / low
+
+        value, where = _cell_bound([d, dd], bending, bounds.bending)
+        findings.append(SheetFinding("bounds.bending", f"bending along {name}", "max", value,
+                                     bounds.bending, _scaled(where, size, T)))
+    if bounds.shear is not None:
+        g12 = dot(firsts[0], firsts[1]) / (l1 * l2)
+        top, bottom = _maximum(g12, tol), vol.volume_minimum(g12, tol=tol)
+        worst = max(-top.lower, -bottom.lower)
+        where = top.where if -top.lower >= -bottom.lower else bottom.where
+        findings.append(SheetFinding("bounds.shear", "shear |r_s1 . r_s2|", "max", worst,
+                                     bounds.shear, _scaled(where, size, T)))
+    if bounds.angular_rate is not None:
+        d1, d2 = firsts[0] / l1, firsts[1] / l2
+        d1t, d2t = vol.derivative_volume(d1, 2) / T, vol.derivative_volume(d2, 2) / T
+
+        def rate(parts):
+            a1, a2, a1t, a2t = parts
+            g11, g22 = squared_norm(a1), squared_norm(a2)
+            g12 = dot(a1, a2)
+            area = g11.min() * g22.min() - (np.abs(g12).max()) ** 2
+            if g11.min() <= 0 or area <= 0:
+                return math.inf
+            u1t, u2t = math.sqrt(squared_norm(a1t).max()), math.sqrt(squared_norm(a2t).max())
+            first = u1t / math.sqrt(g11.min())
+            normal = (u1t * math.sqrt(g22.max()) + math.sqrt(g11.max()) * u2t) / math.sqrt(area)
+            return math.sqrt(0.5 * (first**2 + normal**2 + (first + normal) ** 2))
+
+        value, where = _cell_bound([d1, d2, d1t, d2t], rate, bounds.angular_rate)
+        findings.append(SheetFinding("bounds.angular_rate", "angular rate of the frame",
+                                     "max", value, bounds.angular_rate,
+                                     _scaled(where, size, T)))
+    for index, obstacle in enumerate(scenario.obstacles):
+        findings.append(_clearance(scenario, index, obstacle, r, T, tol))
+    return SheetCertificate(tuple(findings))
+
+
+def _clearance(scenario: SheetScenario, index: int, obstacle, r: np.ndarray, T: float,
+               tol: float) -> SheetFinding:
+    shape, key = obstacle.shape, f"obstacles[{index}]"
+    margin = scenario.obstacle_margin(obstacle)
+    size = scenario.size
+    seen = drifted(r, geometry.obstacle_velocity(shape), T) if geometry.is_moving(shape) else r
+    label = f"clearance of {obstacle.name or shape.kind}"
+    if shape.kind in ("sphere", "ellipsoid"):
+        center = np.asarray(shape.center, dtype=float)
+        if shape.kind == "sphere":
+            frame = np.eye(3) / (shape.radius + margin)
+        else:
+            frame = (np.diag(1.0 / ellipsoid_scale(shape.semi_axes, margin))
+                     @ geometry.euler_to_matrix(shape.euler).T)
+        local = (seen - center) @ frame.T
+        bound = vol.volume_minimum(squared_norm(local) - 1.0, tol=tol)
+        # ||M (x - c)|| >= sqrt(1 + min): the grown obstacle scaled by that is still cleared
+        scale = math.sqrt(max(1.0 + bound.lower, 0.0))
+        if shape.kind == "sphere":
+            value = (shape.radius + margin) * scale - shape.radius
+        else:
+            value = margin if scale >= 1.0 else margin - (1.0 - scale) * max(shape.semi_axes)
+        return SheetFinding(key, label, "min", value, margin, _scaled(bound.where, size, T))
+    if shape.kind == "halfspace":
+        normal = np.asarray(shape.normal, dtype=float)
+        height = seen @ normal - float(normal @ np.asarray(shape.point, dtype=float))
+        bound = vol.volume_minimum(height, tol=tol)
+        return SheetFinding(key, label, "min", bound.lower, margin, _scaled(bound.where, size, T))
+    support = gjk.shape_support(shape)
+
+    def negative_distance(parts):
+        (cell,) = parts
+        points = cell.reshape(-1, 3)
+        return -gjk.distance(gjk.points_support(points), support).lower
+
+    value, where = _cell_bound([seen], negative_distance, -margin)
+    return SheetFinding(key, label, "min", -value, margin, _scaled(where, size, T))

@@ -1,0 +1,216 @@
+"""A sheet's solution: the volume r(s1, s2, t) by name, its status, and sampling.
+
+The agents' frame is the surface's: ``d1 = r_s1 / |r_s1|``, ``d3`` the unit normal
+``r_s1 x r_s2 / |r_s1 x r_s2|``, ``d2 = d3 x d1``; its angular velocity
+``omega = 1/2 sum_k d_k x d_k,t`` (world), from the exact t-derivatives of the
+volume.  :class:`SheetSolution` also offers what the agents' exports read of a
+rod's ``Solution`` (``agents``, ``agent_positions``, ``agent_curves``,
+``horizon``, ``degree``), so every export format writes a sheet's agents too:
+agent ``k = i N2 + j`` sits at ``(s1, s2) = (i L1 / (N1 - 1), j L2 / (N2 - 1))``,
+and the ``s`` of those formats holds its s1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rodplan.compiler import volume as vol
+from rodplan.compiler.bernstein import basis
+from rodplan.compiler.rotations import quaternion_from_matrix
+
+
+@dataclass(frozen=True)
+class SheetSolution:
+    """The control points ``r`` ``(m1+1, m2+1, n+1, 3)`` over ``s1 / L1``, ``s2 / L2`` and
+    ``t / T``, with the sheet's size, agent grid and the solve's status."""
+
+    r: np.ndarray
+    horizon: float
+    size: tuple[float, float]
+    grid: tuple[int, int]
+    status: str = "solved"
+    objective: float = float("nan")
+    iterations: int = 0
+
+    @property
+    def degree(self) -> tuple[int, int, int]:
+        """(m1, m2, n); exports read the time degree as ``degree[-1]``."""
+        return vol.degrees_of(self.r)
+
+    @property
+    def agent_count(self) -> int:
+        """N1 N2."""
+        return self.grid[0] * self.grid[1]
+
+    def places(self) -> np.ndarray:
+        """Every agent's (s1, s2) in metres, agent k = i N2 + j: ``(N1 N2, 2)``."""
+        s1 = np.linspace(0.0, self.size[0], self.grid[0])
+        s2 = np.linspace(0.0, self.size[1], self.grid[1])
+        return np.stack(np.meshgrid(s1, s2, indexing="ij"), axis=-1).reshape(-1, 2)
+
+    def sample(self, s1: Any, s2: Any, t: Any, derivative: tuple[int, int, int] = (0, 0, 0)):
+        """r (or a partial derivative, orders along s1, s2, t) on the grid s1 x s2 x t (m,
+        s): ``(len s1, len s2, len t, 3)``."""
+        coefficients = self.r
+        scales = (self.size[0], self.size[1], self.horizon)
+        factor = 1.0
+        for axis, order in enumerate(derivative):
+            for _ in range(order):
+                coefficients = vol.derivative_volume(coefficients, axis)
+                factor /= scales[axis]
+        return factor * vol.evaluate_volume(
+            coefficients, np.atleast_1d(s1) / self.size[0], np.atleast_1d(s2) / self.size[1],
+            np.clip(np.atleast_1d(t) / self.horizon, 0.0, 1.0))
+
+    def _check(self, agents: int) -> None:
+        if agents != self.agent_count:
+            raise ValueError(f"a sheet has {self.grid[0]} x {self.grid[1]} = "
+                             f"{self.agent_count} agents, not {agents}")
+
+    def agent_positions(self, agents: int) -> np.ndarray:
+        """The s1 of each agent (what a rod's exports call ``s``)."""
+        self._check(agents)
+        return self.places()[:, 0]
+
+    def _weights(self, which: slice | None) -> np.ndarray:
+        return self._weights_at(self.places()[slice(None) if which is None else which])
+
+    def agent_curves(self, agents: int, which: slice | None = None,
+                     name: str = "r") -> np.ndarray:
+        """Each agent's exact trajectory: Bernstein control points in t / T, ``(N, n+1, 3)``.
+        ``name="theta"`` (a rod's Euler angles, whose yaw a Crazyswarm export flies) gives
+        zeros: a sheet's frame is not a polynomial, so its agents hold yaw 0."""
+        self._check(agents)
+        weights = self._weights(which)
+        if name == "theta":
+            return np.zeros((weights.shape[0], self.r.shape[2], 3))
+        if name != "r":
+            raise ValueError(f"a sheet has no field {name!r}")
+        return np.einsum("aij,ijkc->akc", weights, self.r)
+
+    def frames(self, places: np.ndarray, times: Any) -> dict[str, np.ndarray]:
+        """Position, frame ``[d1 d2 d3]`` (columns), velocity and world angular velocity of
+        the points ``places`` ``(K, 2)`` at ``times``: arrays ``(K, len t, ...)``."""
+        times = np.atleast_1d(np.asarray(times, dtype=float))
+        tau = np.clip(times / self.horizon, 0.0, 1.0)
+
+        def field(derivative: tuple[int, int, int]) -> np.ndarray:
+            coefficients, factor = self.r, 1.0
+            scales = (self.size[0], self.size[1], self.horizon)
+            for axis, order in enumerate(derivative):
+                for _ in range(order):
+                    coefficients = vol.derivative_volume(coefficients, axis)
+                    factor /= scales[axis]
+            m1, m2, _ = vol.degrees_of(coefficients)
+            w = self._weights_at(places, (m1, m2))
+            curves = np.einsum("aij,ijkc->akc", w, coefficients)
+            return factor * np.einsum("tk,akc->atc", basis(curves.shape[1] - 1, tau), curves)
+
+        position, velocity = field((0, 0, 0)), field((0, 0, 1))
+        a, b = field((1, 0, 0)), field((0, 1, 0))
+        a_t, b_t = field((1, 0, 1)), field((0, 1, 1))
+        length = np.linalg.norm(a, axis=-1, keepdims=True)
+        d1 = a / length
+        d1_t = (a_t - d1 * np.sum(d1 * a_t, axis=-1, keepdims=True)) / length
+        normal = np.cross(a, b)
+        area = np.linalg.norm(normal, axis=-1, keepdims=True)
+        d3 = normal / area
+        normal_t = np.cross(a_t, b) + np.cross(a, b_t)
+        d3_t = (normal_t - d3 * np.sum(d3 * normal_t, axis=-1, keepdims=True)) / area
+        d2 = np.cross(d3, d1)
+        d2_t = np.cross(d3_t, d1) + np.cross(d3, d1_t)
+        omega = 0.5 * (np.cross(d1, d1_t) + np.cross(d2, d2_t) + np.cross(d3, d3_t))
+        frame = np.stack([d1, d2, d3], axis=-1)
+        return {"position": position, "frame": frame, "velocity": velocity, "omega": omega}
+
+    def _weights_at(self, places: np.ndarray,
+                    degrees: tuple[int, int] | None = None) -> np.ndarray:
+        """``B_i(s1) B_j(s2)`` of each place ``(K, 2)``: ``(K, m1+1, m2+1)``."""
+        m1, m2 = degrees if degrees is not None else self.degree[:2]
+        b1 = basis(m1, places[:, 0] / self.size[0])
+        b2 = basis(m2, places[:, 1] / self.size[1])
+        return b1[:, :, None] * b2[:, None, :]
+
+    def agents(self, agents: int, times: Any, which: slice | None = None,
+               out: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+        """What a rod's ``Solution.agents`` returns, for the agents of ``which``: ``s`` (their
+        s1), ``position``, ``quaternion`` ([x, y, z, w] of the frame), ``velocity`` and
+        ``body_rate`` (the frame's angular velocity in its own axes)."""
+        self._check(agents)
+        places = self.places()[slice(None) if which is None else which]
+        sampled = self.frames(places, times)
+        frame = sampled["frame"]
+        body = np.einsum("atji,atj->ati", frame, sampled["omega"])
+        result = {
+            "s": places[:, 0],
+            "position": sampled["position"],
+            "quaternion": quaternion_from_matrix(frame.reshape(-1, 3, 3)).reshape(
+                *frame.shape[:2], 4),
+            "velocity": sampled["velocity"],
+            "body_rate": body,
+        }
+        if out is not None:
+            for key, value in result.items():
+                if key in out:
+                    out[key][...] = value
+                    result[key] = out[key]
+        return result
+
+
+SHEET_FORMAT = "rodplan.sheet/1"
+"""The ``format`` of a sheet's ``solution.json``."""
+
+
+def sheet_solution_from(document: dict[str, Any], path: str):
+    """A sheet document (untrusted) as ``(SheetSolution, SheetScenario)``, every part checked:
+    the scenario validates as a sheet's, ``r`` is a finite volume of at most
+    :data:`~dsl.sheet.MAX_SHEET_DEGREE` per axis within the coordinate limit, the horizon is
+    finite and positive.  Raises :class:`~solvers.solution_file.SolutionFileError`."""
+    from pydantic import ValidationError
+
+    from rodplan.dsl.limits import MAX_COORDINATE, MAX_HORIZON
+    from rodplan.dsl.sheet import MAX_SHEET_DEGREE, SheetScenario
+    from rodplan.solvers.solution_file import SolutionFileError
+
+    def fail(key: str, message: str) -> SolutionFileError:
+        return SolutionFileError(f"{path}: {key}: {message}")
+
+    if document.get("format") != SHEET_FORMAT:
+        raise fail("format", f"expected {SHEET_FORMAT!r}")
+    stored = document.get("scenario")
+    if not isinstance(stored, dict):
+        raise fail("scenario", "missing or not an object")
+    try:
+        scenario = SheetScenario.model_validate(stored)
+    except (ValidationError, TypeError, RecursionError) as error:
+        first = error.errors()[0] if isinstance(error, ValidationError) else {}
+        where = ".".join(str(part) for part in first.get("loc", ()))
+        raise fail("scenario" + (f".{where}" if where else ""),
+                   str(first.get("msg", type(error).__name__))[:160]) from None
+    raw = document.get("r")
+    if not isinstance(raw, list) or not raw:
+        raise fail("r", "missing or not a list")
+    try:
+        r = np.asarray(raw, dtype=float)
+    except (TypeError, ValueError):
+        raise fail("r", "not a rectangular array of numbers") from None
+    if r.ndim != 4 or r.shape[3] != 3 or min(r.shape[:3]) < 2 \
+            or max(r.shape[:3]) > MAX_SHEET_DEGREE + 1:
+        raise fail("r", f"expected control points (m1+1, m2+1, n+1, 3) of degrees 1 to "
+                        f"{MAX_SHEET_DEGREE}, found shape {r.shape}")
+    if not np.all(np.isfinite(r)) or np.abs(r).max() > MAX_COORDINATE:
+        raise fail("r", f"expected finite coordinates of at most {MAX_COORDINATE:g} m")
+    horizon = document.get("horizon")
+    if isinstance(horizon, bool) or not isinstance(horizon, int | float) \
+            or not 0 < horizon <= MAX_HORIZON:
+        raise fail("horizon", f"expected seconds in (0, {MAX_HORIZON:g}]")
+    status = document.get("status")
+    if status not in ("solved", "failed", "infeasible", "not_converged"):
+        raise fail("status", "not a status of a plan")
+    solution = SheetSolution(r=r, horizon=float(horizon), size=scenario.size,
+                             grid=tuple(scenario.formation.sheet.agents),  # type: ignore[arg-type]
+                             status=str(status))
+    return solution, scenario

@@ -1,0 +1,176 @@
+"""The sheet language: loading, the edge surfaces' geometry, and the pre-solve checks."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rodplan.dsl import Scenario, ScenarioError, loads_scenario
+from rodplan.dsl.sheet import SURFACE_KEYS, SheetEdge, SheetScenario, check_sheet
+
+ROOT = Path(__file__).resolve().parents[2]
+
+BASE = """
+formation:
+  sheet: {{size: [1.0, 0.6], agents: [4, 3]}}
+formations:
+  initial:
+    {initial}
+  final:
+    {final}
+bounds: {{stretch: [0.5, 1.5], bending: 20, speed: 1}}
+"""
+
+
+def sheet(initial: str = "plane: {center: [0, 0, 0]}",
+          final: str = "plane: {center: [0, 0, 1]}") -> SheetScenario:
+    return loads_scenario(BASE.format(initial=initial, final=final), "s.yaml")
+
+
+def test_a_sheet_loads_as_a_sheet_and_a_rod_as_a_rod():
+    assert isinstance(sheet(), SheetScenario)
+    rod = loads_scenario((ROOT / "scenarios" / "paper_case1_ellipse.yaml").read_text(), "c.yaml")
+    assert isinstance(rod, Scenario)
+
+
+def test_every_surface_key_has_a_model():
+    assert set(SheetEdge.one_of) == set(SURFACE_KEYS)
+
+
+def grid(size, count=41):
+    return np.meshgrid(np.linspace(0, size[0], count), np.linspace(0, size[1], count),
+                       indexing="ij")
+
+
+def stretches(points, size):
+    h1, h2 = size[0] / (points.shape[0] - 1), size[1] / (points.shape[1] - 1)
+    return (np.linalg.norm(np.diff(points, axis=0), axis=-1) / h1,
+            np.linalg.norm(np.diff(points, axis=1), axis=-1) / h2)
+
+
+def test_the_plane_is_the_rectangle_about_its_centre():
+    s = sheet("plane: {center: [1, 2, 3], axes: [[0, 1, 0], [0, 0, 1]]}")
+    x, y = grid(s.size)
+    points = s.formations.initial.points(x, y, s.size)
+    np.testing.assert_allclose(points[0, 0], [1, 1.5, 2.7])
+    np.testing.assert_allclose(points[-1, -1], [1, 2.5, 3.3])
+    for stretch in stretches(points, s.size):
+        np.testing.assert_allclose(stretch, 1.0, atol=1e-12)
+
+
+def test_the_cylinder_is_an_isometry_at_its_radius():
+    s = sheet(final="cylinder: {center: [0, 0, 0], radius: 0.4, axis: [0, 1, 0]}")
+    x, y = grid(s.size, 201)
+    points = s.formations.final.points(x, y, s.size)
+    distance = np.hypot(points[..., 0], points[..., 2])
+    np.testing.assert_allclose(distance, 0.4, atol=1e-12)
+    for stretch in stretches(points, s.size):
+        np.testing.assert_allclose(stretch, 1.0, atol=2e-4)  # chords of an arc
+    np.testing.assert_allclose(points[100, 100], [0, 0, 0.4], atol=1e-12)
+
+
+def test_the_cap_keeps_distances_from_its_pole_and_lies_on_its_sphere():
+    s = sheet(final="cap: {center: [0, 0, 0], radius: 0.5}")
+    x, y = grid(s.size, 101)
+    points = s.formations.final.points(x, y, s.size)
+    np.testing.assert_allclose(np.linalg.norm(points, axis=-1), 0.5, atol=1e-12)
+    pole = points[50, 50]
+    np.testing.assert_allclose(pole, [0, 0, 0.5], atol=1e-12)
+    # along the sheet's axes the map is an exponential map: geodesic distance = s - L/2
+    geodesic = 0.5 * np.arccos(np.clip(points[-1, 50] @ pole / 0.25, -1, 1))
+    assert geodesic == pytest.approx(0.5, abs=1e-9)
+    s1, s2 = stretches(points, s.size)
+    assert s1.max() <= 1.0 + 1e-9
+    assert s2.max() <= 1.0 + 1e-9
+
+
+def test_a_patch_and_a_grid_interpolate_their_points():
+    corners = "[[[0, 0, 0], [0, 0.6, 0]], [[1, 0, 0], [1, 0.6, 0.3]]]"
+    s = sheet(f"patch: {corners}")
+    x, y = np.array([0.0, 1.0, 0.5]), np.array([0.0, 0.6, 0.3])
+    points = s.formations.initial.points(x, y, s.size)
+    np.testing.assert_allclose(points, [[0, 0, 0], [1, 0.6, 0.3], [0.5, 0.3, 0.075]])
+    rows = ", ".join("[" + ", ".join(f"[{i}, {j * 0.3}, {i * j * 0.1}]" for j in range(3)) + "]"
+                     for i in range(4))
+    g = sheet(f"grid: [{rows}]")
+    xs, ys = np.meshgrid(np.linspace(0, 1, 4), np.linspace(0, 0.6, 3), indexing="ij")
+    at_agents = g.formations.initial.points(xs, ys, g.size)
+    np.testing.assert_allclose(at_agents[2, 1], [2, 0.3, 0.2], atol=1e-12)
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    ("cap: {center: [0, 0, 0], radius: 0.1}", "the sheet does not fit on the cap's sphere"),
+    ("grid: [[[0, 0, 0], [1, 0, 0]], [[0, 1, 0], [1, 1, 0]]]", "one point per agent"),
+    ("patch: [[[0, 0, 0]], [[1, 0, 0]]]", "every row of a patch needs the same number (>= 2)"),
+    ("plane: {center: [0, 0, 0], axes: [[1, 0, 0], [1, 0.1, 0]]}", "not orthogonal"),
+    ("plane: {center: [0, 0, 0]}\n    cap: {center: [0, 0, 0], radius: 1}",
+     "exactly one surface"),
+])
+def test_a_bad_surface_is_one_error_at_its_line(edit, message):
+    with pytest.raises(ScenarioError) as caught:
+        sheet(final=edit)
+    rendered = [d.render() for d in caught.value.diagnostics]
+    assert any(message in line and line.startswith("s.yaml:") for line in rendered), rendered
+
+
+def test_a_rod_key_in_a_sheet_names_the_sheet_keys():
+    with pytest.raises(ScenarioError) as caught:
+        sheet("line: {start: [0, 0, 0], end: [1, 0, 0]}")
+    (diagnostic,) = caught.value.diagnostics
+    assert "'plane', 'cap', 'cylinder', 'patch', 'grid'" in diagnostic.render()
+
+
+def test_degrees_and_cells_are_bounded():
+    text = BASE.format(initial="plane: {center: [0, 0, 0]}",
+                       final="plane: {center: [0, 0, 1]}")
+    for line, message in (("discretization: {degree: [1, 4, 4]}", "between 2 and"),
+                          ("discretization: {degree: [4, 4, 9]}", "between 2 and"),
+                          ("discretization: {cells: [5, 1, 1]}", "between 1 and 4")):
+        with pytest.raises(ScenarioError, match=message):
+            loads_scenario(text + line + "\n", "s.yaml")
+
+
+def test_a_million_agents_load_and_more_do_not():
+    text = BASE.format(initial="plane: {center: [0, 0, 0]}", final="plane: {center: [0, 0, 1]}")
+    assert loads_scenario(text.replace("[4, 3]", "[1000, 1000]"), "s.yaml").formation.sheet.agents \
+        == (1000, 1000)
+    with pytest.raises(ScenarioError, match="at most 1000000 agents"):
+        loads_scenario(text.replace("[4, 3]", "[1000, 1001]"), "s.yaml")
+
+
+def test_check_finds_an_edge_the_bounds_or_an_obstacle_forbid():
+    fine = sheet()
+    assert check_sheet(fine) == []
+    squeezed = sheet(final="plane: {center: [0, 0, 1]}").model_copy(update={
+        "bounds": fine.bounds.model_copy(update={"stretch": (1.2, 1.5)})})
+    messages = [d.message for d in check_sheet(squeezed)]
+    assert sum("own stretch is outside" in m for m in messages) == 2
+    text = BASE.format(initial="plane: {center: [0, 0, 0]}",
+                       final="plane: {center: [0, 0, 1]}")
+    text += "obstacles:\n  - sphere: {center: [0, 0, 1.05], radius: 0.1}\ntime: {horizon: 3}\n"
+    blocked = loads_scenario(text, "s.yaml")
+    (diagnostic,) = check_sheet(blocked)
+    assert "reaches the final surface (t = 3 s)" in diagnostic.message
+    assert diagnostic.render().startswith("s.yaml:11:5: obstacles[0]:")
+    free = loads_scenario(text.replace("time: {horizon: 3}\n", ""), "s.yaml")
+    assert check_sheet(free) == []  # with a free horizon the final time is not known
+
+
+def test_a_moving_obstacle_is_judged_where_it_is_at_t():
+    text = BASE.format(initial="plane: {center: [0, 0, 0]}",
+                       final="plane: {center: [0, 0, 1]}")
+    text += ("obstacles:\n  - sphere: {center: [0, 0, 3.05], radius: 0.1, velocity: [0, 0, -1]}"
+             "\ntime: {horizon: 2}\n")
+    (diagnostic,) = check_sheet(loads_scenario(text, "s.yaml"))
+    assert "final surface" in diagnostic.message
+
+
+def test_a_problem_too_large_is_refused_before_anything_is_built():
+    text = BASE.format(initial="plane: {center: [0, 0, 0]}", final="plane: {center: [0, 0, 1]}")
+    spheres = "".join(f"  - sphere: {{center: [{5 + i}, 5, 5], radius: 0.1}}\n" for i in range(40))
+    text += "discretization: {degree: [8, 8, 8], cells: [4, 4, 4]}\nobstacles:\n" + spheres
+    with pytest.raises(ScenarioError, match="more than the limit of 100000") as caught:
+        loads_scenario(text, "s.yaml")
+    assert caught.value.diagnostics[0].render().startswith("s.yaml:10:17: discretization:")

@@ -1,0 +1,241 @@
+"""Sheets from the command line: solve, verify, export (every format), the recording."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rerun.chunk import RrdReader
+from typer.testing import CliRunner
+
+from rodplan.cli import app
+from rodplan.dsl import load_scenario
+from rodplan.sheets import document, plan_sheet, write_sheet_set
+
+from ..solvers.sheet_dense import dense_values
+
+ROOT = Path(__file__).resolve().parents[2]
+DOME = ROOT / "scenarios" / "sheet_dome.yaml"
+runner = CliRunner()
+
+
+def invoke(*args: str):
+    return runner.invoke(app, list(args), catch_exceptions=False)
+
+
+@pytest.fixture(scope="module")
+def dome_run(tmp_path_factory, sheet_dome_plan):
+    """The dome's output set, written as ``rodplan solve`` writes it."""
+    from rodplan.outputs import Outputs
+
+    folder = tmp_path_factory.mktemp("dome")
+    with Outputs.open(folder) as outputs:
+        write_sheet_set(outputs, sheet_dome_plan)  # (paths, notes)
+    return folder
+
+
+def test_solve_writes_one_certified_set(tmp_path):
+    result = invoke("solve", str(DOME), "--out", str(tmp_path / "run"))
+    assert result.exit_code == 0, result.output
+    assert "certificate (certified; proven on the continuum of (s1, s2, t))" in result.output
+    written = {path.name for path in (tmp_path / "run").iterdir()}
+    assert written == {"solution.json", "agents.csv", "recording.rrd"}
+    saved = json.loads((tmp_path / "run" / "solution.json").read_text())
+    assert saved["format"] == "rodplan.sheet/1"
+    assert saved["status"] == "solved"
+    assert saved["certificate"]["certified"] is True
+    assert set(saved["files"]) == {"agents.csv", "recording.rrd"}
+    assert saved["problem"]["variables"] == 448
+
+
+def test_the_agent_table_holds_every_agent_at_every_time(dome_run, sheet_dome_plan):
+    with (dome_run / "agents.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    times = sorted({float(row["t"]) for row in rows})
+    assert len(rows) == 100 * len(times)
+    assert {"agent", "s", "t", "x", "y", "z", "qw", "vx", "wx"} <= set(rows[0])
+    assert times[0] == 0.0
+    assert times[-1] == pytest.approx(sheet_dome_plan.horizon, rel=1e-5)
+    corner = [row for row in rows if row["agent"] == "99" and float(row["t"]) == 0.0]
+    assert [float(corner[0][k]) for k in "xyz"] == pytest.approx([0.5, 0.5, 1.2])
+
+
+def test_verify_passes_the_plan_and_fails_a_plan_pushed_into_the_ball(dome_run, tmp_path):
+    assert invoke("verify", str(dome_run / "solution.json")).exit_code == 0
+    saved = json.loads((dome_run / "solution.json").read_text())
+    r = np.asarray(saved["r"])
+    n = r.shape[2] - 1
+    r[:, :, 1:n] = np.array([0, 0, 0.5]) + 0.3 * (r[:, :, 1:n] - np.array([0, 0, 0.5]))
+    saved["r"] = r.tolist()
+    tampered = tmp_path / "solution.json"
+    tampered.write_text(json.dumps(saved))
+    result = invoke("verify", str(tampered))
+    assert result.exit_code == 3
+    assert "FAILS" in result.output
+    refused = invoke("export", str(tampered), "--format", "csv", "--out", str(tmp_path / "a.csv"))
+    assert refused.exit_code == 3
+    assert not (tmp_path / "a.csv").exists()
+
+
+@pytest.mark.parametrize("fmt", ["csv", "json", "npz", "parquet", "curves", "bernstein",
+                                 "crazyswarm"])
+def test_every_export_format_writes_the_sheets_agents(dome_run, tmp_path, fmt):
+    source = tmp_path / "solution.json"
+    shutil.copy(dome_run / "solution.json", source)
+    result = invoke("export", str(source), "--format", fmt)
+    assert result.exit_code == 0, result.output
+    assert "100" in result.output
+
+
+def test_the_exported_curves_are_the_sheets_own(dome_run, tmp_path, sheet_dome_plan):
+    source = tmp_path / "solution.json"
+    shutil.copy(dome_run / "solution.json", source)
+    assert invoke("export", str(source), "--format", "curves").exit_code == 0
+    with np.load(tmp_path / "curves-100.npz") as data:
+        curves = data["control_points"]
+    from rodplan.compiler.bernstein import basis
+
+    t = np.linspace(0, 1, 9)
+    along = np.einsum("tk,akc->atc", basis(curves.shape[1] - 1, t), curves)
+    direct = sheet_dome_plan.agents(t * sheet_dome_plan.horizon).reshape(100, 9, 3)
+    np.testing.assert_allclose(along, direct, atol=1e-12)
+
+
+def test_an_export_of_another_count_is_refused(dome_run, tmp_path):
+    source = tmp_path / "solution.json"
+    shutil.copy(dome_run / "solution.json", source)
+    result = invoke("export", str(source), "--agents", "5")
+    assert result.exit_code == 2
+    assert "10 x 10 = 100 agents, not 5" in result.output
+
+
+def test_the_agents_frames_follow_the_surface(sheet_dome_plan):
+    solution = sheet_dome_plan.solution
+    sampled = solution.agents(100, [0.0, sheet_dome_plan.horizon])
+    q = sampled["quaternion"]
+    np.testing.assert_allclose(np.linalg.norm(q, axis=-1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(q[:, 0], [[0, 0, 0, 1]] * 100, atol=1e-9)  # level at the start
+    np.testing.assert_allclose(sampled["velocity"], 0.0, atol=1e-9)  # at rest at both ends
+
+
+def test_rod_options_are_refused_for_a_sheet(tmp_path):
+    result = invoke("solve", str(DOME), "--degree", "4,4", "--out", str(tmp_path / "x"))
+    assert result.exit_code == 2
+    assert "not for a sheet" in result.output
+    assert not (tmp_path / "x").exists()
+
+
+def test_check_reports_the_sheets_problem():
+    result = invoke("check", str(DOME))
+    assert result.exit_code == 0, result.output
+    assert "sheet 1 x 1 m, 10 x 10 agents, degree (4, 4, 4)" in result.output
+    assert "448 variables, 1050 constraint rows" in result.output
+
+
+@pytest.mark.usefixtures("strict_rerun")
+def test_the_recording_holds_the_mesh_agents_obstacle_and_every_bounds_ratio(dome_run):
+    found: dict[str, list] = {}
+    for chunk in RrdReader(dome_run / "recording.rrd").stream():
+        found.setdefault(chunk.entity_path, []).append(chunk)
+    for entity in ("/world/sheet", "/world/agents", "/world/obstacles/0", "/bounds/speed",
+                   "/bounds/stretch", "/bounds/bending", "/bounds/clearance/0"):
+        assert entity in found, sorted(found)
+    rows = sum(chunk.num_rows for chunk in found["/world/sheet"] if not chunk.is_static)
+    assert rows == 41
+    speeds = []
+    for chunk in found["/bounds/speed"]:
+        batch = chunk.to_record_batch()
+        name = next(n for n in batch.schema.names if n.endswith("scalars"))
+        speeds.extend(value[0] for value in batch.column(name).to_pylist())
+    assert 0.0 < max(speeds) <= 1.0
+
+
+def test_a_sheet_that_fails_is_a_status_with_its_certificate():
+    scenario = load_scenario(DOME)
+    scenario = scenario.model_copy(update={"solver": scenario.solver.model_copy(
+        update={"max_iter": 2})})
+    plan = plan_sheet(scenario)
+    assert plan.status != "solved"
+    assert document(plan)["status"] == plan.status
+
+
+def test_angular_rate_and_shear_are_certified_and_hold_densely(tmp_path):
+    text = """
+formation:
+  sheet: {size: [0.6, 0.6], agents: [5, 5]}
+formations:
+  initial:
+    plane: {center: [0, 0, 0]}
+  final:
+    plane: {center: [0.5, 0, 0.5], axes: [[0.8660254, 0, 0.5], [0, 1, 0]]}
+    at_rest: true
+bounds: {stretch: [0.8, 1.2], shear: 0.3, bending: 10, speed: 1.5, angular_rate: 3}
+discretization: {degree: [2, 2, 4]}
+"""
+    path = tmp_path / "tilt.yaml"
+    path.write_text(text)
+    plan = plan_sheet(load_scenario(path))
+    assert plan.status == "solved"
+    labels = {f.key for f in plan.certificate.findings}
+    assert {"bounds.shear", "bounds.angular_rate"} <= labels
+    dense = dense_values(plan.solution, plan.scenario)
+    assert dense["angular_rate"] <= 3.0
+    assert dense["shear"] <= 0.3
+    assert dense["angular_rate"] > 0.2  # it does turn: the final sheet is tilted by 30 degrees
+
+
+@pytest.mark.slow
+def test_a_sheet_passes_a_gap_narrower_than_itself_by_bending():
+    scenario = load_scenario(ROOT / "scenarios" / "sheet_gap.yaml")
+    plan = plan_sheet(scenario)
+    assert plan.status == "solved"
+    assert plan.certificate.certified
+    assert len(plan.rounds) > 1  # the walls were grown around a start that crossed them
+    dense = dense_values(plan.solution, scenario)
+    for index in (0, 1):
+        assert dense[f"clearance_{index}"] >= 0.02 - 1e-6
+    # in the gap (x = 0) the sheet is narrower than the gap, so it is not flat there
+    times = np.linspace(0, plan.horizon, 201)
+    middle = plan.solution.sample([0.5], [0.2], times)[0, 0]
+    crossing = times[np.argmin(np.abs(middle[:, 0]))]
+    s1 = np.linspace(0, 1, 41)
+    line = plan.solution.sample(s1, [0.2], [crossing])[:, 0, 0]
+    assert np.ptp(line[:, 1]) < 0.66 + 1e-6           # its width fits the gap
+    chord = np.linalg.norm(np.diff(line, axis=0), axis=-1).sum()
+    assert chord >= 0.8 * 1.0 - 1e-6                   # while its length stays >= lo L1
+    assert np.ptp(line[:, 2]) > 0.05 or np.ptp(line[:, 0]) > 0.05  # so it bends out of line
+
+
+def test_the_python_api_plans_a_sheet():
+    import rodplan
+
+    plan = rodplan.plan(rodplan.load(str(DOME)))
+    assert plan.status == "solved"
+    assert plan.solution.agent_count == 100
+    with pytest.raises(TypeError, match="not for a sheet"):
+        rodplan.plan(rodplan.load(str(DOME)), degree=(4, 4))
+
+
+def test_replay_records_a_sheets_solution_first(dome_run, tmp_path, monkeypatch):
+    from rodplan.commands import replay as replay_module
+
+    source = tmp_path / "solution.json"
+    shutil.copy(dome_run / "solution.json", source)
+    seen = []
+
+    def run(command):
+        path = Path(command[-1])
+        entities = {chunk.entity_path for chunk in RrdReader(path).stream()}
+        seen.append(entities)
+        return 0
+
+    monkeypatch.setattr(replay_module, "has_display", lambda: True)
+    monkeypatch.setattr(replay_module, "run_viewer", run)
+    result = invoke("replay", str(source))
+    assert result.exit_code == 0, result.output
+    (entities,) = seen
+    assert {"/world/sheet", "/world/agents", "/bounds/speed"} <= entities

@@ -1,0 +1,90 @@
+"""The sheet's certificate: it encloses what a dense check finds, and refuses a bad plan."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rodplan.dsl import loads_scenario
+from rodplan.solvers.sheet_certificate import certify_sheet
+from rodplan.solvers.sheet_solution import SheetSolution
+
+from .sheet_dense import dense_values
+
+SCENARIO = """
+formation:
+  sheet: {size: [1.0, 0.8], agents: [3, 3]}
+formations:
+  initial: {plane: {center: [0, 0, 0]}}
+  final: {plane: {center: [0, 0, 1]}}
+obstacles:
+  - sphere: {center: [0.1, 0.2, 0.5], radius: 0.1}
+  - box: {center: [2.0, 0, 0.5], size: [0.3, 0.2, 0.4], euler: [0, 0, 0.3]}
+  - halfspace: {normal: [0, 0, 1], point: [0, 0, -2]}
+  - sphere: {center: [0, -1.5, 0.5], radius: 0.2, velocity: [0, 1, 0]}
+  - ellipsoid: {center: [-1.5, 0, 0], semi_axes: [0.2, 0.3, 0.1], euler: [0.2, 0, 0]}
+  - polytope: {vertices: [[0, 2, 0], [0.3, 2, 0], [0, 2.3, 0], [0, 2, 0.3]]}
+bounds: {stretch: [0.5, 5], shear: 0.2, bending: 1000, speed: 100, angular_rate: 1000}
+time: {horizon: 2}
+"""
+
+
+def wobbly(seed: int) -> tuple[SheetSolution, object]:
+    """A random volume near a flat sheet rising by 1 m: no bound is tight, every quantity
+    varies."""
+    scenario = loads_scenario(SCENARIO, "w.yaml")
+    rng = np.random.default_rng(seed)
+    m1, m2, n = 3, 2, 3
+    u1, u2, tau = (np.linspace(0, 1, d + 1) for d in (m1, m2, n))
+    grid = np.stack(np.meshgrid(u1 - 0.5, (u2 - 0.5) * 0.8, tau, indexing="ij"), axis=-1)
+    r = grid.copy()
+    r[..., 2] = grid[..., 2]  # rise along t
+    r += 0.08 * rng.normal(size=r.shape)
+    return SheetSolution(r=r, horizon=2.0, size=(1.0, 0.8), grid=(3, 3)), scenario
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_every_finding_encloses_the_dense_check(seed):
+    solution, scenario = wobbly(seed)
+    certificate = certify_sheet(scenario, solution.r, solution.horizon)
+    dense = dense_values(solution, scenario)
+    found = {f.label: f.value for f in certificate.findings}
+    tol = 1e-9
+    assert found["speed"] >= dense["speed"] - tol
+    for axis, name in ((0, "s1"), (1, "s2")):
+        assert found[f"stretch along {name} (max)"] >= dense[f"stretch_max_{axis}"] - tol
+        assert found[f"stretch along {name} (min)"] <= dense[f"stretch_min_{axis}"] + tol
+        assert found[f"bending along {name}"] >= dense[f"bending_{axis}"] - tol
+    assert found["shear |r_s1 . r_s2|"] >= dense["shear"] - tol
+    assert found["angular rate of the frame"] >= dense["angular_rate"] - tol
+    clearances = [f for f in certificate.findings if f.key.startswith("obstacles")]
+    assert len(clearances) == len(scenario.obstacles)
+    for index, finding in enumerate(clearances):
+        assert finding.value <= dense[f"clearance_{index}"] + 1e-9, finding
+    # the enclosures are tight where they are exact (polynomials): within the grid's reach
+    assert found["speed"] <= dense["speed"] * 1.05
+
+
+def test_the_dome_is_certified_and_a_plan_pushed_into_the_ball_is_not(sheet_dome_plan):
+    plan = sheet_dome_plan
+    assert plan.status == "solved"
+    assert plan.certificate.certified
+    pushed = plan.r.copy()
+    center = np.array([0.0, 0.0, 0.5])
+    n = pushed.shape[2] - 1
+    pushed[:, :, 1:n] = center + 0.3 * (pushed[:, :, 1:n] - center)
+    failed = certify_sheet(plan.scenario, pushed, plan.horizon)
+    assert not failed.certified
+    (worst,) = [f for f in failed.findings if not f.holds and f.key == "obstacles[0]"]
+    assert worst.value < plan.scenario.obstacle_margin(plan.scenario.obstacles[0])
+
+
+def test_a_slow_plan_fails_its_speed():
+    solution, scenario = wobbly(1)
+    strict = scenario.model_copy(update={"bounds": scenario.bounds.model_copy(
+        update={"speed": 0.1})})
+    certificate = certify_sheet(strict, solution.r, solution.horizon)
+    (speed,) = [f for f in certificate.findings if f.key == "bounds.speed"]
+    assert not speed.holds
+    assert not certificate.certified
+    assert certificate.worst().ratio >= speed.ratio
