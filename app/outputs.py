@@ -369,6 +369,37 @@ def set_problems(folder: Path) -> list[str]:
     return problems
 
 
+def write_table(outputs: Outputs, solution, agents: int, rate: float,
+                table: str = "auto") -> tuple[list[str], list[str]]:
+    """Stage the agents' table of a solved plan (a rod's ``Solution`` or a sheet's
+    ``SheetSolution``): ``agents.csv``, or ``agents.parquet`` (``table``: ``csv``,
+    ``parquet``, or ``auto``: Parquet above :data:`rodplan.agents.PARQUET_ROWS` rows),
+    streamed in batches; none beyond the sample limit.  Returns the names staged and
+    notes (what was not written, and why)."""
+    from rodplan.agents import (
+        PARQUET_ROWS,
+        TableTooLarge,
+        check_table,
+        sample_times,
+        write_csv,
+        write_parquet,
+    )
+
+    times = sample_times(solution.horizon, rate)
+    parquet = table == "parquet" or (table == "auto" and agents * len(times) > PARQUET_ROWS)
+    name = "agents.parquet" if parquet else "agents.csv"
+    try:
+        check_table(agents, len(times))
+    except TableTooLarge as error:
+        return [], [f"no {name}: {error}"]
+    (write_parquet if parquet else write_csv)(outputs.path(name), solution, agents, times)
+    notes = []
+    if parquet and table == "auto":
+        notes.append(f"{name}: {agents} agents x {len(times)} times is more than "
+                     f"{PARQUET_ROWS} rows, so the table is Parquet (--table csv for CSV)")
+    return [name], notes
+
+
 def write_set(outputs: Outputs, plan, scenario, agents: int, rate: float,
               record: bool = True, table: str = "auto") -> tuple[list[Path], list[str]]:
     """Stage a plan's set (the agent table when solved, ``recording.rrd`` unless not
@@ -385,34 +416,13 @@ def write_set(outputs: Outputs, plan, scenario, agents: int, rate: float,
     committed.  Returns the paths written and notes for the summary (what was
     not written, and why).
     """
-    from rodplan.agents import (
-        PARQUET_ROWS,
-        TableTooLarge,
-        check_table,
-        sample_times,
-        write_csv,
-        write_parquet,
-    )
     from rodplan.solvers.solution_file import write_solution
 
     solution, document = plan.solution, plan.document
     notes: list[str] = []
     names: list[str] = []
     if document["status"] == "solved":
-        times = sample_times(solution.horizon, rate)
-        parquet = table == "parquet" or (table == "auto" and agents * len(times) > PARQUET_ROWS)
-        name = "agents.parquet" if parquet else "agents.csv"
-        try:
-            check_table(agents, len(times))
-        except TableTooLarge as error:
-            notes.append(f"no {name}: {error}")
-        else:
-            (write_parquet if parquet else write_csv)(outputs.path(name), solution, agents, times)
-            names.append(name)
-            if parquet and table == "auto":
-                notes.append(f"{name}: {agents} agents x {len(times)} times is more than "
-                             f"{PARQUET_ROWS} rows, so the table is Parquet (--table csv for "
-                             "CSV)")
+        names, notes = write_table(outputs, solution, agents, rate, table)
     if record:  # solved or not: a failed plan is worth a look
         from rodplan.recording import RecordingError  # rerun: imported only when recording
         from rodplan.recording import record as record_plan

@@ -2,8 +2,8 @@
 
 ``plan_sheet`` composes the pure steps: ``compiler.sheet.compile_sheet`` ->
 ``solvers.backends.solve`` -> the volume r and horizon T ->
-``solvers.sheet_certificate.certify_sheet``.  ``write_sheet_set`` stages
-``agents.csv``, ``recording.rrd`` and ``solution.json`` (``rodplan.sheet/1``, with the
+``solvers.sheet_certificate.certify_sheet``.  ``write_sheet_set`` stages the agents'
+table, ``recording.rrd`` and ``solution.json`` (``rodplan.sheet/1``, with the
 scenario, so that the plan can be re-certified wherever the file goes) and
 commits them as one unit (``rodplan.outputs``), as ``rodplan solve`` does for rods.
 """
@@ -170,6 +170,8 @@ def document(plan: SheetPlan) -> dict[str, Any]:
         "degree": list(plan.nlp.degree),
         "horizon": plan.horizon,
         "r": plan.r.tolist(),
+        "diagnosis": [] if plan.raw.status == "solved" or not np.all(np.isfinite(plan.raw.x))
+        else plan.nlp.most_violated(plan.raw.x),
         "certificate": None if plan.certificate is None else {
             "certified": plan.certificate.certified, "findings": plan.certificate.table()},
     }
@@ -193,6 +195,15 @@ def summary_lines(plan: SheetPlan) -> list[str]:
         f"{plan.setup_seconds:.3f} s, solve: {plan.solve_seconds:.3f} s, certificate: "
         f"{plan.certify_seconds:.3f} s",
     ]
+    if plan.raw.status != "solved" and np.all(np.isfinite(plan.raw.x)):
+        worst = plan.nlp.most_violated(plan.raw.x)
+        if worst:
+            lines.append("most violated constraints:")
+        for item in worst:
+            where = ", ".join(f"{axis}={value:.4g}" for axis, value in
+                              zip(("s1", "s2", "t"), item["where"], strict=True))
+            lines.append(f"  {item['position'] or '-'}: {item['key']}: {item['label']} "
+                         f"violated by {item['violation']:.3g} at {where}")
     if plan.certificate is not None:
         verdict = "certified" if plan.certificate.certified else "FAILS"
         lines.append(f"certificate ({verdict}; proven on the continuum of (s1, s2, t)):")
@@ -306,30 +317,12 @@ def write_sheet_set(outputs, plan: SheetPlan, rate: float = 20.0,
     ``agents.parquet`` above ``PARQUET_ROWS`` rows, none beyond the sample limit), the
     recording unless not ``record``, ``solution.json`` last with the others' sizes and
     hashes.  Returns the paths written and notes (what was not written, and why)."""
-    from rodplan.agents import (
-        PARQUET_ROWS,
-        TableTooLarge,
-        check_table,
-        sample_times,
-        write_csv,
-        write_parquet,
-    )
+    from rodplan.outputs import write_table
     from rodplan.solvers.solution_file import write_solution
 
     names, notes = [], []
     if plan.status == "solved":  # the rods' table: agent k = i N2 + j, its s is s1
-        solution = plan.solution
-        times = sample_times(plan.horizon, rate)
-        parquet = solution.agent_count * len(times) > PARQUET_ROWS
-        name = "agents.parquet" if parquet else "agents.csv"
-        try:
-            check_table(solution.agent_count, len(times))
-        except TableTooLarge as error:
-            notes.append(f"no {name}: {error}")
-        else:
-            (write_parquet if parquet else write_csv)(outputs.path(name), solution,
-                                                      solution.agent_count, times)
-            names.append(name)
+        names, notes = write_table(outputs, plan.solution, plan.solution.agent_count, rate)
     if record:
         record_sheet(plan.solution, plan.scenario, outputs.path("recording.rrd"))
         names.append("recording.rrd")

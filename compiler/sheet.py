@@ -139,6 +139,25 @@ class SheetNLP(NLP):
         """The block holding constraint row ``row``."""
         return next(block for block in self.blocks if block.start <= row < block.stop)
 
+    def most_violated(self, x: np.ndarray, count: int = 3) -> list[dict]:
+        """The ``count`` row blocks violated most at ``x`` (by more than 1e-6), each with
+        its scenario key, family, source position, violation and where (s1, s2, t) in
+        metres and seconds, worst first."""
+        g = self.g_at(x)
+        violation = np.maximum(self.lbg - g, g - self.ubg)
+        horizon = self.horizon_of(x)
+        found = []
+        for block in self.blocks:
+            part = violation[block.start:block.stop]
+            if part.size and part.max() > 1e-6:
+                worst = int(np.argmax(part))
+                u1, u2, tau = block.points[worst]
+                found.append({"key": block.key, "label": block.label,
+                              "position": block.position, "violation": float(part[worst]),
+                              "where": [float(u1 * self.size[0]), float(u2 * self.size[1]),
+                                        float(tau * horizon)]})
+        return sorted(found, key=lambda item: -item["violation"])[:count]
+
 
 def rate_gain(lo: float, hi: float, shear: float) -> float:
     """K with ``|omega| <= K A`` when ``|r_s1t|, |r_s2t| <= A`` (module docstring)."""

@@ -110,7 +110,32 @@ class Plane(Model):
                 + (y - size[1] / 2)[..., None] * e2)
 
 
-class Cap(Model):
+class _AroundAxis(Model):
+    """A surface about an ``axis`` with a ``reference`` direction orthogonal to it (a cap's
+    pole and a cylinder's axis): the frame ``(axis, e1, e2)`` they are drawn in."""
+
+    @model_validator(mode="after")
+    def _reference_not_axis(self) -> _AroundAxis:
+        if np.linalg.norm(self._in_plane()) <= 1e-9:
+            raise rule("the reference direction must not be parallel to the axis",
+                       path=("reference",))
+        return self
+
+    def _in_plane(self) -> np.ndarray:
+        axis = np.asarray(self.axis)  # type: ignore[attr-defined]
+        reference = np.asarray(self.reference)  # type: ignore[attr-defined]
+        return reference - float(reference @ axis) * axis
+
+    def frame(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(axis, e1, e2)``: e1 the reference's unit part orthogonal to the axis,
+        e2 = axis x e1."""
+        axis = np.asarray(self.axis)  # type: ignore[attr-defined]
+        e1 = self._in_plane()
+        e1 = e1 / np.linalg.norm(e1)
+        return axis, e1, np.cross(axis, e1)
+
+
+class Cap(_AroundAxis):
     """A spherical cap: the sheet wrapped onto the sphere of ``center`` and ``radius`` by the
     exponential map at the pole ``center + radius axis`` (the distance of every point of the
     sheet from its centre is kept along the sphere, so the cap stretches by at most 1)."""
@@ -129,19 +154,8 @@ class Cap(Model):
 
     _unit_axis = field_validator("axis")(classmethod(lambda cls, v: _nonzero_unit(v)))
 
-    @model_validator(mode="after")
-    def _reference_not_axis(self) -> Cap:
-        e1 = np.asarray(self.reference) - np.dot(self.reference, self.axis) * np.asarray(self.axis)
-        if np.linalg.norm(e1) <= 1e-9:
-            raise rule("the reference direction must not be parallel to the axis",
-                       path=("reference",))
-        return self
-
     def point(self, x: np.ndarray, y: np.ndarray, size: tuple[float, float]) -> np.ndarray:
-        a = np.asarray(self.axis)
-        e1 = np.asarray(self.reference) - np.dot(self.reference, a) * a
-        e1 = e1 / np.linalg.norm(e1)
-        e2 = np.cross(a, e1)
+        a, e1, e2 = self.frame()
         u, v = x - size[0] / 2, y - size[1] / 2
         rho = np.hypot(u, v)
         angle = rho / self.radius
@@ -153,7 +167,7 @@ class Cap(Model):
             + np.cos(angle)[..., None] * a))
 
 
-class Cylinder(Model):
+class Cylinder(_AroundAxis):
     """The sheet rolled onto a cylinder: s1 runs around the axis (an arc of length L1), s2
     along it; the sheet's centre sits at ``center + radius reference``."""
 
@@ -169,19 +183,8 @@ class Cylinder(Model):
 
     _unit_axis = field_validator("axis")(classmethod(lambda cls, v: _nonzero_unit(v)))
 
-    @model_validator(mode="after")
-    def _reference_not_axis(self) -> Cylinder:
-        e1 = np.asarray(self.reference) - np.dot(self.reference, self.axis) * np.asarray(self.axis)
-        if np.linalg.norm(e1) <= 1e-9:
-            raise rule("the reference direction must not be parallel to the axis",
-                       path=("reference",))
-        return self
-
     def point(self, x: np.ndarray, y: np.ndarray, size: tuple[float, float]) -> np.ndarray:
-        a = np.asarray(self.axis)
-        e1 = np.asarray(self.reference) - np.dot(self.reference, a) * a
-        e1 = e1 / np.linalg.norm(e1)
-        e2 = np.cross(a, e1)
+        a, e1, e2 = self.frame()
         angle = (x - size[0] / 2) / self.radius
         return (np.asarray(self.center) + self.radius * (np.cos(angle)[..., None] * e1
                                                           + np.sin(angle)[..., None] * e2)
@@ -588,7 +591,8 @@ def check_sheet(scenario: SheetScenario) -> list:
     """The pre-solve checks of a sheet, as ``dsl.check`` for rods: an edge surface whose own
     stretch is outside ``bounds.stretch``, or that an obstacle (with its margin, where it
     is at t = 0, or at T for a fixed horizon) reaches, makes the problem infeasible: an
-    error.  Returns :class:`~dsl.errors.Diagnostic` items placed in the file."""
+    error; so is a ``solver.initial_guess`` (a rod's warm-start file).  Returns
+    :class:`~dsl.errors.Diagnostic` items placed in the file."""
     from rodplan.dsl.check import _Reporter
     from rodplan.dsl.errors import sort_diagnostics
 
@@ -596,6 +600,10 @@ def check_sheet(scenario: SheetScenario) -> list:
     report = _Reporter(scenario, diagnostics)  # type: ignore[arg-type]
     l1, l2 = scenario.size
     lo, hi = scenario.bounds.stretch
+    if scenario.solver.initial_guess != "interpolate":
+        report("error", ("solver", "initial_guess"),
+               "a sheet starts from its edges blended in time; it takes no other start",
+               found=repr(scenario.solver.initial_guess), expected="'interpolate' (the default)")
     x, y = np.meshgrid(np.linspace(0, l1, EDGE_SAMPLES), np.linspace(0, l2, EDGE_SAMPLES),
                        indexing="ij")
     h1, h2 = l1 / (EDGE_SAMPLES - 1), l2 / (EDGE_SAMPLES - 1)

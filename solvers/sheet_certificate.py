@@ -8,8 +8,9 @@ rows (which are stricter):
   (:func:`compiler.volume.volume_minimum`);
 * bending and angular rate: the module docstring of :mod:`compiler.sheet` gives
   the bounds ``|r_ss| / |r_s|^2`` and the frame's rate from ``|r_st|``; each is
-  evaluated on cells, halved where it does not yet prove the bound, with the
-  cell's control-point hulls for the maxima and minima;
+  evaluated on cells, halved where it does not yet prove the bound, from the
+  control-point hulls of the product volumes (``|r_s|^2``, ``|r_ss|^2``, the metric,
+  ``|r_st|^2``) restricted to the cell;
 * a sphere or ellipsoid: the minimum of ``||M (r - v t - c)||^2 - 1`` (exact);
   a box or polytope: GJK between each cell's control-point hull and the shape;
   a halfspace: the minimum of the linear height.
@@ -20,6 +21,7 @@ rods' certificate).
 
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass
 
@@ -35,7 +37,10 @@ TOLERANCE = 1e-4
 """Relative slack of every finding (the NLP is solved to 1e-6; rows are stricter)."""
 
 MAX_DEPTH = 6
-"""Halvings of a cell before a bound on cells gives up (8^6 cells at most)."""
+"""Halvings of a cell before a bound on cells stops refining it."""
+
+MAX_CELLS = 4096
+"""Cells a bound on cells evaluates at most (its worst cells refined first)."""
 
 
 @dataclass(frozen=True)
@@ -115,23 +120,33 @@ def drifted(r: np.ndarray, velocity: np.ndarray, horizon: float) -> np.ndarray:
     return r - (np.arange(n + 1) / n * horizon)[None, None, :, None] * velocity
 
 
-def _cell_bound(volumes: list[np.ndarray], bound, limit: float, depth: int = 0,
-                box=((0.0, 1.0), (0.0, 1.0), (0.0, 1.0))) -> tuple[float, tuple]:
-    """The largest of ``bound(cells)`` over cells, halving a cell (along every axis)
-    while its bound exceeds ``limit`` (up to :data:`MAX_DEPTH`): ``(value, box centre)``."""
-    value = bound(volumes)
-    centre = tuple(0.5 * (lo + hi) for lo, hi in box)
-    if value <= limit or depth >= MAX_DEPTH:
-        return value, centre
-    worst, where = -math.inf, centre
-    for child in vol.cells((2, 2, 2)):
-        inner = tuple((lo + (hi - lo) * a, lo + (hi - lo) * b_)
-                      for (lo, hi), (a, b_) in zip(box, child, strict=True))
-        pieces = [vol.restrict_volume(v, child) for v in volumes]
-        got, at = _cell_bound(pieces, bound, limit, depth + 1, inner)
-        if got > worst:
-            worst, where = got, at
-    return worst, where
+def _cell_bound(volumes: list[np.ndarray], bound, limit: float) -> tuple[float, tuple]:
+    """The largest of ``bound(cells)`` over cells: ``(value, centre of its cell)``.
+
+    A cell whose bound exceeds ``limit`` is halved along every axis, the worst first,
+    up to :data:`MAX_DEPTH` halvings and :data:`MAX_CELLS` cells in all (a plan that
+    truly breaks the bound everywhere costs no more); every value returned is an upper
+    bound of the quantity on its cell, so the largest is one of it everywhere."""
+    whole = ((0.0, 1.0), (0.0, 1.0), (0.0, 1.0))
+    first = bound(volumes)
+    heap = [(-first, 0, 0, whole, volumes)]
+    done: list[tuple[float, tuple]] = []
+    visited, counter = 1, 0
+    while heap:
+        negative, _, depth, box, parts = heapq.heappop(heap)
+        value = -negative
+        centre = tuple(0.5 * (lo + hi) for lo, hi in box)
+        if value <= limit or depth >= MAX_DEPTH or visited + 8 > MAX_CELLS:
+            done.append((value, centre))
+            continue
+        for child in vol.cells((2, 2, 2)):
+            inner = tuple((lo + (hi - lo) * a, lo + (hi - lo) * b)
+                          for (lo, hi), (a, b) in zip(box, child, strict=True))
+            pieces = [vol.restrict_volume(v, child) for v in parts]
+            counter += 1
+            heapq.heappush(heap, (-bound(pieces), counter, depth + 1, inner, pieces))
+        visited += 8
+    return max(done, key=lambda item: item[0])
 
 
 def certify_sheet(scenario: SheetScenario, r: np.ndarray, horizon: float,
@@ -164,14 +179,14 @@ def certify_sheet(scenario: SheetScenario, r: np.ndarray, horizon: float,
                                      _scaled(bottom.where, size, T)))
         dd = vol.derivative_volume(d, axis)
 
-        def bending(parts, length=length):
-            first, second = parts
-            low = squared_norm(first).min()
+        def bending(parts):
+            first, second = parts  # |r_u|^2 and |r_uu|^2 on a cell: kappa <= |r_ss| / |r_s|^2
+            low = first.min()
             if low <= 0:
                 return math.inf
-            return math.sqrt(max(squared_norm(second).max(), 0.0)) / low
+            return math.sqrt(max(second.max(), 0.0)) / low
 
-        value, where = _cell_bound([d, dd], bending, bounds.bending)
+        value, where = _cell_bound([sq, squared_norm(dd)], bending, bounds.bending)
         findings.append(SheetFinding("bounds.bending", f"bending along {name}", "max", value,
                                      bounds.bending, _scaled(where, size, T)))
     if bounds.shear is not None:
@@ -186,18 +201,18 @@ def certify_sheet(scenario: SheetScenario, r: np.ndarray, horizon: float,
         d1t, d2t = vol.derivative_volume(d1, 2) / T, vol.derivative_volume(d2, 2) / T
 
         def rate(parts):
-            a1, a2, a1t, a2t = parts
-            g11, g22 = squared_norm(a1), squared_norm(a2)
-            g12 = dot(a1, a2)
+            g11, g22, g12, t11, t22 = parts  # the metric and |r_sit|^2 on a cell
             area = g11.min() * g22.min() - (np.abs(g12).max()) ** 2
             if g11.min() <= 0 or area <= 0:
                 return math.inf
-            u1t, u2t = math.sqrt(squared_norm(a1t).max()), math.sqrt(squared_norm(a2t).max())
+            u1t, u2t = math.sqrt(max(t11.max(), 0.0)), math.sqrt(max(t22.max(), 0.0))
             first = u1t / math.sqrt(g11.min())
             normal = (u1t * math.sqrt(g22.max()) + math.sqrt(g11.max()) * u2t) / math.sqrt(area)
             return math.sqrt(0.5 * (first**2 + normal**2 + (first + normal) ** 2))
 
-        value, where = _cell_bound([d1, d2, d1t, d2t], rate, bounds.angular_rate)
+        products = [squared_norm(d1), squared_norm(d2), dot(d1, d2), squared_norm(d1t),
+                    squared_norm(d2t)]
+        value, where = _cell_bound(products, rate, bounds.angular_rate)
         findings.append(SheetFinding("bounds.angular_rate", "angular rate of the frame",
                                      "max", value, bounds.angular_rate,
                                      _scaled(where, size, T)))

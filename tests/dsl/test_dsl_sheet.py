@@ -105,6 +105,9 @@ def test_a_patch_and_a_grid_interpolate_their_points():
     ("grid: [[[0, 0, 0], [1, 0, 0]], [[0, 1, 0], [1, 1, 0]]]", "one point per agent"),
     ("patch: [[[0, 0, 0]], [[1, 0, 0]]]", "every row of a patch needs the same number (>= 2)"),
     ("plane: {center: [0, 0, 0], axes: [[1, 0, 0], [1, 0.1, 0]]}", "not orthogonal"),
+    ("cap: {center: [0, 0, 0], radius: 1, reference: [0, 0, 2]}", "parallel to the axis"),
+    ("cylinder: {center: [0, 0, 0], radius: 1, axis: [1, 0, 0], reference: [1, 0, 0]}",
+     "parallel to the axis"),
     ("plane: {center: [0, 0, 0]}\n    cap: {center: [0, 0, 0], radius: 1}",
      "exactly one surface"),
 ])
@@ -174,3 +177,11 @@ def test_a_problem_too_large_is_refused_before_anything_is_built():
     with pytest.raises(ScenarioError, match="more than the limit of 100000") as caught:
         loads_scenario(text, "s.yaml")
     assert caught.value.diagnostics[0].render().startswith("s.yaml:10:17: discretization:")
+
+
+def test_a_rods_start_file_is_refused_for_a_sheet():
+    text = BASE.format(initial="plane: {center: [0, 0, 0]}", final="plane: {center: [0, 0, 1]}")
+    text += "solver: {initial_guess: old/solution.json}\n"
+    (diagnostic,) = check_sheet(loads_scenario(text, "s.yaml"))
+    assert diagnostic.path == ("solver", "initial_guess")
+    assert "takes no other start" in diagnostic.message

@@ -160,7 +160,16 @@ def test_a_sheet_that_fails_is_a_status_with_its_certificate():
         update={"max_iter": 2})})
     plan = plan_sheet(scenario)
     assert plan.status != "solved"
-    assert document(plan)["status"] == plan.status
+    saved = document(plan)
+    assert saved["status"] == plan.status
+    worst = saved["diagnosis"][0]
+    assert worst["key"] in {"bounds.speed", "bounds.stretch", "bounds.bending", "obstacles[0]"}
+    assert worst["position"].startswith(str(DOME))
+    assert worst["violation"] > 0
+    assert len(worst["where"]) == 3
+    from rodplan.sheets import summary_lines
+
+    assert "most violated constraints:" in summary_lines(plan)
 
 
 def test_angular_rate_and_shear_are_certified_and_hold_densely(tmp_path):
@@ -239,3 +248,38 @@ def test_replay_records_a_sheets_solution_first(dome_run, tmp_path, monkeypatch)
     assert result.exit_code == 0, result.output
     (entities,) = seen
     assert {"/world/sheet", "/world/agents", "/bounds/speed"} <= entities
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda d: d.update(r=[[1, 2], [3]]), "r: not a rectangular array of numbers"),
+    (lambda d: d.update(r=np.zeros((10, 2, 2, 3)).tolist()), "r: expected control points"),
+    (lambda d: d.update(r=(np.ones((2, 2, 2, 3)) * 1e9).tolist()), "finite coordinates"),
+    (lambda d: d.update(horizon=-1), "horizon: expected seconds"),
+    (lambda d: d["scenario"]["formation"]["sheet"].update(agents=[1, 5]), "scenario.formation"),
+    (lambda d: d.pop("scenario"), "scenario: missing"),
+])
+def test_a_malformed_sheet_file_is_one_line_and_exit_2(dome_run, tmp_path, edit, message):
+    saved = json.loads((dome_run / "solution.json").read_text())
+    edit(saved)
+    path = tmp_path / "solution.json"
+    path.write_text(json.dumps(saved))
+    for command in (("verify", str(path)), ("export", str(path), "--out", str(tmp_path / "a.csv"))):
+        result = invoke(*command)
+        assert result.exit_code == 2, result.output
+        assert message in result.output
+        assert "Traceback" not in result.output
+
+
+def test_a_wild_sheet_is_refused_quickly(dome_run, tmp_path):
+    import time
+
+    saved = json.loads((dome_run / "solution.json").read_text())
+    r = np.random.default_rng(0).normal(scale=50.0, size=(9, 9, 9, 3))
+    saved["r"] = r.tolist()
+    path = tmp_path / "solution.json"
+    path.write_text(json.dumps(saved))
+    start = time.perf_counter()
+    result = invoke("verify", str(path))
+    assert result.exit_code == 3
+    assert "FAILS" in result.output
+    assert time.perf_counter() - start < 60  # a guard against a hang, not a speed test
