@@ -164,6 +164,9 @@ class Planner:
     """
 
     def __init__(self, scenario: Scenario, *, options: SolveOptions | None = None) -> None:
+        if not isinstance(scenario, Scenario):  # a sheet's (dsl.sheet.SheetScenario)
+            raise TypeError(f"a Planner replans a rod's scenario, not a "
+                            f"{type(scenario).__name__}")
         self.scenario = scenario
         self.first: Plan = plan(scenario)
         self.options = options or SolveOptions(

@@ -48,6 +48,7 @@ from rodplan.dsl.errors import Diagnostic, KeyPath, ScenarioError, format_path, 
 from rodplan.dsl.limits import MAX_NAME_LENGTH, MAX_SWEEP_VARIANTS
 from rodplan.dsl.loader import read_mapping, read_scenario_data, read_text, translate, validate_data
 from rodplan.dsl.models import Model, Scenario
+from rodplan.dsl.sheet import is_sheet_data
 from rodplan.dsl.types import Integer, Number, Text, describe, rule
 from rodplan.dsl.yaml_source import SourceEntry, SourceMap
 
@@ -317,6 +318,13 @@ def load_sweep(path: str | Path) -> LoadedSweep:
     base_loaded = read_scenario_data(base_text, base_name)
     if base_loaded.errors:  # duplicate keys, unsafe tags: what `rodplan check` reports
         raise ScenarioError(sort_diagnostics(base_loaded.errors))
+    if is_sheet_data(base_loaded.data):  # sweeps plan rods: a sheet's variants would fail
+        where = loaded.source.position(("scenario",))
+        raise ScenarioError([Diagnostic(
+            "error", "a sweep's base scenario must be a rod's: sweeps of sheets are not "
+            "supported yet", ("scenario",), where.file, where.line, where.column,
+            found=f"{base_name}, a sheet (formation.sheet)",
+            expected="a rod's scenario (solve a sheet with rodplan solve)")])
     result = LoadedSweep(sweep, loaded.source, base_loaded.data, base_loaded.source)
     _fit_default_name(result)
     _check_names(result)

@@ -45,6 +45,7 @@ def simulate_command(
     """
     from rodplan.api import check
     from rodplan.dsl import ScenarioError, load_scenario
+    from rodplan.dsl.sheet import SheetScenario
     from rodplan.simulate import MAX_REPLANS, record_simulation, replan_table, simulate
 
     if not (math.isfinite(replan_every) and replan_every > 0):
@@ -53,6 +54,9 @@ def simulate_command(
         raise bad_option("--disturb", f"expected 0 to {MAX_DISTURB:g} m/s, found {disturb:g}")
     check_agents(agents)
     scenario = load_scenario(scenario_file)
+    if isinstance(scenario, SheetScenario):  # replanning is a rod's (rodplan.Planner)
+        raise CommandFailed(f"{scenario_file}: a sheet: rodplan simulate replans rods only "
+                            "(solve a sheet with rodplan solve)")
     errors = [d for d in check(scenario) if d.is_error]
     if errors:
         raise ScenarioError(errors)

@@ -283,3 +283,20 @@ def test_a_wild_sheet_is_refused_quickly(dome_run, tmp_path):
     assert result.exit_code == 3
     assert "FAILS" in result.output
     assert time.perf_counter() - start < 60  # a guard against a hang, not a speed test
+
+
+def test_what_plans_only_rods_says_so_for_a_sheet(tmp_path):
+    import rodplan
+    from rodplan.dsl import ScenarioError
+    from rodplan.dsl.sweep import load_sweep
+
+    result = invoke("simulate", str(DOME), "--replan-every", "0.3", "-o", str(tmp_path / "s.rrd"))
+    assert result.exit_code == 2
+    assert "replans rods only" in result.output
+    sweep = tmp_path / "sweep.yaml"
+    sweep.write_text(f"scenario: {DOME}\nproduct:\n  bounds.speed: [1.0, 1.2]\n")
+    with pytest.raises(ScenarioError, match="sweeps of sheets are not supported"):
+        load_sweep(sweep)
+    assert invoke("check", str(sweep)).exit_code == 2
+    with pytest.raises(TypeError, match="replans a rod's scenario"):
+        rodplan.Planner(rodplan.load(str(DOME)))
