@@ -230,8 +230,12 @@ def load_plan(path: str, *, unverified: bool = False, require_solved: bool = Fal
     from rodplan.errors import NOT_SOLVED, CommandFailed
     from rodplan.solvers.sheet_solution import SHEET_FORMAT
 
-    document = load_document(path, (FORMAT, SHEET_FORMAT) if sheets else (FORMAT,))
+    document = load_document(path, (FORMAT, SHEET_FORMAT))
     sheet = document.get("format") == SHEET_FORMAT
+    if sheet and not sheets:
+        raise SolutionFileError(f"{path}: format: a sheet's solution ({SHEET_FORMAT}): "
+                                f"{use} takes a rod's (rodplan verify, export and replay take "
+                                "a sheet's)")
     status = document.get("status")
     plan = None if sheet else _validated(document, path)
     if require_solved and (status if sheet else plan.solution.status) != "solved":

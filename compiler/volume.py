@@ -33,6 +33,7 @@ import casadi as ca
 import numpy as np
 
 from rodplan.compiler.bernstein import (
+    NotDecided,
     _as_casadi_constant,
     _frozen,
     _is_casadi,
@@ -47,6 +48,7 @@ from rodplan.compiler.bernstein import (
 Degrees = tuple[int, int, int]
 
 __all__ = [
+    "NotDecided",
     "VolumeBound",
     "derivative_volume",
     "elevate_volume",
@@ -230,12 +232,8 @@ class VolumeBound:
     cells: int
 
 
-class NotDecided(RuntimeError):
-    """The branch and bound ran out of cells before reaching its tolerance."""
-
-
 def volume_minimum(volume: np.ndarray, tol: float = 1e-9, max_cells: int = 200_000,
-                   stop_above: float | None = None) -> VolumeBound:
+                   stop_above: float | None = None, strict: bool = True) -> VolumeBound:
     """Branch and bound for the minimum of a scalar volume on the unit cube.
 
     The convex hull (a cell's minimum is at least its smallest control point)
@@ -245,7 +243,9 @@ def volume_minimum(volume: np.ndarray, tol: float = 1e-9, max_cells: int = 200_0
     below the best known one by more than ``tol``.  With ``stop_above``, it
     stops as soon as every lower bound is at least that (a proof that
     ``V >= stop_above``, all a certificate needs).  Never returns an
-    unproven bound: raises :class:`NotDecided` past ``max_cells``.
+    unproven bound: past ``max_cells`` it raises :class:`~compiler.bernstein.NotDecided`,
+    or, unless ``strict``, returns the bounds proven so far (``lower`` the least lower
+    bound of the cells left, valid but wider than ``tol``).
     """
     volume = np.asarray(volume, dtype=float)
     if volume.ndim != 3:
@@ -287,6 +287,9 @@ def volume_minimum(volume: np.ndarray, tol: float = 1e-9, max_cells: int = 200_0
             pruned = min(pruned, lower)
             break
         if visited >= max_cells:
+            if not strict:  # the cells left, this one too, hold the lower bound
+                pruned = min(pruned, lower)
+                break
             raise NotDecided(f"volume_minimum did not reach tol={tol:g} within {max_cells} "
                              f"cells (gap {best - lower:.3g})")
         spreads = [np.abs(np.diff(cell, axis=a)).max() if cell.shape[a] > 1 else 0.0

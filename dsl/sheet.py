@@ -508,6 +508,17 @@ class SheetScenario(Model):
         return self
 
     @model_validator(mode="after")
+    def _room_to_move(self) -> SheetScenario:
+        """Each edge at rest pins two layers of control points along t: with both at rest
+        the degree in t must leave them apart (n >= 3)."""
+        n = self.discretization.degree[2]
+        if self.formations.initial.at_rest and self.formations.final.at_rest and n < 3:
+            raise rule("with both formations at rest the degree in t must be at least 3",
+                       path=("discretization", "degree"), found=f"n = {n}",
+                       expected="[m1, m2, n] with n >= 3 (or one edge not at rest)")
+        return self
+
+    @model_validator(mode="after")
     def _within_limits(self) -> SheetScenario:
         """The rows stay within :data:`~dsl.limits.MAX_PROBLEM_POINTS` bounded control
         points (checked before anything is built)."""

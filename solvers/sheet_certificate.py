@@ -12,8 +12,14 @@ rows (which are stricter):
   control-point hulls of the product volumes (``|r_s|^2``, ``|r_ss|^2``, the metric,
   ``|r_st|^2``) restricted to the cell;
 * a sphere or ellipsoid: the minimum of ``||M (r - v t - c)||^2 - 1`` (exact);
-  a box or polytope: GJK between each cell's control-point hull and the shape;
-  a halfspace: the minimum of the linear height.
+  a box or polytope: GJK between each cell's control-point hull and the shape, which
+  must prove a clearance of at least the margin, or :data:`CLEAR` at margin 0;
+  a halfspace: the minimum of the linear height;
+* the edges: the plan's first and last control points are the formations' fits, held
+  still at an edge at rest.
+
+Every search has a budget (cells), past which the bounds proven so far are used: they
+are valid, only wider, so a plan near a bound may fail, and no file makes it hang.
 
 A plan is certified when every finding holds within ``tol`` (relative, like the
 rods' certificate).
@@ -41,6 +47,22 @@ MAX_DEPTH = 6
 
 MAX_CELLS = 4096
 """Cells a bound on cells evaluates at most (its worst cells refined first)."""
+
+RANGE_TOLERANCE = 1e-7
+"""The width of a polynomial's proven extreme, relative to the bound it is judged by."""
+
+RANGE_CELLS = 20_000
+"""Cells a polynomial's extreme may take; past them its proven (wider) bounds are used."""
+
+TOTAL_CELLS = 200_000
+"""Cells one certificate may take in all (:class:`Budget`)."""
+
+EDGE_TOLERANCE = 1e-9
+"""How far (m) the plan's edge control points may be from the formations' fits."""
+
+CLEAR = 1e-9
+"""The clearance (m) a box or polytope must be proven to have at margin 0: a hull's GJK
+distance is never below 0, so touching or crossing would otherwise pass."""
 
 
 @dataclass(frozen=True)
@@ -109,9 +131,34 @@ def _scaled(where: tuple[float, float, float], size, horizon) -> tuple[float, fl
     return (where[0] * size[0], where[1] * size[1], where[2] * horizon)
 
 
-def _maximum(volume: np.ndarray, tol: float) -> vol.VolumeBound:
+class Budget:
+    """The cells one certificate may still visit (:data:`TOTAL_CELLS`), shared by its
+    searches: once spent, each search stops at the bounds it has proven (valid, wider)."""
+
+    def __init__(self, cells: int) -> None:
+        self.cells = cells
+
+    def take(self, wanted: int) -> int:
+        """At most ``wanted`` cells, at least one (the whole cube's hull)."""
+        return max(1, min(wanted, self.cells))
+
+    def spend(self, used: int) -> None:
+        self.cells = max(0, self.cells - used)
+
+
+def _minimum(volume: np.ndarray, scale: float, budget: Budget) -> vol.VolumeBound:
+    """A proven enclosure of the minimum, to :data:`RANGE_TOLERANCE` of ``scale`` (the
+    bound it is judged against) and within :data:`RANGE_CELLS` cells and the ``budget``:
+    past them, the bounds proven so far (valid, only wider), so no file makes it hang."""
+    found = vol.volume_minimum(volume, tol=RANGE_TOLERANCE * max(abs(scale), 1e-12),
+                               max_cells=budget.take(RANGE_CELLS), strict=False)
+    budget.spend(found.cells)
+    return found
+
+
+def _maximum(volume: np.ndarray, scale: float, budget: Budget) -> vol.VolumeBound:
     """A proven bound of the maximum: the returned ``lower`` is ``-(max upper bound)``."""
-    return vol.volume_minimum(-volume, tol=tol)
+    return _minimum(-volume, scale, budget)
 
 
 def drifted(r: np.ndarray, velocity: np.ndarray, horizon: float) -> np.ndarray:
@@ -120,7 +167,8 @@ def drifted(r: np.ndarray, velocity: np.ndarray, horizon: float) -> np.ndarray:
     return r - (np.arange(n + 1) / n * horizon)[None, None, :, None] * velocity
 
 
-def _cell_bound(volumes: list[np.ndarray], bound, limit: float) -> tuple[float, tuple]:
+def _cell_bound(volumes: list[np.ndarray], bound, limit: float,
+                budget: Budget) -> tuple[float, tuple]:
     """The largest of ``bound(cells)`` over cells: ``(value, centre of its cell)``.
 
     A cell whose bound exceeds ``limit`` is halved along every axis, the worst first,
@@ -136,7 +184,7 @@ def _cell_bound(volumes: list[np.ndarray], bound, limit: float) -> tuple[float, 
         negative, _, depth, box, parts = heapq.heappop(heap)
         value = -negative
         centre = tuple(0.5 * (lo + hi) for lo, hi in box)
-        if value <= limit or depth >= MAX_DEPTH or visited + 8 > MAX_CELLS:
+        if value <= limit or depth >= MAX_DEPTH or visited + 8 > budget.take(MAX_CELLS):
             done.append((value, centre))
             continue
         for child in vol.cells((2, 2, 2)):
@@ -146,21 +194,24 @@ def _cell_bound(volumes: list[np.ndarray], bound, limit: float) -> tuple[float, 
             counter += 1
             heapq.heappush(heap, (-bound(pieces), counter, depth + 1, inner, pieces))
         visited += 8
+    budget.spend(visited)
     return max(done, key=lambda item: item[0])
 
 
-def certify_sheet(scenario: SheetScenario, r: np.ndarray, horizon: float,
-                  tol: float = 1e-7) -> SheetCertificate:
-    """Prove every bound and clearance of ``scenario`` for the volume ``r`` over [0, T]."""
+def certify_sheet(scenario: SheetScenario, r: np.ndarray, horizon: float) -> SheetCertificate:
+    """Prove every bound and clearance of ``scenario`` for the volume ``r`` over [0, T], and
+    that its edges are the formations (their fitted surfaces, held still where at rest)."""
     l1, l2 = scenario.size
     size = (l1, l2)
     T = float(horizon)
     bounds = scenario.bounds
     findings: list[SheetFinding] = []
     lo, hi = bounds.stretch
+    budget = Budget(TOTAL_CELLS)
 
+    findings.extend(_edges(scenario, r, T))
     speed_sq = squared_norm(vol.derivative_volume(r, 2))
-    top = _maximum(speed_sq, tol)
+    top = _maximum(speed_sq, (bounds.speed * T) ** 2, budget)
     findings.append(SheetFinding("bounds.speed", "speed", "max",
                                  math.sqrt(max(-top.lower, 0.0)) / T, bounds.speed,
                                  _scaled(top.where, size, T)))
@@ -169,7 +220,8 @@ def certify_sheet(scenario: SheetScenario, r: np.ndarray, horizon: float,
         d = vol.derivative_volume(r, axis)
         firsts[axis] = d
         sq = squared_norm(d)
-        top, bottom = _maximum(sq, tol), vol.volume_minimum(sq, tol=tol)
+        top = _maximum(sq, (hi * length) ** 2, budget)
+        bottom = _minimum(sq, (lo * length) ** 2, budget)
         name = f"s{axis + 1}"
         findings.append(SheetFinding("bounds.stretch", f"stretch along {name} (max)", "max",
                                      math.sqrt(max(-top.lower, 0.0)) / length, hi,
@@ -186,12 +238,12 @@ def certify_sheet(scenario: SheetScenario, r: np.ndarray, horizon: float,
                 return math.inf
             return math.sqrt(max(second.max(), 0.0)) / low
 
-        value, where = _cell_bound([sq, squared_norm(dd)], bending, bounds.bending)
+        value, where = _cell_bound([sq, squared_norm(dd)], bending, bounds.bending, budget)
         findings.append(SheetFinding("bounds.bending", f"bending along {name}", "max", value,
                                      bounds.bending, _scaled(where, size, T)))
     if bounds.shear is not None:
         g12 = dot(firsts[0], firsts[1]) / (l1 * l2)
-        top, bottom = _maximum(g12, tol), vol.volume_minimum(g12, tol=tol)
+        top, bottom = _maximum(g12, bounds.shear, budget), _minimum(g12, bounds.shear, budget)
         worst = max(-top.lower, -bottom.lower)
         where = top.where if -top.lower >= -bottom.lower else bottom.where
         findings.append(SheetFinding("bounds.shear", "shear |r_s1 . r_s2|", "max", worst,
@@ -212,17 +264,38 @@ def certify_sheet(scenario: SheetScenario, r: np.ndarray, horizon: float,
 
         products = [squared_norm(d1), squared_norm(d2), dot(d1, d2), squared_norm(d1t),
                     squared_norm(d2t)]
-        value, where = _cell_bound(products, rate, bounds.angular_rate)
+        value, where = _cell_bound(products, rate, bounds.angular_rate, budget)
         findings.append(SheetFinding("bounds.angular_rate", "angular rate of the frame",
                                      "max", value, bounds.angular_rate,
                                      _scaled(where, size, T)))
     for index, obstacle in enumerate(scenario.obstacles):
-        findings.append(_clearance(scenario, index, obstacle, r, T, tol))
+        findings.append(_clearance(scenario, index, obstacle, r, T, budget))
     return SheetCertificate(tuple(findings))
 
 
+def _edges(scenario: SheetScenario, r: np.ndarray, T: float) -> list[SheetFinding]:
+    """The plan starts and ends as the formations say: the edge control points against the
+    formations' fitted surfaces (``compiler.sheet.fit_edge``, what the NLP pins), and r_t
+    zero along an edge at rest (its control points)."""
+    from rodplan.compiler.sheet import fit_edge
+
+    m1, m2, n = vol.degrees_of(r)
+    found = []
+    for key, k, near in (("initial", 0, 1), ("final", n, n - 1)):
+        edge = getattr(scenario.formations, key)
+        place = (0.5 * scenario.size[0], 0.5 * scenario.size[1], 0.0 if k == 0 else T)
+        gap = float(np.abs(r[:, :, k] - fit_edge(scenario, key, m1, m2)).max())
+        found.append(SheetFinding(f"formations.{key}", f"the {key} surface (m)", "max", gap,
+                                  EDGE_TOLERANCE, place))
+        if edge.at_rest:
+            still = float(np.abs(r[:, :, near] - r[:, :, k]).max()) * n / T
+            found.append(SheetFinding(f"formations.{key}.at_rest", f"at rest at the {key} "
+                                      "surface (m/s)", "max", still, EDGE_TOLERANCE, place))
+    return found
+
+
 def _clearance(scenario: SheetScenario, index: int, obstacle, r: np.ndarray, T: float,
-               tol: float) -> SheetFinding:
+               budget: Budget) -> SheetFinding:
     shape, key = obstacle.shape, f"obstacles[{index}]"
     margin = scenario.obstacle_margin(obstacle)
     size = scenario.size
@@ -236,18 +309,20 @@ def _clearance(scenario: SheetScenario, index: int, obstacle, r: np.ndarray, T: 
             frame = (np.diag(1.0 / ellipsoid_scale(shape.semi_axes, margin))
                      @ geometry.euler_to_matrix(shape.euler).T)
         local = (seen - center) @ frame.T
-        bound = vol.volume_minimum(squared_norm(local) - 1.0, tol=tol)
-        # ||M (x - c)|| >= sqrt(1 + min): the grown obstacle scaled by that is still cleared
-        scale = math.sqrt(max(1.0 + bound.lower, 0.0))
-        if shape.kind == "sphere":
-            value = (shape.radius + margin) * scale - shape.radius
-        else:
-            value = margin if scale >= 1.0 else margin - (1.0 - scale) * max(shape.semi_axes)
+        bound = _minimum(squared_norm(local) - 1.0, 1.0, budget)
+        # ||M (x - c)|| >= q = sqrt(1 + min) everywhere: every point is outside the obstacle
+        # grown to q s times its semi-axes (s = 1 + margin / a_min), at least a_min (q s - 1)
+        # from it; for q s < 1, no deeper than a_max (1 - q s) inside it
+        q = math.sqrt(max(1.0 + bound.lower, 0.0))
+        axes = np.full(3, shape.radius) if shape.kind == "sphere" \
+            else np.asarray(shape.semi_axes, dtype=float)
+        grown = q * (1.0 + margin / axes.min())
+        value = axes.min() * (grown - 1.0) if grown >= 1.0 else -axes.max() * (1.0 - grown)
         return SheetFinding(key, label, "min", value, margin, _scaled(bound.where, size, T))
     if shape.kind == "halfspace":
         normal = np.asarray(shape.normal, dtype=float)
         height = seen @ normal - float(normal @ np.asarray(shape.point, dtype=float))
-        bound = vol.volume_minimum(height, tol=tol)
+        bound = _minimum(height, max(margin, 1e-3), budget)
         return SheetFinding(key, label, "min", bound.lower, margin, _scaled(bound.where, size, T))
     support = gjk.shape_support(shape)
 
@@ -256,5 +331,6 @@ def _clearance(scenario: SheetScenario, index: int, obstacle, r: np.ndarray, T: 
         points = cell.reshape(-1, 3)
         return -gjk.distance(gjk.points_support(points), support).lower
 
-    value, where = _cell_bound([seen], negative_distance, -margin)
-    return SheetFinding(key, label, "min", -value, margin, _scaled(where, size, T))
+    limit = max(margin, CLEAR)  # a distance of 0 proves nothing: the hull may cross it
+    value, where = _cell_bound([seen], negative_distance, -limit, budget)
+    return SheetFinding(key, label, "min", -value, limit, _scaled(where, size, T))

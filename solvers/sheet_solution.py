@@ -112,6 +112,13 @@ class SheetSolution:
         position, velocity = field((0, 0, 0)), field((0, 0, 1))
         a, b = field((1, 0, 0)), field((0, 1, 0))
         a_t, b_t = field((1, 0, 1)), field((0, 1, 1))
+        with np.errstate(all="ignore"):  # a degenerate surface: no frame (see below)
+            return self._frames(position, velocity, a, b, a_t, b_t)
+
+    @staticmethod
+    def _frames(position, velocity, a, b, a_t, b_t) -> dict[str, np.ndarray]:
+        """The frame and its rate from the first derivatives; where the material lines
+        vanish or fold (no normal), the identity frame and no rotation."""
         length = np.linalg.norm(a, axis=-1, keepdims=True)
         d1 = a / length
         d1_t = (a_t - d1 * np.sum(d1 * a_t, axis=-1, keepdims=True)) / length
@@ -124,6 +131,9 @@ class SheetSolution:
         d2_t = np.cross(d3_t, d1) + np.cross(d3, d1_t)
         omega = 0.5 * (np.cross(d1, d1_t) + np.cross(d2, d2_t) + np.cross(d3, d3_t))
         frame = np.stack([d1, d2, d3], axis=-1)
+        bad = ~(np.all(np.isfinite(frame), axis=(-2, -1)) & np.all(np.isfinite(omega), axis=-1))
+        frame[bad] = np.eye(3)
+        omega[bad] = 0.0
         return {"position": position, "frame": frame, "velocity": velocity, "omega": omega}
 
     def _weights_at(self, places: np.ndarray,
@@ -168,11 +178,12 @@ def sheet_solution_from(document: dict[str, Any], path: str):
     """A sheet document (untrusted) as ``(SheetSolution, SheetScenario)``, every part checked:
     the scenario validates as a sheet's, ``r`` is a finite volume of at most
     :data:`~dsl.sheet.MAX_SHEET_DEGREE` per axis within the coordinate limit, the horizon is
-    finite and positive.  Raises :class:`~solvers.solution_file.SolutionFileError`."""
+    finite and positive; ``r`` has the degrees of the scenario's ``discretization`` (whose
+    limits are then the file's).  Raises :class:`~solvers.solution_file.SolutionFileError`."""
     from pydantic import ValidationError
 
     from rodplan.dsl.limits import MAX_COORDINATE, MAX_HORIZON
-    from rodplan.dsl.sheet import MAX_SHEET_DEGREE, SheetScenario
+    from rodplan.dsl.sheet import SheetScenario
     from rodplan.solvers.solution_file import SolutionFileError
 
     def fail(key: str, message: str) -> SolutionFileError:
@@ -190,17 +201,8 @@ def sheet_solution_from(document: dict[str, Any], path: str):
         where = ".".join(str(part) for part in first.get("loc", ()))
         raise fail("scenario" + (f".{where}" if where else ""),
                    str(first.get("msg", type(error).__name__))[:160]) from None
-    raw = document.get("r")
-    if not isinstance(raw, list) or not raw:
-        raise fail("r", "missing or not a list")
-    try:
-        r = np.asarray(raw, dtype=float)
-    except (TypeError, ValueError):
-        raise fail("r", "not a rectangular array of numbers") from None
-    if r.ndim != 4 or r.shape[3] != 3 or min(r.shape[:3]) < 2 \
-            or max(r.shape[:3]) > MAX_SHEET_DEGREE + 1:
-        raise fail("r", f"expected control points (m1+1, m2+1, n+1, 3) of degrees 1 to "
-                        f"{MAX_SHEET_DEGREE}, found shape {r.shape}")
+    shape = (*(d + 1 for d in scenario.discretization.degree), 3)
+    r = _volume_points(document.get("r"), shape, fail)
     if not np.all(np.isfinite(r)) or np.abs(r).max() > MAX_COORDINATE:
         raise fail("r", f"expected finite coordinates of at most {MAX_COORDINATE:g} m")
     horizon = document.get("horizon")
@@ -214,3 +216,24 @@ def sheet_solution_from(document: dict[str, Any], path: str):
                              grid=tuple(scenario.formation.sheet.agents),  # type: ignore[arg-type]
                              status=str(status))
     return solution, scenario
+
+
+def _volume_points(value: Any, shape: tuple[int, ...], fail) -> np.ndarray:
+    """Nested lists of exactly ``shape`` holding JSON numbers (not booleans), as floats."""
+    from rodplan.solvers.solution_file import _is_number
+
+    expected = f"expected control points of shape {shape} (the scenario's degrees)"
+
+    def walk(node: Any, depth: int, where: str) -> None:
+        if depth == len(shape):
+            if not _is_number(node):
+                raise fail(f"r{where}", f"{type(node).__name__}, expected a number")
+            return
+        if not isinstance(node, list) or len(node) != shape[depth]:
+            found = f"{len(node)} items" if isinstance(node, list) else type(node).__name__
+            raise fail(f"r{where}", f"{found}, {expected}")
+        for index, item in enumerate(node):
+            walk(item, depth + 1, f"{where}[{index}]")
+
+    walk(value, 0, "")
+    return np.array(value, dtype=float)

@@ -185,3 +185,11 @@ def test_a_rods_start_file_is_refused_for_a_sheet():
     (diagnostic,) = check_sheet(loads_scenario(text, "s.yaml"))
     assert diagnostic.path == ("solver", "initial_guess")
     assert "takes no other start" in diagnostic.message
+
+
+def test_both_edges_at_rest_need_room_in_time():
+    text = BASE.format(initial="plane: {center: [0, 0, 0]}",
+                       final="plane: {center: [0, 0, 1]}\n    at_rest: true")
+    with pytest.raises(ScenarioError, match="degree in t must be at least 3"):
+        loads_scenario(text + "discretization: {degree: [4, 4, 2]}\n", "s.yaml")
+    assert loads_scenario(text + "discretization: {degree: [4, 4, 3]}\n", "s.yaml")

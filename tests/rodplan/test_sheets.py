@@ -251,9 +251,11 @@ def test_replay_records_a_sheets_solution_first(dome_run, tmp_path, monkeypatch)
 
 
 @pytest.mark.parametrize(("edit", "message"), [
-    (lambda d: d.update(r=[[1, 2], [3]]), "r: not a rectangular array of numbers"),
-    (lambda d: d.update(r=np.zeros((10, 2, 2, 3)).tolist()), "r: expected control points"),
-    (lambda d: d.update(r=(np.ones((2, 2, 2, 3)) * 1e9).tolist()), "finite coordinates"),
+    (lambda d: d.update(r=[[1, 2], [3]]), "r: 2 items, expected control points of shape"),
+    (lambda d: d.update(r=np.zeros((10, 2, 2, 3)).tolist()), "r: 10 items, expected"),
+    (lambda d: d.update(r=np.zeros((5, 5, 3, 3)).tolist()), "shape (5, 5, 5, 3)"),
+    (lambda d: d.update(r=(np.ones((5, 5, 5, 3)) * 1e9).tolist()), "finite coordinates"),
+    (lambda d: d["r"][0][0][0].__setitem__(1, True), "r[0][0][0][1]: bool, expected a number"),
     (lambda d: d.update(horizon=-1), "horizon: expected seconds"),
     (lambda d: d["scenario"]["formation"]["sheet"].update(agents=[1, 5]), "scenario.formation"),
     (lambda d: d.pop("scenario"), "scenario: missing"),
@@ -274,6 +276,7 @@ def test_a_wild_sheet_is_refused_quickly(dome_run, tmp_path):
     import time
 
     saved = json.loads((dome_run / "solution.json").read_text())
+    saved["scenario"]["discretization"]["degree"] = [8, 8, 8]  # the largest a file may hold
     r = np.random.default_rng(0).normal(scale=50.0, size=(9, 9, 9, 3))
     saved["r"] = r.tolist()
     path = tmp_path / "solution.json"
@@ -300,3 +303,24 @@ def test_what_plans_only_rods_says_so_for_a_sheet(tmp_path):
     assert invoke("check", str(sweep)).exit_code == 2
     with pytest.raises(TypeError, match="replans a rod's scenario"):
         rodplan.Planner(rodplan.load(str(DOME)))
+
+
+def test_a_rods_command_names_a_sheets_file_for_what_it_is(dome_run, tmp_path):
+    source = tmp_path / "solution.json"
+    shutil.copy(dome_run / "solution.json", source)
+    result = invoke("record", str(source))
+    assert result.exit_code == 2
+    assert "a sheet's solution (rodplan.sheet/1)" in result.output
+
+
+def test_a_degenerate_sheet_exported_unverified_has_finite_frames(dome_run, tmp_path):
+    saved = json.loads((dome_run / "solution.json").read_text())
+    saved["r"] = np.zeros((5, 5, 5, 3)).tolist()
+    path = tmp_path / "solution.json"
+    path.write_text(json.dumps(saved))
+    result = invoke("export", str(path), "--format", "npz", "--unverified",
+                    "--out", str(tmp_path / "a.npz"))
+    assert result.exit_code == 0, result.output
+    with np.load(tmp_path / "a.npz") as data:
+        assert np.all(np.isfinite(data["quaternion"]))
+        assert np.all(np.isfinite(data["body_rate"]))

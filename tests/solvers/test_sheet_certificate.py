@@ -88,3 +88,86 @@ def test_a_slow_plan_fails_its_speed():
     assert not speed.holds
     assert not certificate.certified
     assert certificate.worst().ratio >= speed.ratio
+
+
+def straight(scenario_text: str, degree=(2, 2, 3)):
+    """A flat sheet moving straight from its initial plane to its final one, as a volume."""
+    from rodplan.compiler.sheet import initial_volume
+
+    scenario = loads_scenario(scenario_text, "s.yaml")
+    return scenario, initial_volume(scenario, degree)
+
+
+CROSSING = """
+formation: {{sheet: {{size: [1.0, 1.0], agents: [3, 3]}}}}
+formations:
+  initial: {{plane: {{center: [0, 0, 0]}}, at_rest: false}}
+  final: {{plane: {{center: [0, 0, 2]}}}}
+obstacles:
+  - {obstacle}
+bounds: {{stretch: [0.5, 2], bending: 100, speed: 100}}
+discretization: {{degree: [2, 2, 3]}}
+"""
+
+
+@pytest.mark.parametrize("obstacle", [
+    "box: {center: [0, 0, 1], size: [0.2, 0.2, 0.2]}",
+    "polytope: {vertices: [[0, 0, 0.9], [0.1, 0, 1.1], [0, 0.1, 1.1], [-0.1, -0.1, 1.1]]}",
+    "ellipsoid: {center: [0, 0, 1], semi_axes: [0.3, 0.2, 0.1]}",
+    "sphere: {center: [0, 0, 1], radius: 0.2}",
+    "halfspace: {normal: [0, 0, -1], point: [0, 0, 1]}",
+])
+def test_a_sheet_through_an_obstacle_fails_even_at_margin_zero(obstacle):
+    scenario, r = straight(CROSSING.format(obstacle=obstacle))
+    certificate = certify_sheet(scenario, r, 2.0)
+    (clearance,) = [f for f in certificate.findings if f.key == "obstacles[0]"]
+    assert not clearance.holds
+    assert not certificate.certified
+    assert clearance.value <= 0.0  # a lower bound of the signed distance: inside
+
+
+def test_a_penetrated_ellipsoids_value_is_a_lower_bound_of_the_signed_distance():
+    from rodplan.dsl import geometry
+
+    scenario, r = straight(CROSSING.format(
+        obstacle="{ellipsoid: {center: [0.2, 0, 1], semi_axes: [0.6, 0.3, 0.4]}, margin: 0.05}"))
+    (clearance,) = [f for f in certify_sheet(scenario, r, 2.0).findings
+                    if f.key == "obstacles[0]"]
+    solution = SheetSolution(r=r, horizon=2.0, size=(1.0, 1.0), grid=(3, 3))
+    grid = np.linspace(0, 1, 31)
+    points = solution.sample(grid, grid, grid * 2.0).reshape(-1, 3)
+    signed = geometry.obstacle_distance(scenario.obstacles[0].shape, points).min()
+    assert signed < 0
+    assert clearance.value <= signed + 1e-9
+
+
+def test_a_plan_that_never_reaches_its_final_formation_fails(sheet_dome_plan):
+    plan = sheet_dome_plan
+    held = np.repeat(plan.r[:, :, :1], plan.r.shape[2], axis=2)  # the initial plane, always
+    certificate = certify_sheet(plan.scenario, held, plan.horizon)
+    failing = {f.key for f in certificate.findings if not f.holds}
+    assert "formations.final" in failing
+    moving = plan.r.copy()
+    moving[:, :, 1] += 0.01  # no longer at rest at the start
+    failing = {f.key for f in certify_sheet(plan.scenario, moving, plan.horizon).findings
+               if not f.holds}
+    assert failing == {"formations.initial.at_rest"}
+
+
+def test_a_degenerate_file_is_decided_within_the_budget(sheet_dome_plan):
+    """A minimum exactly on a line of the cube (every bound tight there) and hundreds of
+    obstacles: the searches stop at their budget with valid bounds, not after minutes."""
+    import time
+
+    plan = sheet_dome_plan
+    flat = plan.r.copy()
+    flat[..., 2] = 0.0  # the whole motion in the plane z = 0
+    from rodplan.dsl.models import Halfspace, Obstacle
+
+    floor = Obstacle(halfspace=Halfspace(normal=(0, 0, 1), point=(0, 0, 0)))
+    obstacles = (floor,) * 300
+    scenario = plan.scenario.model_copy(update={"obstacles": obstacles, "margin": 0.0})
+    start = time.perf_counter()
+    certificate = certify_sheet(scenario, flat, plan.horizon)
+    assert time.perf_counter() - start < 60  # a guard against a hang, not a speed test
+    assert len(certificate.findings) > 300
