@@ -105,16 +105,30 @@ def file_entry(path: Path) -> dict[str, object]:
 
 @contextmanager
 def _signals_held() -> Iterator[None]:
-    """SIGINT and SIGTERM wait until the block is done (main thread, POSIX)."""
+    """SIGINT and SIGTERM wait until the block is done (main thread, POSIX).
+
+    Blocking them in this thread is not enough: a process-directed signal may be taken by
+    another thread (rerun's, a BLAS pool's), and Python then runs its handler in the main
+    thread all the same, inside the block.  So the block also swaps in handlers that only
+    remember a signal, and delivers what they remembered once the earlier handlers are
+    back (measured: ``tests/rodplan/test_solve_faults.py`` left a commit journal about
+    once in 25 runs before)."""
     if os.name != "posix" or threading.current_thread() is not threading.main_thread():
         yield
         return
-    held = {signal.SIGINT, signal.SIGTERM}
+    held = (signal.SIGINT, signal.SIGTERM)
+    remembered: list[int] = []
+    handlers = {number: signal.signal(number, lambda got, frame: remembered.append(got))
+                for number in held}
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        for number, handler in handlers.items():
+            signal.signal(number, handler)
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)  # blocked ones arrive now
+        for number in dict.fromkeys(remembered):
+            signal.raise_signal(number)
 
 
 def recover(folder: Path) -> bool:

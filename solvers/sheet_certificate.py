@@ -54,8 +54,9 @@ RANGE_TOLERANCE = 1e-7
 RANGE_CELLS = 20_000
 """Cells a polynomial's extreme may take; past them its proven (wider) bounds are used."""
 
-TOTAL_CELLS = 200_000
-"""Cells one certificate may take in all (:class:`Budget`)."""
+TOTAL_CELLS = 50_000
+"""Cells one certificate may take in all (:class:`Budget`): a GJK query costs about
+0.2 ms per cell, so about 10 s at most."""
 
 EDGE_TOLERANCE = 1e-9
 """How far (m) the plan's edge control points may be from the formations' fits."""
@@ -333,4 +334,19 @@ def _clearance(scenario: SheetScenario, index: int, obstacle, r: np.ndarray, T: 
 
     limit = max(margin, CLEAR)  # a distance of 0 proves nothing: the hull may cross it
     value, where = _cell_bound([seen], negative_distance, -limit, budget)
-    return SheetFinding(key, label, "min", -value, limit, _scaled(where, size, T))
+    clearance = -value
+    if clearance <= 0.0:  # a hull meets the obstacle: no point is deeper than its inradius
+        clearance = -inradius_bound(shape)
+    return SheetFinding(key, label, "min", clearance, limit, _scaled(where, size, T))
+
+
+def inradius_bound(shape) -> float:
+    """An upper bound of a box's or polytope's inradius: no point inside is farther than it
+    from the boundary, so minus it bounds the signed distance from below.  A box: half its
+    smallest side; a polytope: half its least width across a facet."""
+    if shape.kind == "box":
+        return 0.5 * float(min(shape.size))
+    vertices = np.asarray(geometry.obstacle_places(shape), dtype=float)
+    normals, offsets, _ = geometry.polytope_facets(vertices)
+    widths = offsets[:, None] - normals @ vertices.T
+    return 0.5 * float(widths.max(axis=1).min())

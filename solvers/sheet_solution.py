@@ -209,6 +209,12 @@ def sheet_solution_from(document: dict[str, Any], path: str):
     if isinstance(horizon, bool) or not isinstance(horizon, int | float) \
             or not 0 < horizon <= MAX_HORIZON:
         raise fail("horizon", f"expected seconds in (0, {MAX_HORIZON:g}]")
+    time = scenario.time
+    low, high = time.bounds if time.is_free else (float(time.horizon),) * 2
+    if not low * (1 - 1e-9) <= horizon <= high * (1 + 1e-9):
+        raise fail("horizon", f"{horizon:g} s, expected the scenario's time: "
+                              f"{'within' if time.is_free else 'equal to'} "
+                              f"{[low, high] if time.is_free else low} s")
     status = document.get("status")
     if status not in ("solved", "failed", "infeasible", "not_converged"):
         raise fail("status", "not a status of a plan")

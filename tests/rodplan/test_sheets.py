@@ -324,3 +324,13 @@ def test_a_degenerate_sheet_exported_unverified_has_finite_frames(dome_run, tmp_
     with np.load(tmp_path / "a.npz") as data:
         assert np.all(np.isfinite(data["quaternion"]))
         assert np.all(np.isfinite(data["body_rate"]))
+
+
+def test_a_files_horizon_must_be_its_scenarios(dome_run, tmp_path):
+    saved = json.loads((dome_run / "solution.json").read_text())
+    saved["horizon"] = 5000.0  # beyond time.bounds [0.01, 1000]
+    path = tmp_path / "solution.json"
+    path.write_text(json.dumps(saved))
+    result = invoke("verify", str(path))
+    assert result.exit_code == 2
+    assert "expected the scenario's time: within [0.01, 1000.0] s" in result.output

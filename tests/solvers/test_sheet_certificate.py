@@ -124,6 +124,13 @@ def test_a_sheet_through_an_obstacle_fails_even_at_margin_zero(obstacle):
     assert not clearance.holds
     assert not certificate.certified
     assert clearance.value <= 0.0  # a lower bound of the signed distance: inside
+    from rodplan.dsl import geometry
+
+    solution = SheetSolution(r=r, horizon=2.0, size=(1.0, 1.0), grid=(3, 3))
+    grid = np.linspace(0, 1, 31)
+    points = solution.sample(grid, grid, grid * 2.0).reshape(-1, 3)
+    signed = geometry.obstacle_distance(scenario.obstacles[0].shape, points).min()
+    assert clearance.value <= signed + 1e-9
 
 
 def test_a_penetrated_ellipsoids_value_is_a_lower_bound_of_the_signed_distance():
