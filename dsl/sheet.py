@@ -207,18 +207,22 @@ def _grid_of_points(value: Any, what: str) -> Any:
 PointGrid = tuple[tuple[Vector, ...], ...]
 
 
-class Patch(Model):
+class _Points(Model):
+    """A surface given by rows of points: a bare grid is shorthand for ``{points: ...}``."""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _bare(cls, value: Any) -> Any:
+        return {"points": value} if isinstance(value, list | tuple) else value
+
+
+class Patch(_Points):
     """A tensor-product Bezier patch: ``points[i][j]`` is the control point i along s1 and j
     along s2 (a bare grid is shorthand for `{points: ...}`)."""
 
     kind: ClassVar[str] = "patch"
     points: PointGrid
     """Rows of control points (m): at least 2 x 2, every row as long, at most 100 in all."""
-
-    @model_validator(mode="before")
-    @classmethod
-    def _bare(cls, value: Any) -> Any:
-        return {"points": value} if isinstance(value, list | tuple) else value
 
     @field_validator("points", mode="before")
     @classmethod
@@ -237,18 +241,13 @@ class Patch(Model):
         return values.reshape(*np.shape(x), 3)
 
 
-class Grid(Model):
+class Grid(_Points):
     """The agents' positions: `agents[0]` rows of `agents[1]` points (a bare grid is shorthand
     for `{points: ...}`); the surface between them is bilinear."""
 
     kind: ClassVar[str] = "grid"
     points: PointGrid
     """Rows of points (m), one row per s1 place and one point per s2 place."""
-
-    @model_validator(mode="before")
-    @classmethod
-    def _bare(cls, value: Any) -> Any:
-        return {"points": value} if isinstance(value, list | tuple) else value
 
     @field_validator("points", mode="before")
     @classmethod
