@@ -255,17 +255,32 @@ def _corners(r: np.ndarray) -> np.ndarray:
     return vol.evaluate_volume(r, ends, ends, ends).reshape(8, 3)
 
 
-def initial_volume(scenario: SheetScenario, degrees: vol.Degrees) -> np.ndarray:
-    """The start: the edges' fits blended linearly in t, held still at a resting edge."""
+def pinned_layers(scenario: SheetScenario, degrees: vol.Degrees) -> dict[int, np.ndarray]:
+    """The layers of control points along t the formations fix, ``k -> (m1+1, m2+1, 3)``:
+    the first and last are the edges' fits, and the one next to an edge at rest equals it
+    (r_t is then zero along that edge)."""
     m1, m2, n = degrees
     first, last = fit_edge(scenario, "initial", m1, m2), fit_edge(scenario, "final", m1, m2)
-    weights = np.arange(n + 1) / n
+    pins = {0: first, n: last}
     if scenario.formations.initial.at_rest:
-        weights[1] = 0.0
+        pins[1] = first
     if scenario.formations.final.at_rest:
-        weights[n - 1] = 1.0
-    return first[:, :, None, :] * (1 - weights)[None, None, :, None] + \
-        last[:, :, None, :] * weights[None, None, :, None]
+        pins[n - 1] = last
+    return pins
+
+
+def initial_volume(scenario: SheetScenario, degrees: vol.Degrees,
+                   pins: dict[int, np.ndarray] | None = None) -> np.ndarray:
+    """The start: the edges' fits blended linearly in t, with the pinned layers
+    (:func:`pinned_layers`, computed unless given) as they are pinned."""
+    n = degrees[2]
+    pins = pinned_layers(scenario, degrees) if pins is None else pins
+    weights = np.arange(n + 1) / n
+    volume = pins[0][:, :, None, :] * (1 - weights)[None, None, :, None] + \
+        pins[n][:, :, None, :] * weights[None, None, :, None]
+    for k, layer in pins.items():
+        volume[:, :, k] = layer
+    return volume
 
 
 def horizon_guess(scenario: SheetScenario, r: np.ndarray) -> float:
@@ -291,16 +306,11 @@ def compile_sheet(scenario: SheetScenario) -> SheetNLP:
         position = scenario.position(path)
         return str(position) if position is not None else None
 
-    guess = initial_volume(scenario, degrees)
+    pinned = pinned_layers(scenario, degrees)
+    guess = initial_volume(scenario, degrees, pinned)
     count = (m1 + 1) * (m2 + 1) * (n + 1)
     lower = np.full((m1 + 1, m2 + 1, n + 1, 3), -np.inf)
     upper = np.full((m1 + 1, m2 + 1, n + 1, 3), np.inf)
-    first, last = fit_edge(scenario, "initial", m1, m2), fit_edge(scenario, "final", m1, m2)
-    pinned = {0: first, n: last}
-    if scenario.formations.initial.at_rest:
-        pinned[1] = first
-    if scenario.formations.final.at_rest:
-        pinned[n - 1] = last
     for k, values in pinned.items():
         lower[:, :, k] = upper[:, :, k] = values
     r = b.variable("r", count * 3, guess, lower.reshape(-1), upper.reshape(-1))

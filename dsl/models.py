@@ -1117,7 +1117,42 @@ class Solver(Model):
 DEFAULT_COST = Cost(leader_tracking=LeaderTracking(weight=1.0))
 
 
-class Scenario(Model):
+class Document(Model):
+    """What a rod's and a sheet's scenario share: the source map of the text they were
+    loaded from (:attr:`source`, :meth:`position`) and the obstacles' margins.  A
+    subclass has ``margin`` and ``obstacles``."""
+
+    _source: SourceMap | None = PrivateAttr(default=None)
+
+    def model_post_init(self, context: Any, /) -> None:
+        if isinstance(context, dict) and isinstance(context.get("source"), SourceMap):
+            self._source = context["source"]
+
+    @property
+    def source(self) -> SourceMap | None:
+        """Where each key was written, when loaded from a file."""
+        return self._source
+
+    @property
+    def source_file(self) -> str | None:
+        """The file name as given to the loader, if any."""
+        return self._source.file if self._source is not None else None
+
+    def position(self, path: KeyPath, *, key: bool = False) -> SourcePosition | None:
+        """``FILE:LINE:COLUMN`` of a key path such as ``("bounds", "speed")``.
+
+        Falls back to the deepest ancestor written in the file; ``None`` when
+        the scenario was not loaded from text.
+        """
+        return self._source.position(path, key=key) if self._source is not None else None
+
+    def obstacle_margin(self, obstacle: Obstacle) -> float:
+        """The margin of an obstacle: its own, else the global ``margin``."""
+        return float(obstacle.margin) if obstacle.margin is not None else \
+            float(self.margin)  # type: ignore[attr-defined]
+
+
+class Scenario(Document):
     """One formation manoeuvre: the whole language.
 
     Loaded from a file, it keeps its :class:`~dsl.yaml_source.SourceMap`
@@ -1155,11 +1190,6 @@ class Scenario(Model):
     """Bernstein surface orders, degree elevation, splitting and formulation."""
     solver: Solver = Solver()
     """The NLP backend and its options (default `{name: ipopt}`)."""
-    _source: SourceMap | None = PrivateAttr(default=None)
-
-    def model_post_init(self, context: Any, /) -> None:
-        if isinstance(context, dict) and isinstance(context.get("source"), SourceMap):
-            self._source = context["source"]
 
     @model_validator(mode="after")
     def _obstacles_within_reach(self) -> Scenario:
@@ -1253,27 +1283,6 @@ class Scenario(Model):
         """s_f, the reference length of the rod (m)."""
         return float(self.formation.length)  # type: ignore[arg-type]
 
-    @property
-    def source(self) -> SourceMap | None:
-        """Where each key was written, when loaded from a file."""
-        return self._source
-
-    @property
-    def source_file(self) -> str | None:
-        """The file name as given to the loader, if any."""
-        return self._source.file if self._source is not None else None
-
-    def position(self, path: KeyPath, *, key: bool = False) -> SourcePosition | None:
-        """``FILE:LINE:COLUMN`` of a key path such as ``("bounds", "speed")``.
-
-        Falls back to the deepest ancestor written in the file; ``None`` when
-        the scenario was not loaded from text.
-        """
-        return self._source.position(path, key=key) if self._source is not None else None
-
-    def obstacle_margin(self, obstacle: Obstacle) -> float:
-        """The margin of an obstacle: its own, else the global ``margin``."""
-        return float(obstacle.margin) if obstacle.margin is not None else float(self.margin)
 
 
 def _leader_targets(targets: LeaderTargets, final: Formation, length: float) -> LeaderTargets:

@@ -24,11 +24,10 @@ import math
 from typing import Annotated, Any, ClassVar
 
 import numpy as np
-from pydantic import Field, PrivateAttr, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 from pydantic_core import InitErrorDetails, ValidationError
 
 from rodplan.dsl import geometry
-from rodplan.dsl.errors import KeyPath
 from rodplan.dsl.limits import (
     MAX_BEZIER_POINTS,
     MAX_NAME_LENGTH,
@@ -37,6 +36,7 @@ from rodplan.dsl.limits import (
 )
 from rodplan.dsl.models import (
     ORTHOGONALITY_TOLERANCE,
+    Document,
     Model,
     Obstacle,
     OneOf,
@@ -56,7 +56,6 @@ from rodplan.dsl.types import (
     rule,
     shaped,
 )
-from rodplan.dsl.yaml_source import SourceMap, SourcePosition
 
 SURFACE_KEYS = ("plane", "cap", "cylinder", "patch", "grid")
 """The surface keys of a sheet's formations, in the order of the reference."""
@@ -443,7 +442,7 @@ class SheetDiscretization(Model):
         return value
 
 
-class SheetScenario(Model):
+class SheetScenario(Document):
     """A sheet's manoeuvre: the language of rods with a surface for a curve."""
 
     name: Annotated[Text, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$",
@@ -472,13 +471,8 @@ class SheetScenario(Model):
     """The volume's degrees and cells."""
     solver: Solver = Solver()
     """The NLP backend and its options (default `{name: ipopt}`)."""
-    _source: SourceMap | None = PrivateAttr(default=None)
 
     kind: ClassVar[str] = "sheet"
-
-    def model_post_init(self, context: Any, /) -> None:
-        if isinstance(context, dict) and isinstance(context.get("source"), SourceMap):
-            self._source = context["source"]
 
     @model_validator(mode="after")
     def _usable_edges(self) -> SheetScenario:
@@ -541,24 +535,6 @@ class SheetScenario(Model):
         product = (m1 + 2) * (m2 + 2) * (n + 2)
         shear = (2 * m1) * (2 * m2) * (2 * n + 1) if self.bounds.shear is not None else 0
         return product * (10 + p1 * p2 * q * len(self.obstacles)) + shear
-
-    @property
-    def source(self) -> SourceMap | None:
-        """Where each key of the file is, when loaded from text."""
-        return self._source
-
-    @property
-    def source_file(self) -> str | None:
-        """The file the scenario was loaded from, if any."""
-        return self._source.filename if self._source is not None else None
-
-    def position(self, path: KeyPath, *, key: bool = False) -> SourcePosition | None:
-        """``FILE:LINE:COLUMN`` of a key path (as :meth:`dsl.models.Scenario.position`)."""
-        return self._source.position(path, key=key) if self._source is not None else None
-
-    def obstacle_margin(self, obstacle: Obstacle) -> float:
-        """The margin of an obstacle: its own, else the global ``margin``."""
-        return float(obstacle.margin) if obstacle.margin is not None else float(self.margin)
 
     @property
     def size(self) -> tuple[float, float]:

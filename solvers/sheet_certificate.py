@@ -275,23 +275,25 @@ def certify_sheet(scenario: SheetScenario, r: np.ndarray, horizon: float) -> She
 
 
 def _edges(scenario: SheetScenario, r: np.ndarray, T: float) -> list[SheetFinding]:
-    """The plan starts and ends as the formations say: the edge control points against the
-    formations' fitted surfaces (``compiler.sheet.fit_edge``, what the NLP pins), and r_t
-    zero along an edge at rest (its control points)."""
-    from rodplan.compiler.sheet import fit_edge
+    """The plan starts and ends as the formations say: every layer of control points the
+    NLP pins (``compiler.sheet.pinned_layers``: the edges' fits, and the layer next to an
+    edge at rest) is the layer it pins, so r(., ., 0) and r(., ., T) are the fitted
+    surfaces and r_t is zero along an edge at rest."""
+    from rodplan.compiler.sheet import pinned_layers
 
-    m1, m2, n = vol.degrees_of(r)
+    n = r.shape[2] - 1
     found = []
-    for key, k, near in (("initial", 0, 1), ("final", n, n - 1)):
-        edge = getattr(scenario.formations, key)
-        place = (0.5 * scenario.size[0], 0.5 * scenario.size[1], 0.0 if k == 0 else T)
-        gap = float(np.abs(r[:, :, k] - fit_edge(scenario, key, m1, m2)).max())
-        found.append(SheetFinding(f"formations.{key}", f"the {key} surface (m)", "max", gap,
-                                  EDGE_TOLERANCE, place))
-        if edge.at_rest:
-            still = float(np.abs(r[:, :, near] - r[:, :, k]).max()) * n / T
+    for k, layer in sorted(pinned_layers(scenario, vol.degrees_of(r)).items()):
+        key = "initial" if k < n / 2 else "final"
+        place = (0.5 * scenario.size[0], 0.5 * scenario.size[1], 0.0 if k < n / 2 else T)
+        gap = float(np.abs(r[:, :, k] - layer).max())
+        if k in (0, n):
+            found.append(SheetFinding(f"formations.{key}", f"the {key} surface (m)", "max",
+                                      gap, EDGE_TOLERANCE, place))
+        else:  # beside an edge, held at it: r_t's control point there is n gap / T
             found.append(SheetFinding(f"formations.{key}.at_rest", f"at rest at the {key} "
-                                      "surface (m/s)", "max", still, EDGE_TOLERANCE, place))
+                                      "surface (m/s)", "max", gap * n / T, EDGE_TOLERANCE,
+                                      place))
     return found
 
 

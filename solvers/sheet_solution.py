@@ -54,16 +54,21 @@ class SheetSolution:
     def sample(self, s1: Any, s2: Any, t: Any, derivative: tuple[int, int, int] = (0, 0, 0)):
         """r (or a partial derivative, orders along s1, s2, t) on the grid s1 x s2 x t (m,
         s): ``(len s1, len s2, len t, 3)``."""
-        coefficients = self.r
-        scales = (self.size[0], self.size[1], self.horizon)
-        factor = 1.0
-        for axis, order in enumerate(derivative):
-            for _ in range(order):
-                coefficients = vol.derivative_volume(coefficients, axis)
-                factor /= scales[axis]
+        coefficients, factor = self.derivative(derivative)
         return factor * vol.evaluate_volume(
             coefficients, np.atleast_1d(s1) / self.size[0], np.atleast_1d(s2) / self.size[1],
             np.clip(np.atleast_1d(t) / self.horizon, 0.0, 1.0))
+
+    def derivative(self, orders: tuple[int, int, int]) -> tuple[np.ndarray, float]:
+        """The control points of a partial derivative of r over the unit cube (orders along
+        s1, s2, t) and the factor that makes it one in metres and seconds."""
+        coefficients, factor = self.r, 1.0
+        scales = (self.size[0], self.size[1], self.horizon)
+        for axis, order in enumerate(orders):
+            for _ in range(order):
+                coefficients = vol.derivative_volume(coefficients, axis)
+                factor /= scales[axis]
+        return coefficients, factor
 
     def _check(self, agents: int) -> None:
         if agents != self.agent_count:
@@ -97,13 +102,8 @@ class SheetSolution:
         times = np.atleast_1d(np.asarray(times, dtype=float))
         tau = np.clip(times / self.horizon, 0.0, 1.0)
 
-        def field(derivative: tuple[int, int, int]) -> np.ndarray:
-            coefficients, factor = self.r, 1.0
-            scales = (self.size[0], self.size[1], self.horizon)
-            for axis, order in enumerate(derivative):
-                for _ in range(order):
-                    coefficients = vol.derivative_volume(coefficients, axis)
-                    factor /= scales[axis]
+        def field(orders: tuple[int, int, int]) -> np.ndarray:
+            coefficients, factor = self.derivative(orders)
             m1, m2, _ = vol.degrees_of(coefficients)
             w = self._weights_at(places, (m1, m2))
             curves = np.einsum("aij,ijkc->akc", w, coefficients)

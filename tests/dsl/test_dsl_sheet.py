@@ -193,3 +193,14 @@ def test_both_edges_at_rest_need_room_in_time():
     with pytest.raises(ScenarioError, match="degree in t must be at least 3"):
         loads_scenario(text + "discretization: {degree: [4, 4, 2]}\n", "s.yaml")
     assert loads_scenario(text + "discretization: {degree: [4, 4, 3]}\n", "s.yaml")
+
+
+def test_a_loaded_sheet_knows_its_file_as_a_rod_does(tmp_path):
+    from rodplan.dsl import load_scenario
+
+    path = tmp_path / "s.yaml"
+    path.write_text(BASE.format(initial="plane: {center: [0, 0, 0]}",
+                                final="plane: {center: [0, 0, 1]}"))
+    scenario = load_scenario(path)
+    assert scenario.source_file == str(path)
+    assert str(scenario.position(("bounds", "speed"))).startswith(f"{path}:")
