@@ -334,3 +334,14 @@ def test_a_files_horizon_must_be_its_scenarios(dome_run, tmp_path):
     result = invoke("verify", str(path))
     assert result.exit_code == 2
     assert "expected the scenario's time: within [0.01, 1000.0] s" in result.output
+
+
+def test_a_rods_export_still_needs_its_agent_count(tmp_path):
+    folder = tmp_path / "rod"
+    solved = invoke("solve", str(ROOT / "scenarios" / "paper_case1_ellipse.yaml"), "--degree",
+                    "4,4", "--no-record", "--out", str(folder), "-q")
+    assert solved.exit_code == 0, solved.output
+    result = invoke("export", str(folder / "solution.json"), "--format", "csv")
+    assert result.exit_code == 2
+    assert "--agents: required for a rod's solution" in result.output
+    assert not list(folder.glob("agents-*"))
