@@ -1,6 +1,6 @@
 """Build and solve times of the paper's cases, this tree against an earlier commit.
 
-``python bench/solve.py [--against REV] [--repeat N] [--max-time S] [--all] [--quick]``
+``python bench/solve.py [--against REV] [--repeat N] [--max-time S] [--all] [--quick] [--out NAME]``
 
 The earlier commit (``--against``, default ``745689e``, the state before the
 certified transcription on r and theta) is checked out in a temporary
@@ -18,8 +18,8 @@ Case 2 at (6, 6) (infeasible on purpose); ``--all`` adds the paper-scale helix
 at (12, 6) split 3 x 1.  Also the wall clock of the whole command
 ``rodplan solve scenarios/paper_case1_ellipse.yaml --no-record`` (this tree).
 
-Writes ``bench/results/solve.json``: per case and tree the median, min and max
-of the build, setup, solve and total seconds, the status, iterations, cost,
+Writes ``bench/results/solve.json`` (``--out NAME``: ``NAME.json``): per case and tree
+the median, min and max of the build, setup, solve and total seconds, the status, iterations, cost,
 horizon and problem size, and old total / new total.
 """
 
@@ -445,6 +445,9 @@ def main() -> None:
     parser.add_argument("--resolve-only", action="store_true",
                         help="only the re-solve of Case 1 with other numbers, into the saved "
                              "results")
+    parser.add_argument("--out", default="solve", metavar="NAME",
+                        help="results file bench/results/NAME.json (default solve; e.g. "
+                             "solve-change for a change against the commit before it)")
     parser.add_argument("--worker", nargs=2, metavar=("SPEC", "OUT"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
@@ -498,7 +501,7 @@ def main() -> None:
             remove_worktree(new_root)
         else:
             shutil.rmtree(new_root, ignore_errors=True)
-    path = write_results("solve", {
+    path = write_results(args.out, {
         "against": args.against,
         "old_commit": old_commit,
         "new_commit": new_commit,

@@ -38,7 +38,7 @@ from rodplan.compiler.table import (
     soft_edge_costs,
 )
 from rodplan.compiler.terms import far_pairs, separation
-from rodplan.compiler.terms.bounds import direction_guess, direction_shape
+from rodplan.compiler.terms.bounds import direction_guess, direction_shape, fit_directions
 from rodplan.compiler.terms.edges import Pin
 from rodplan.compiler.terms.kinematics import consistent_strains
 from rodplan.compiler.terms.obstacles import (
@@ -338,16 +338,19 @@ def _guess_separations(scenario: Scenario, r: np.ndarray, patches: Patches,
                        layout: Layout, horizon: float) -> dict[str, np.ndarray]:
     """Initial direction fields and separating planes for a guessed r."""
     out = {}
+    elevate = tuple(scenario.discretization.elevate)
     if STRAIN_DIRECTIONS in layout:
         derivative = bz.derivative_surface(r, 0)
-        out[STRAIN_DIRECTIONS] = direction_guess(derivative, patches)
+        bound = scenario.bounds.strain[0] * scenario.length
+        out[STRAIN_DIRECTIONS] = fit_directions(derivative, patches, bound, elevate)
     for index, obstacle in enumerate(scenario.obstacles):
         if needs_planes(obstacle.shape):  # a moving obstacle's planes: against r - v t
             out[plane_block(index)] = plane_guess(seen_from(r, obstacle.shape, horizon),
                                                   obstacle_vertices(obstacle.shape), patches)
         elif needs_directions(obstacle.shape):
             center, matrix = _moving_frame(obstacle, scenario, horizon, r.shape[1] - 1)
-            out[direction_block(index)] = direction_guess((r - center) @ matrix.T, patches)
+            out[direction_block(index)] = fit_directions((r - center) @ matrix.T, patches, 1.0,
+                                                         elevate)
     for gap in separation.layout_gaps(scenario, layout):
         operator = separation.chord_operator(r.shape[0] - 1, scenario.formation.agents, gap)
         chord = separation.chord_surface(r, operator) / scenario.formation.separation_scales()

@@ -129,6 +129,79 @@ def direction_guess(values: np.ndarray, patches, fallback=(0.0, 0.0, 1.0)) -> np
     return out
 
 
+FIT_ITERATIONS = 200
+"""Projected-gradient steps of :func:`fit_directions` per patch (each a few small matrix
+products)."""
+
+FIT_GAIN = 0.9
+""":func:`fit_directions` keeps a fitted field only where it brings the patch's largest
+row violation below this fraction of the interpolated field's."""
+
+
+def fit_directions(values: np.ndarray, patches, bound: float, elevate: tuple[int, int] = (0, 0),
+                   fallback=(0.0, 0.0, 1.0), iterations: int = FIT_ITERATIONS) -> np.ndarray:
+    """Directions ``(P, a+1, b+1, 3)`` for a numeric vector surface ``f`` ``(m+1, n+1, 3)``
+    that meet :func:`directed_lower_bound`'s rows ``u . f >= bound`` as nearly as they can.
+
+    Once ``f`` is fixed the rows are linear in the field, ``A u >= 1`` (A: the product's
+    control points per unit of each control point of u, over ``bound``), so each patch's
+    field is fitted by minimizing the convex ``||max(0, 1 - A u)||^2`` over control points
+    in the unit ball: accelerated projected gradient (FISTA) from :func:`direction_guess`,
+    which interpolates ``f / ||f||`` at the patch's corners and is kept where it meets every
+    row.  A fit that does not bring the patch's largest violation below ``FIT_GAIN`` times
+    the interpolated field's is dropped too: the field then cannot follow ``f`` (as where
+    the straight guess of ``baton_turn.yaml`` passes r_s through zero), and its compromise
+    was measured a worse start than the unit field.
+
+    Why: the rows a start violates carry multipliers that IPOPT's first iterations
+    inflate (to 1e8 on Case 1 at (10, 10)), and the Hessian perturbation that follows
+    them turns its steps into gradient steps.  Measured with ``bench/solve.py`` (see the
+    git log of these lines): Case 1 at (6, 6) 50 -> 38 iterations, (8, 8) 94 -> 68,
+    (10, 10) 108 -> 64, the arc past a ball 110 -> 74, the 10x helix 50 -> 32, the same
+    optima.
+    """
+    a, b = DIRECTION_DEGREE
+    m, n = values.shape[0] - 1, values.shape[1] - 1
+    ks, kt = elevate
+    out = direction_guess(values, patches, fallback)
+    basis = np.eye((a + 1) * (b + 1)).reshape(-1, a + 1, b + 1)
+    for k, (s0, s1, t0, t1) in enumerate(patches.rectangles):
+        s_matrix = bz.restriction_matrix(m + ks, s0, s1) @ bz.elevation_matrix(m, ks)
+        t_matrix = bz.restriction_matrix(n + kt, t0, t1) @ bz.elevation_matrix(n, kt)
+        block = np.einsum("ia,abc,jb->ijc", s_matrix, values, t_matrix)
+        columns = [bz.product_surface(e, block[:, :, c]).reshape(-1)
+                   for e in basis for c in range(3)]  # u's entry (i, j, c), C order
+        matrix = np.stack(columns, axis=1) / bound
+        start = out[k].reshape(-1)
+        before = float(np.max(1.0 - matrix @ start))
+        if before <= 0.0:
+            continue
+        fitted = _fit_field(matrix, start, iterations)
+        if float(np.max(1.0 - matrix @ fitted)) < FIT_GAIN * before:
+            out[k] = fitted.reshape(a + 1, b + 1, 3)
+    return out
+
+
+def _fit_field(matrix: np.ndarray, start: np.ndarray, iterations: int) -> np.ndarray:
+    """FISTA on ``||max(0, 1 - A u)||^2`` with every triple of u in the unit ball."""
+    step = 1.0 / (2.0 * max(np.linalg.norm(matrix, 2) ** 2, 1e-300))
+    previous, y, momentum = start, start, 1.0
+    for _ in range(iterations):
+        gap = np.maximum(0.0, 1.0 - matrix @ y)
+        current = _unit_balls(y + 2.0 * step * (matrix.T @ gap))
+        following = 0.5 * (1.0 + sqrt(1.0 + 4.0 * momentum**2))
+        y = current + (momentum - 1.0) / following * (current - previous)
+        previous, momentum = current, following
+    return previous
+
+
+def _unit_balls(u: np.ndarray) -> np.ndarray:
+    """Each consecutive triple of ``u`` projected onto the unit ball."""
+    triples = u.reshape(-1, 3)
+    norms = np.maximum(np.linalg.norm(triples, axis=1, keepdims=True), 1.0)
+    return (triples / norms).reshape(-1)
+
+
 def rate_gain(pitch_max):
     """The bound ``sqrt(1 + sin(pitch_max))`` on ``||J(theta)||`` (``0 < pitch_max < pi/2``,
     as ``bounds.pitch`` is validated): a number, or a CasADi expression of a parameter."""

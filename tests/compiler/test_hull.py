@@ -18,6 +18,7 @@ from rodplan.compiler.terms.bounds import (
     direction_components,
     direction_guess,
     direction_shape,
+    fit_directions,
 )
 
 
@@ -126,6 +127,59 @@ def test_rows_that_hold_prove_the_norm_bound_everywhere(seed):
     grid = np.linspace(0.0, 1.0, 41)
     norms = np.linalg.norm(bz.evaluate_surface(f, grid, grid), axis=-1)
     assert norms.min() >= bound - 1e-12
+
+
+def _row_values(f: np.ndarray, directions: np.ndarray, bound: float, patches: Patches,
+                elevate=(0, 0)) -> tuple[np.ndarray, np.ndarray]:
+    """The compiler's own rows (products / bound, and |u|^2) at numeric f and directions."""
+    m, n = f.shape[0] - 1, f.shape[1] - 1
+    components = [ca.SX.sym(f"f{k}", m + 1, n + 1) for k in range(3)]
+    block = ca.SX.sym("u", len(patches), directions[0].size)
+    rows = directed_lower_bound(components, block, bound,
+                                Refinement(elevate=elevate, patches=patches), Origin("k", "t"))
+    evaluate = ca.Function("rows", [*components, block], [rows[0].expr, rows[1].expr])
+    products, units = evaluate(*[f[..., k] for k in range(3)],
+                               directions.reshape(len(patches), -1))
+    return np.array(products).reshape(-1), np.array(units).reshape(-1)
+
+
+@pytest.mark.parametrize("elevate", [(0, 0), (1, 2)])
+def test_fitted_directions_meet_more_of_the_compilers_rows(elevate):
+    """A surface whose direction turns by 150 degrees across t: the corners' unit field
+    violates the rows in the middle; the fit lowers the worst violation of the very rows
+    the compiler writes, and keeps every control point in the unit ball."""
+    angle = np.linspace(0.0, np.radians(150.0), 5)
+    f = np.stack([np.cos(angle), np.sin(angle), np.zeros(5)], axis=-1)
+    f = np.repeat(f[None], 4, axis=0) * np.linspace(1.0, 1.5, 4)[:, None, None]
+    patches = Patches.grid(1, 2)
+    bound = 0.8
+    interpolated = direction_guess(f, patches)
+    fitted = fit_directions(f, patches, bound, elevate)
+    before, _ = _row_values(f, interpolated, bound, patches, elevate)
+    after, units = _row_values(f, fitted, bound, patches, elevate)
+    assert (1.0 - after).max() < 0.9 * (1.0 - before).max()
+    assert units.max() <= 1.0 + 1e-12
+
+
+def test_a_field_that_meets_its_rows_is_kept():
+    rng = np.random.default_rng(3)
+    f = np.array([1.0, 0.2, 0.0]) + 0.05 * rng.normal(size=(4, 3, 3))
+    patches = Patches.grid(2, 1)
+    assert np.array_equal(fit_directions(f, patches, 0.5), direction_guess(f, patches))
+
+
+def test_a_fit_that_cannot_lower_the_worst_row_is_dropped():
+    """Where f vanishes (as r_s does where the baton's straight guess collapses the line)
+    some product control points are 0 whatever the field, no fit lowers the worst row,
+    and the corners' unit field is kept; the same surface without the zeros is fitted."""
+    angle = np.linspace(0.0, np.radians(150.0), 5)
+    f = np.stack([np.cos(angle), np.sin(angle), np.zeros(5)], axis=-1)
+    f = np.repeat(f[None], 4, axis=0)
+    f[:2] = 0.0
+    patches = Patches.grid(1, 1)
+    assert np.array_equal(fit_directions(f, patches, 0.8), direction_guess(f, patches))
+    g = np.repeat(np.stack([np.cos(angle), np.sin(angle), np.zeros(5)], axis=-1)[None], 4, 0)
+    assert not np.array_equal(fit_directions(g, patches, 0.8), direction_guess(g, patches))
 
 
 def test_route_around_pushes_interior_control_points_out_of_a_ball():
