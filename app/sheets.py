@@ -1,9 +1,9 @@
 """Sheets (issue 18) end to end: plan, certify, sample, record and write one output set.
 
 ``plan_sheet`` composes the pure steps: ``compiler.sheet.compile_sheet`` ->
-``solvers.backends.solve`` -> the volume r and horizon T ->
+``solvers.backends.solve`` -> the volumes r and theta and horizon T ->
 ``solvers.sheet_certificate.certify_sheet``.  ``write_sheet_set`` stages the agents'
-table, ``recording.rrd`` and ``solution.json`` (``rodplan.sheet/1``, with the
+table, ``recording.rrd`` and ``solution.json`` (``rodplan.sheet/2``, with the
 scenario, so that the plan can be re-certified wherever the file goes) and
 commits them as one unit (``rodplan.outputs``), as ``rodplan solve`` does for rods.
 """
@@ -29,15 +29,19 @@ RECORDED_TIMES = 41
 MESH_SIDE = 21
 """Vertices along each side of the recorded mesh."""
 
+ARROW = 0.05
+"""The length of each agent's d3 arrow in a recording, as a fraction of the scene's size."""
+
 
 @dataclass(frozen=True)
 class SheetPlan:
-    """One solved (or not) sheet: the volume's control points, T, and what proves it."""
+    """One solved (or not) sheet: the volumes' control points, T, and what proves it."""
 
     scenario: SheetScenario
     nlp: SheetNLP
     raw: RawResult
     r: np.ndarray
+    theta: np.ndarray
     horizon: float
     certificate: SheetCertificate | None
     build_seconds: float
@@ -72,7 +76,8 @@ class SheetPlan:
     @property
     def solution(self) -> SheetSolution:
         """The plan as a :class:`~solvers.sheet_solution.SheetSolution` (sampling, exports)."""
-        return SheetSolution(r=self.r, horizon=self.horizon, size=self.scenario.size,
+        return SheetSolution(r=self.r, theta=self.theta, horizon=self.horizon,
+                             size=self.scenario.size,
                              grid=tuple(self.scenario.formation.sheet.agents),  # type: ignore
                              status=self.status, objective=self.raw.objective,
                              iterations=self.raw.iterations)
@@ -141,12 +146,12 @@ def plan_sheet(scenario: SheetScenario, options: SolveOptions | None = None) -> 
         if raw.status != "solved" and level < 1.0:
             break
         x, warm = raw.x, WarmStart.of(raw)
-    r, horizon = nlp.r_values(raw.x), nlp.horizon_of(raw.x)
+    r, theta, horizon = nlp.r_values(raw.x), nlp.theta_values(raw.x), nlp.horizon_of(raw.x)
     start = time.perf_counter()
     whole = rounds[-1]["growth"] == 1.0
-    certificate = certify_sheet(scenario, r, horizon) \
-        if np.all(np.isfinite(r)) and whole else None
-    return SheetPlan(scenario, nlp, raw, r, horizon, certificate, build,
+    finite = np.all(np.isfinite(r)) and np.all(np.isfinite(theta))
+    certificate = certify_sheet(scenario, r, theta, horizon) if finite and whole else None
+    return SheetPlan(scenario, nlp, raw, r, theta, horizon, certificate, build,
                      time.perf_counter() - start, tuple(rounds))
 
 
@@ -170,6 +175,7 @@ def document(plan: SheetPlan) -> dict[str, Any]:
         "degree": list(plan.nlp.degree),
         "horizon": plan.horizon,
         "r": plan.r.tolist(),
+        "theta": plan.theta.tolist(),
         "diagnosis": [] if plan.raw.status == "solved" or not np.all(np.isfinite(plan.raw.x))
         else plan.nlp.most_violated(plan.raw.x),
         "certificate": None if plan.certificate is None else {
@@ -222,7 +228,8 @@ def bound_ratios(solution: SheetSolution, scenario: SheetScenario, s1: np.ndarra
     """Every bound's ratio on the grid s1 x s2 x t, each ``(len s1, len s2, len t)`` and at
     most 1 where the bound holds (as the rods' recorded series): ``speed``, ``stretch``
     (the larger of |r_si| / hi and lo / |r_si|), ``bending`` (the material lines' true
-    curvature over the bound), ``shear`` and ``angular_rate`` when bounded, and
+    curvature over the bound), ``shear`` and ``angular_rate`` (|J(theta) theta_t| over
+    the bound) when bounded, ``pitch`` (|pitch| over ``bounds.pitch``), and
     ``clearance/<i>`` (the margin over the distance to obstacle i)."""
     from rodplan.dsl import geometry
 
@@ -244,9 +251,10 @@ def bound_ratios(solution: SheetSolution, scenario: SheetScenario, s1: np.ndarra
     if bounds.shear is not None:
         out["shear"] = np.abs(np.sum(firsts[0] * firsts[1], axis=-1)) / max(bounds.shear,
                                                                               1e-12)
+    out["pitch"] = np.abs(solution.sample(s1, s2, t, name="theta")[..., 1]) / bounds.pitch
     if bounds.angular_rate is not None:
         places = np.stack(np.meshgrid(s1, s2, indexing="ij"), axis=-1).reshape(-1, 2)
-        omega = np.linalg.norm(solution.frames(places, t)["omega"], axis=-1)
+        omega = np.linalg.norm(solution.frames(places, t)["body_rate"], axis=-1)
         out["angular_rate"] = omega.reshape(len(s1), len(s2), len(t)) / bounds.angular_rate
     points = solution.sample(s1, s2, t)
     times = np.broadcast_to(np.asarray(t, float), points.shape[:3])
@@ -263,7 +271,8 @@ def bound_ratios(solution: SheetSolution, scenario: SheetScenario, s1: np.ndarra
 
 def record_sheet(solution: SheetSolution, scenario: SheetScenario, path: Path) -> Path:
     """A rerun recording: the sheet as a mesh over time coloured by its largest bound ratio
-    (above 1 red), every agent, the obstacles (moving ones on the timeline), and each
+    (above 1 red), every agent with its attitude's d3 as an arrow, the obstacles (moving
+    ones on the timeline), and each
     bound's largest ratio over the sheet at every time (``bounds/<name>``,
     :func:`bound_ratios`: at most 1 holds)."""
     import rerun as rr
@@ -285,6 +294,9 @@ def record_sheet(solution: SheetSolution, scenario: SheetScenario, path: Path) -
     ratios = np.maximum.reduce([value for key, value in series.items()
                                 if not key.startswith("clearance")])
     agents = solution.sample(*scenario.formation.agent_places(), times)
+    places = np.stack(np.meshgrid(*scenario.formation.agent_places(), indexing="ij"),
+                      axis=-1).reshape(-1, 2)
+    facing = solution.frames(places, times)["frame"][..., 2]  # each agent's d3, (K, t, 3)
     centre = mesh[:, :, 0].reshape(-1, 3).mean(axis=0)
     extent = float(np.ptp(mesh.reshape(-1, 3), axis=0).max()) or 1.0
 
@@ -298,6 +310,8 @@ def record_sheet(solution: SheetSolution, scenario: SheetScenario, path: Path) -
                 vertex_positions=mesh[:, :, k].reshape(-1, 3), triangle_indices=triangles,
                 vertex_colors=colour_map(ratios[:, :, k].reshape(-1))))
             rec.log("world/agents", rr.Points3D(agents[:, :, k].reshape(-1, 3), radii=0.01))
+            rec.log("world/agents/d3", rr.Arrows3D(origins=agents[:, :, k].reshape(-1, 3),
+                                                   vectors=ARROW * extent * facing[:, k]))
             for index, obstacle in enumerate(scenario.obstacles):
                 velocity = getattr(obstacle.shape, "velocity", None)
                 if velocity is not None:

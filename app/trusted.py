@@ -196,7 +196,7 @@ def _sheet_certified(document: dict[str, Any], path: str) -> SavedPlan:
     plan = SavedPlan(solution, scenario, document, None)  # type: ignore[arg-type]
     try:
         with np.errstate(all="ignore"):
-            certificate = certify_sheet(scenario, solution.r, solution.horizon)
+            certificate = certify_sheet(scenario, solution.r, solution.theta, solution.horizon)
     except NotDecided as error:
         raise PlanRefused(path, f"certificate: not decided ({_printable(str(error))})", plan,
                           ("certificate",)) from None
@@ -221,7 +221,7 @@ def load_plan(path: str, *, unverified: bool = False, require_solved: bool = Fal
     ``require_solved`` refuses (3) a plan whose status is not ``solved`` even
     when ``unverified`` (it holds no plan to ``use``).  With ``unverified``, a
     plan whose certificate fails is used all the same after one warning line
-    on stderr.  With ``sheets``, a sheet's solution (``rodplan.sheet/1``) is read too: its
+    on stderr.  With ``sheets``, a sheet's solution (``rodplan.sheet/2``) is read too: its
     ``solution`` is then a :class:`~solvers.sheet_solution.SheetSolution`, its
     ``certificate`` a :class:`~solvers.sheet_certificate.SheetCertificate`.
     """

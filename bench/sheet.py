@@ -9,7 +9,7 @@ dome around a ball) at N x N agents, side by side in one run:
 
 * **rodplan**: ``rodplan.sheets.plan_sheet`` (compile, CasADi's derivative setup,
   IPOPT over the obstacle's growth rounds, the certificate) and every agent's
-  position at 100 times.  The NLP is the same at every N (448 variables, 1050 rows).
+  position at 100 times.  The NLP is the same at every N (823 variables, 1275 rows).
 * **per-agent** (``bench/baselines/per_agent.py``, the method of Cichella et al. as
   BeBOT writes it): one Bernstein curve of the sheet's degree in t per agent from its
   place on the plane to its place on the cap, the same speed bound and ball (with its

@@ -18,14 +18,18 @@ control points, so by the convex hull property the bound holds for every
 * **bending**: the curvature of a material line is
   ``|r_s x r_ss| / |r_s|^3 <= |r_ss| / lo^2``, so ``|c|^2 <= (kappa lo^2 L_i^2)^2`` for
   the control points of r_uiui;
-* **angular rate**: with ``d1 = r_s1 / |r_s1|``, ``d3`` the unit normal and
-  ``d2 = d3 x d1``: ``|d1_t| <= A / lo``, ``|d3_t| <= 2 A hi / sqrt(lo^4 - shear^2)``
-  and ``|d2_t| <= |d1_t| + |d3_t|`` when ``|r_sit| <= A``, and
-  ``|omega|^2 = (|d1_t|^2 + |d2_t|^2 + |d3_t|^2) / 2`` (:func:`rate_gain`), so
-  ``|c|^2 <= (A L_i T)^2`` for the control points of r_ui tau, A = omega_max / gain;
+* **attitude**: the agents' attitude R(theta) is its own volume of r's degrees, Z-Y-X
+  Euler angles theta (as a rod's); the formations pin its edges (``attitude``: the
+  surface's frame, Euler angles, or free) and, at rest, the layer beside them.  The
+  attitude is not coupled to the surface between the edges (as in the rods' certified
+  formulation: no bound rests on the strains of R^T r_s);
+* **pitch**: ``|c| <= pitch_max`` for the control points of theta's pitch;
+* **angular rate**: ``omega = J(theta) theta_t`` with ``||J|| <= K = sqrt(1 + sin
+  pitch_max)`` while the pitch is bounded, so ``|c|^2 <= (omega_max T / K)^2`` for the
+  control points of theta_tau;
 * **cost**: ``time`` is T, ``energy`` the mean of the squared control points of r_t
   (:func:`energy`, an upper bound of the integral of |r_t|^2 over the sheet and time,
-  divided by L1 L2);
+  divided by L1 L2), ``rotation`` the same of theta_t;
 * **obstacles** (per cell of ``discretization.cells``): a sphere or ellipsoid
   ``||M (r - c)|| >= 1`` by a unit direction field of degree (1, 1, 1) (rows on
   the product's control points); a box or polytope by a separating plane field
@@ -43,17 +47,19 @@ layout of its variables and the scenario key of every row block.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
+from rodplan.compiler import bernstein as bz
 from rodplan.compiler import volume as vol
 from rodplan.compiler.nlp import NLP
 from rodplan.compiler.table import obstacle_vertices
+from rodplan.compiler.terms.bounds import rate_gain
 from rodplan.compiler.terms.obstacles import ellipsoid_scale
 from rodplan.dsl import geometry
+from rodplan.dsl.models import EulerAttitude
 from rodplan.dsl.sheet import SheetScenario
 
 FIELD_DEGREE = (1, 1, 1)
@@ -118,9 +124,15 @@ class SheetNLP(NLP):
 
     def r_values(self, x: np.ndarray) -> np.ndarray:
         """r's control points ``(m1+1, m2+1, n+1, 3)`` at a numeric ``x``."""
+        return self._block("r", x)
+
+    def theta_values(self, x: np.ndarray) -> np.ndarray:
+        """theta's control points ``(m1+1, m2+1, n+1, 3)`` (roll, pitch, yaw) at ``x``."""
+        return self._block("theta", x)
+
+    def _block(self, name: str, x: np.ndarray) -> np.ndarray:
         m1, m2, n = self.degree
-        flat = np.array(ca.Function("r", [self.x], [self.r])(x)).reshape(-1)
-        return flat.reshape(m1 + 1, m2 + 1, n + 1, 3)
+        return np.asarray(x, dtype=float)[self.slices[name]].reshape(m1 + 1, m2 + 1, n + 1, 3)
 
     def horizon_of(self, x: np.ndarray) -> float:
         """T at a numeric ``x``."""
@@ -157,13 +169,6 @@ class SheetNLP(NLP):
                               "where": [float(u1 * self.size[0]), float(u2 * self.size[1]),
                                         float(tau * horizon)]})
         return sorted(found, key=lambda item: -item["violation"])[:count]
-
-
-def rate_gain(lo: float, hi: float, shear: float) -> float:
-    """K with ``|omega| <= K A`` when ``|r_s1t|, |r_s2t| <= A`` (module docstring)."""
-    k1 = 1.0 / lo
-    k3 = 2.0 * hi / math.sqrt(lo**4 - shear**2)
-    return math.sqrt(0.5 * (k1**2 + k3**2 + (k1 + k3) ** 2))
 
 
 def greville(degrees: vol.Degrees) -> np.ndarray:
@@ -215,7 +220,7 @@ class _Builder:
 
     def add(self, expr, lower, upper, key: str, label: str, points: np.ndarray,
             position: str | None) -> None:
-        expr = ca.vec(ca.SX(expr))
+        expr = _rows_in_order(ca.SX(expr))
         count = expr.numel()
         self.g.append(expr)
         self.lbg.append(np.broadcast_to(np.asarray(lower, float), (count,)).copy())
@@ -224,6 +229,13 @@ class _Builder:
         self.blocks.append(SheetBlock(key, label, self.rows, self.rows + count, points,
                                       position))
         self.rows += count
+
+
+def _rows_in_order(expr: ca.SX) -> ca.SX:
+    """A CasADi volume ``((m1+1)(m2+1), n+1)`` (entry ``[i (m2+1) + j, k]``) as one column in
+    the C order of ``(i, j, k)``, the order of :func:`greville`'s points (``casadi.vec``
+    alone would run down the columns, k slowest)."""
+    return ca.vec(expr.T) if expr.size2() > 1 else expr
 
 
 def _flat_components(r: ca.SX, degrees: vol.Degrees) -> list[ca.SX]:
@@ -267,6 +279,78 @@ def pinned_layers(scenario: SheetScenario, degrees: vol.Degrees) -> dict[int, np
     if scenario.formations.final.at_rest:
         pins[n - 1] = last
     return pins
+
+
+def surface_frames(layer: np.ndarray, u1: np.ndarray, u2: np.ndarray) -> np.ndarray:
+    """The frames ``[d1 d2 d3]`` (columns) of a surface ``(m1+1, m2+1, 3)`` on the grid
+    u1 x u2 of the unit square: d1 along r_s1, d3 the unit normal, d2 = d3 x d1;
+    ``(len u1, len u2, 3, 3)``.  Raises ``ValueError`` where the normal is undefined."""
+    a = bz.evaluate_surface(bz.derivative_surface(layer, 0), u1, u2)
+    b = bz.evaluate_surface(bz.derivative_surface(layer, 1), u1, u2)
+    normal = np.cross(a, b)
+    length, area = np.linalg.norm(a, axis=-1), np.linalg.norm(normal, axis=-1)
+    if length.min() <= 1e-12 or area.min() <= 1e-12 * max(length.max(), 1.0) ** 2:
+        raise ValueError("the surface has no normal somewhere (its material lines vanish "
+                         "or are parallel)")
+    d1 = a / length[..., None]
+    d3 = normal / area[..., None]
+    return np.stack([d1, np.cross(d3, d1), d3], axis=-1)
+
+
+def edge_attitude(scenario: SheetScenario, key: str, layer: np.ndarray) -> np.ndarray | None:
+    """theta's control points ``(m1+1, m2+1, 3)`` on the edge ``key`` (``"initial"`` or
+    ``"final"``) whose r is ``layer``: ``None`` for ``attitude: free``, the same Euler
+    angles everywhere for ``{euler}``, and for ``surface`` the least-squares fit of the
+    Euler angles of the fitted surface's own frames (:func:`surface_frames`; roll and yaw
+    unwrapped along both sides, so the fit does not jump by 2 pi)."""
+    attitude = getattr(scenario.formations, key).attitude
+    m1, m2 = layer.shape[0] - 1, layer.shape[1] - 1
+    if attitude == "free":
+        return None
+    if isinstance(attitude, EulerAttitude):
+        return np.broadcast_to(np.asarray(attitude.euler, dtype=float), (m1 + 1, m2 + 1, 3)).copy()
+    u1 = np.linspace(0.0, 1.0, FIT_SAMPLES * (m1 + 1))
+    u2 = np.linspace(0.0, 1.0, FIT_SAMPLES * (m2 + 1))
+    frames = surface_frames(layer, u1, u2)
+    euler = geometry.matrix_to_euler(frames.reshape(-1, 3, 3)).reshape(len(u1), len(u2), 3)
+    for k in (0, 2):
+        euler[..., k] = np.unwrap(np.unwrap(euler[..., k], axis=1), axis=0)
+    design = np.kron(geometry.bernstein_basis(m1, u1), geometry.bernstein_basis(m2, u2))
+    solution, *_ = np.linalg.lstsq(design, euler.reshape(-1, 3), rcond=None)
+    return solution.reshape(m1 + 1, m2 + 1, 3)
+
+
+def pinned_attitudes(scenario: SheetScenario, degrees: vol.Degrees,
+                     pins: dict[int, np.ndarray] | None = None) -> dict[int, np.ndarray]:
+    """The layers of theta's control points the formations fix, as :func:`pinned_layers`
+    for r: an edge's attitude unless ``free``, and beside an edge at rest the same layer
+    (theta_t = 0 there).  ``pins``: r's pinned layers, computed unless given."""
+    n = degrees[2]
+    pins = pinned_layers(scenario, degrees) if pins is None else pins
+    out = {}
+    for key, edge, inner in (("initial", 0, 1), ("final", n, n - 1)):
+        layer = edge_attitude(scenario, key, pins[edge])
+        if layer is not None:
+            out[edge] = layer
+            if getattr(scenario.formations, key).at_rest:
+                out[inner] = layer
+    return out
+
+
+def initial_attitude(degrees: vol.Degrees, pins: dict[int, np.ndarray]) -> np.ndarray:
+    """theta's start: the pinned edge attitudes blended linearly in t (a free edge takes
+    the other's; zero when both are free), with the pinned layers as they are pinned."""
+    m1, m2, n = degrees
+    zero = np.zeros((m1 + 1, m2 + 1, 3))
+    first, last = pins.get(0), pins.get(n)
+    first = first if first is not None else (last if last is not None else zero)
+    last = last if last is not None else first
+    weights = np.arange(n + 1) / n
+    volume = first[:, :, None, :] * (1 - weights)[None, None, :, None] + \
+        last[:, :, None, :] * weights[None, None, :, None]
+    for k, layer in pins.items():
+        volume[:, :, k] = layer
+    return volume
 
 
 def initial_volume(scenario: SheetScenario, degrees: vol.Degrees,
@@ -314,6 +398,12 @@ def compile_sheet(scenario: SheetScenario) -> SheetNLP:
     for k, values in pinned.items():
         lower[:, :, k] = upper[:, :, k] = values
     r = b.variable("r", count * 3, guess, lower.reshape(-1), upper.reshape(-1))
+    attitudes = pinned_attitudes(scenario, degrees, pinned)
+    lower, upper = np.full_like(lower, -np.inf), np.full_like(upper, np.inf)
+    for k, values in attitudes.items():
+        lower[:, :, k] = upper[:, :, k] = values
+    theta = b.variable("theta", count * 3, initial_attitude(degrees, attitudes),
+                       lower.reshape(-1), upper.reshape(-1))
 
     fixed = not scenario.time.is_free
     horizon_start = float(scenario.time.horizon) if fixed else horizon_guess(scenario, guess)
@@ -365,18 +455,24 @@ def compile_sheet(scenario: SheetScenario) -> SheetNLP:
         b.add(g12, -limit, limit, "bounds.shear", "shear |r_s1 . r_s2| (product)",
               greville(vol.product_degrees(deg1, deg2)), where("bounds", "shear"))
 
-    gain = None
+    angles = _flat_components(theta, degrees)
+    for key, edge, inner in (("initial", 0, 1), ("final", n, n - 1)):
+        formation = getattr(scenario.formations, key)
+        if formation.at_rest and edge not in attitudes:  # free there, yet theta_t = 0
+            b.add(ca.vertcat(*[c[:, inner] - c[:, edge] for c in angles]), 0.0, 0.0,
+                  f"formations.{key}.at_rest", f"at rest at the {key} surface (theta_t)",
+                  np.tile(greville(degrees).reshape(m1 + 1, m2 + 1, n + 1, 3)[:, :, edge]
+                          .reshape(-1, 3), (3, 1)), where("formations", key, "at_rest"))
+    pitch_max = float(bounds.pitch)
+    b.add(angles[1], -TIGHT * pitch_max, TIGHT * pitch_max, "bounds.pitch",
+          "pitch (theta's control points)", greville(degrees), where("bounds", "pitch"))
+    gain = rate_gain(pitch_max)
+    theta_tau = [vol.derivative_volume(c, 2, degrees) for c in angles]
     if bounds.angular_rate is not None:
-        gain = rate_gain(lo, hi, float(bounds.shear))
         rate = TIGHT * bounds.angular_rate / gain
-        for axis, length in ((0, l1), (1, l2)):
-            d, deg_d = derived[axis]
-            dt = [vol.derivative_volume(c, 2, deg_d) for c in d]
-            deg_dt = vol.derived_degrees(deg_d, 2)
-            b.add(_squared(dt) - (rate * length * T) ** 2, -np.inf, 0.0,
-                  "bounds.angular_rate",
-                  f"angular rate (hull of r_s{axis + 1}t, gain {gain:.3g})",
-                  greville(deg_dt), where("bounds", "angular_rate"))
+        b.add(_squared(theta_tau) - (rate * T) ** 2, -np.inf, 0.0, "bounds.angular_rate",
+              f"angular rate (hull of theta_t, gain {gain:.3g})", greville(deg_tau),
+              where("bounds", "angular_rate"))
 
     pieces = tuple(scenario.discretization.cells)
     boxes = vol.cells(pieces)  # type: ignore[arg-type]
@@ -392,6 +488,8 @@ def compile_sheet(scenario: SheetScenario) -> SheetNLP:
         f = f + cost.time.weight * T
     if cost.energy is not None:
         f = f + cost.energy.weight * energy(d_tau, deg_tau) / T
+    if cost.rotation is not None:
+        f = f + cost.rotation.weight * energy(theta_tau, deg_tau) / T
     g = ca.vertcat(*b.g)
     return SheetNLP(
         x=x, f=f, g=g,
@@ -473,7 +571,7 @@ def _obstacle_rows(b: _Builder, scenario: SheetScenario, index: int, obstacle, c
             offset = ca.reshape(plane[3::4], 2, 4).T
             b.add(_squared(a), -np.inf, 1.0, key, label + ": normal at most unit",
                   lows + greville(FIELD_DEGREE) * spans, position)
-            far = ca.vertcat(*[ca.vec(sum(q[k] * a[k] for k in range(3)) - offset)
+            far = ca.vertcat(*[_rows_in_order(sum(q[k] * a[k] for k in range(3)) - offset)
                                for q in grown])
             b.add(far, -np.inf, 0.0, key, label + ": obstacle beyond the plane",
                   np.tile(lows + greville(FIELD_DEGREE) * spans, (len(vertices), 1)),

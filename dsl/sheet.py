@@ -21,11 +21,11 @@ Obstacles, ``margin``, ``time`` and ``solver`` are those of rods.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, ClassVar
+from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
-from pydantic_core import InitErrorDetails, ValidationError
+from pydantic import Discriminator, Field, Tag, field_validator, model_validator
+from pydantic_core import InitErrorDetails, PydanticCustomError, ValidationError
 
 from rodplan.dsl import geometry
 from rodplan.dsl.limits import (
@@ -37,6 +37,7 @@ from rodplan.dsl.limits import (
 from rodplan.dsl.models import (
     ORTHOGONALITY_TOLERANCE,
     Document,
+    EulerAttitude,
     Model,
     Obstacle,
     OneOf,
@@ -48,10 +49,12 @@ from rodplan.dsl.types import (
     Flag,
     Integer,
     NonNegativeNumber,
+    Number,
     PositiveNumber,
     PositivePair,
     Text,
     Vector,
+    choice_validator,
     describe,
     rule,
     shaped,
@@ -265,6 +268,30 @@ class Grid(_Points):
                 + (1 - a) * b * grid[i, j + 1] + a * b * grid[i + 1, j + 1])
 
 
+def _sheet_attitude_tag(value: Any) -> str | None:
+    if isinstance(value, str):
+        return "~name"
+    if isinstance(value, dict | EulerAttitude):
+        return "~euler"
+    return None
+
+
+def _sheet_attitude_before(value: Any) -> Any:
+    if isinstance(value, str | dict | EulerAttitude):
+        return value
+    raise PydanticCustomError(
+        "choice", "not an accepted attitude",
+        {"expected": "'free', 'surface' or {euler: [roll, pitch, yaw]}",
+         "found": describe(value)})
+
+
+SheetAttitudeName = Annotated[Literal["free", "surface"], choice_validator(("free", "surface"))]
+SheetAttitude = Annotated[
+    Annotated[SheetAttitudeName, Tag("~name")] | Annotated[EulerAttitude, Tag("~euler")],
+    Discriminator(_sheet_attitude_tag),
+]
+
+
 class SheetEdge(OneOf):
     """One edge of the volume, r(., ., 0) or r(., ., t_f): one surface key plus options."""
 
@@ -280,8 +307,16 @@ class SheetEdge(OneOf):
     """Surface: a Bezier patch of a grid of control points. Give exactly one surface key."""
     grid: Grid = None  # type: ignore[assignment]
     """Surface: the agents' positions as rows of points. Give exactly one surface key."""
+    attitude: SheetAttitude = "free"
+    """The agents' orientation along the edge: `free` (default; not constrained), `surface`
+    (the surface's own frame: d1 along r_s1, d3 its unit normal r_s1 x r_s2 normalized,
+    d2 = d3 x d1) or `{euler: [roll, pitch, yaw]}` (rad, the same for every agent)."""
     at_rest: Flag = False
-    """Whether the sheet is at rest (r_t = 0) along the edge (default false)."""
+    """Whether the sheet is at rest along the edge: r_t = 0 and theta_t = 0 (default
+    false)."""
+
+    _attitude_kind = field_validator("attitude", mode="before")(
+        classmethod(lambda cls, v: _sheet_attitude_before(v)))
 
     one_of: ClassVar[tuple[str, ...]] = SURFACE_KEYS
     one_of_message: ClassVar[str] = "a sheet's formation needs exactly one surface"
@@ -297,10 +332,15 @@ class SheetEdge(OneOf):
 
 
 class InitialSheetEdge(SheetEdge):
-    """``formations.initial`` of a sheet: at rest by default."""
+    """``formations.initial`` of a sheet: at rest by default, in the surface's frame."""
 
+    attitude: SheetAttitude = "surface"
+    """The agents' orientation along the edge: `free`, `surface` (default; the surface's
+    own frame: d1 along r_s1, d3 its unit normal, d2 = d3 x d1) or
+    `{euler: [roll, pitch, yaw]}` (rad, the same for every agent)."""
     at_rest: Flag = True
-    """Whether the sheet is at rest (r_t = 0) along the edge (default true)."""
+    """Whether the sheet is at rest along the edge: r_t = 0 and theta_t = 0 (default
+    true)."""
 
 
 class SheetFormations(Model):
@@ -355,21 +395,25 @@ class SheetBounds(Model):
     The stretch of material direction i is ``|r_si|`` (1 at the reference size), the shear
     ``|r_s1 . r_s2|`` (the cosine of the angle between the material lines, times their
     stretches), the bending of material direction i the curvature of its lines, bounded by
-    ``|r_sisi| / stretch_min^2``; the frame of an agent is ``d1 = r_s1 / |r_s1|``,
-    ``d3`` the unit normal, ``d2 = d3 x d1``."""
+    ``|r_sisi| / stretch_min^2``.  The agents' attitude R(theta) is a field of its own
+    (Z-Y-X Euler angles theta, a Bernstein volume like r); its angular velocity is
+    ``omega = J(theta) theta_t``."""
 
     stretch: PositivePair
     """[lo, hi]: |r_s1| and |r_s2| within these at every point and time (0 < lo <= hi): lo
     keeps neighbours apart along both material directions."""
     shear: NonNegativeNumber | None = None
-    """The largest |r_s1 . r_s2| (default: none). Required with `angular_rate`, and then
-    below lo^2 (the normal is only defined while the material lines do not fold)."""
+    """The largest |r_s1 . r_s2| (default: none)."""
     bending: PositiveNumber
     """The largest curvature of the material lines along s1 and along s2 (1/m)."""
     speed: PositiveNumber
     """The largest speed |r_t| of every point (m/s)."""
     angular_rate: PositiveNumber | None = None
-    """The largest angular rate of the agents' frame (rad/s, default: none)."""
+    """The largest angular rate |omega| of every agent's attitude (rad/s, default: none)."""
+    pitch: Annotated[Number, Field(gt=0, lt=math.pi / 2)] = math.radians(80.0)
+    """The Z-Y-X pitch of every agent stays within [-pitch, pitch] (rad, default 80deg; below
+    90deg: it keeps the Euler angles clear of gimbal lock, and the certified angular rate
+    uses it)."""
 
     @model_validator(mode="after")
     def _consistent(self) -> SheetBounds:
@@ -377,16 +421,6 @@ class SheetBounds(Model):
         if lo > hi:
             raise rule("the stretch bounds are reversed", path=("stretch",),
                        found=f"[{lo:g}, {hi:g}]", expected="[lo, hi] with lo <= hi")
-        if self.angular_rate is not None:
-            if self.shear is None:
-                raise rule("an angular rate bound needs a shear bound", path=("angular_rate",),
-                           found="no bounds.shear",
-                           expected=f"bounds.shear below stretch lo^2 = {lo * lo:g} (the frame's "
-                                    "normal needs the material lines apart)")
-            if self.shear >= lo * lo:
-                raise rule("the shear bound must be below stretch lo^2 for an angular rate",
-                           path=("shear",), found=f"{self.shear:g}",
-                           expected=f"below {lo * lo:g}")
         return self
 
 
@@ -403,7 +437,7 @@ class SheetCostTerm(Model):
 
 
 class SheetCost(Model):
-    """The sheet's cost terms, summed (default `{time: 1, energy: 0.01}`)."""
+    """The sheet's cost terms, summed (default `{time: 1, energy: 0.01, rotation: 0.01}`)."""
 
     time: SheetCostTerm | None = None
     """The horizon t_f (s). A weight, or `{weight}`."""
@@ -411,6 +445,10 @@ class SheetCost(Model):
     """The motion's energy: the integral over the sheet and time of |r_t|^2, divided by
     L1 L2, bounded above by the mean of the squared control points of r_t (what the NLP
     minimizes). A weight, or `{weight}`."""
+    rotation: SheetCostTerm | None = None
+    """The attitude's motion: the integral over the sheet and time of |theta_t|^2 (the Euler
+    angles' rates), divided by L1 L2, bounded above as for `energy`. A weight, or
+    `{weight}`."""
 
 
 SheetDegree = Annotated[tuple[Integer, Integer, Integer], shaped(3, what="integers")]
@@ -465,8 +503,9 @@ class SheetScenario(Document):
     time: Time = Time()
     """The time horizon t_f: fixed, or free within bounds (default `{horizon: free}`)."""
     cost: SheetCost = SheetCost(time=SheetCostTerm(weight=1.0),
-                                energy=SheetCostTerm(weight=0.01))
-    """Weighted cost terms (default `{time: 1, energy: 0.01}`)."""
+                                energy=SheetCostTerm(weight=0.01),
+                                rotation=SheetCostTerm(weight=0.01))
+    """Weighted cost terms (default `{time: 1, energy: 0.01, rotation: 0.01}`)."""
     discretization: SheetDiscretization = SheetDiscretization()
     """The volume's degrees and cells."""
     solver: Solver = Solver()
@@ -605,6 +644,7 @@ def check_sheet(scenario: SheetScenario) -> list:
                    "the surface's own stretch is outside bounds.stretch, so the problem is "
                    "infeasible", found=f"stretch from {least:.4g} to {most:.4g}",
                    expected=f"within [{lo:g}, {hi:g}] (another size, or wider bounds)")
+        _check_attitude(report, scenario, key, points)
         at = 0.0 if key == "initial" else (None if scenario.time.is_free
                                            else float(scenario.time.horizon))
         if at is None:
@@ -621,3 +661,37 @@ def check_sheet(scenario: SheetScenario) -> list:
                        "problem is infeasible", found=f"clearance {clearance:.4g} m",
                        expected=f"at least the margin {margin:g} m")
     return sort_diagnostics(diagnostics)
+
+
+def _check_attitude(report, scenario: SheetScenario, key: str, points: np.ndarray) -> None:
+    """An edge's attitude must be one the plan can hold: ``{euler}`` within
+    ``bounds.pitch``; ``surface`` needs a normal at every sample and its frame's pitch
+    (``-asin`` of d1's vertical part, d1 along s1) within ``bounds.pitch``."""
+    edge = getattr(scenario.formations, key)
+    limit = float(scenario.bounds.pitch)
+    path = ("formations", key, "attitude")
+    if isinstance(edge.attitude, EulerAttitude):
+        pitch = abs(float(edge.attitude.euler[1]))
+        if pitch >= limit:
+            report("error", path, "the attitude's pitch is outside bounds.pitch, so the "
+                   "problem is infeasible", found=f"{math.degrees(pitch):.4g} deg",
+                   expected=f"below {math.degrees(limit):.4g} deg")
+        return
+    if edge.attitude != "surface":
+        return
+    a = np.diff(points, axis=0)[:, :-1]
+    b = np.diff(points, axis=1)[:-1]
+    normal = np.cross(a, b)
+    length, area = np.linalg.norm(a, axis=-1), np.linalg.norm(normal, axis=-1)
+    if length.min() <= 1e-12 or area.min() <= 1e-9 * length.max() ** 2:
+        report("error", path, "the surface has no normal somewhere, so attitude: surface has "
+               "no frame there",
+               found="material lines that vanish or are parallel",
+               expected="a surface with a normal everywhere, or attitude: free or {euler}")
+        return
+    pitch = float(np.abs(np.arcsin(np.clip(a[..., 2] / length, -1.0, 1.0))).max())
+    if pitch >= limit:
+        report("error", path, "the surface's frame (d1 along s1) pitches beyond bounds.pitch, "
+               "so the problem is infeasible", found=f"{math.degrees(pitch):.4g} deg",
+               expected=f"below {math.degrees(limit):.4g} deg (a level s1, a larger "
+                        "bounds.pitch, or attitude: free or {euler})")

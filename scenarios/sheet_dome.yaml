@@ -10,12 +10,14 @@ formations:
     plane: {center: [0, 0, 1.2]}
   final:
     cap: {center: [0, 0, 0.5], radius: 0.5}
+    attitude: surface  # every drone ends facing out of the dome (d3 its normal)
     at_rest: true
 obstacles:
   - sphere: {center: [0, 0, 0.5], radius: 0.3}
     name: ball
 margin: 0.05
-bounds:  # shear and angular_rate are optional: their rows are dense and slow
+bounds:  # shear is optional: its rows are dense and slow
   stretch: [0.6, 1.6]
   bending: 12
   speed: 1.0
+  angular_rate: 3  # of every drone's attitude, |J(theta) theta_t| (rad/s)

@@ -6,17 +6,17 @@ rows (which are stricter):
 * speed, stretch and shear: the extremes of the polynomial volumes ``|r_t|^2``,
   ``|r_si|^2`` and ``r_s1 . r_s2`` by branch and bound
   (:func:`compiler.volume.volume_minimum`);
-* bending and angular rate: the module docstring of :mod:`compiler.sheet` gives
-  the bounds ``|r_ss| / |r_s|^2`` and the frame's rate from ``|r_st|``; each is
-  evaluated on cells, halved where it does not yet prove the bound, from the
-  control-point hulls of the product volumes (``|r_s|^2``, ``|r_ss|^2``, the metric,
-  ``|r_st|^2``) restricted to the cell;
+* bending: the curvature is at most ``|r_ss| / |r_s|^2``, evaluated on cells, halved
+  where it does not yet prove the bound, from the control-point hulls of the product
+  volumes ``|r_s|^2`` and ``|r_ss|^2`` restricted to the cell;
+* pitch and angular rate: the extremes of theta's pitch and of ``|theta_t|^2`` by branch
+  and bound, and ``|omega| <= sqrt(1 + sin |pitch|) |theta_t|`` with the proven pitch;
 * a sphere or ellipsoid: the minimum of ``||M (r - v t - c)||^2 - 1`` (exact);
   a box or polytope: GJK between each cell's control-point hull and the shape, which
   must prove a clearance of at least the margin, or :data:`CLEAR` at margin 0;
   a halfspace: the minimum of the linear height;
-* the edges: the plan's first and last control points are the formations' fits, held
-  still at an edge at rest.
+* the edges: the plan's first and last control points of r and theta are the formations'
+  fits and attitudes, held still at an edge at rest.
 
 Every search has a budget (cells), past which the bounds proven so far are used: they
 are valid, only wider, so a plan near a bound may fail, and no file makes it hang.
@@ -199,9 +199,11 @@ def _cell_bound(volumes: list[np.ndarray], bound, limit: float,
     return max(done, key=lambda item: item[0])
 
 
-def certify_sheet(scenario: SheetScenario, r: np.ndarray, horizon: float) -> SheetCertificate:
-    """Prove every bound and clearance of ``scenario`` for the volume ``r`` over [0, T], and
-    that its edges are the formations (their fitted surfaces, held still where at rest)."""
+def certify_sheet(scenario: SheetScenario, r: np.ndarray, theta: np.ndarray,
+                  horizon: float) -> SheetCertificate:
+    """Prove every bound and clearance of ``scenario`` for the volumes ``r`` and ``theta``
+    (the attitude's Euler angles) over [0, T], and that their edges are the formations'
+    (the fitted surfaces and attitudes, held still where at rest)."""
     l1, l2 = scenario.size
     size = (l1, l2)
     T = float(horizon)
@@ -210,7 +212,7 @@ def certify_sheet(scenario: SheetScenario, r: np.ndarray, horizon: float) -> She
     lo, hi = bounds.stretch
     budget = Budget(TOTAL_CELLS)
 
-    findings.extend(_edges(scenario, r, T))
+    findings.extend(_edges(scenario, r, theta, T))
     speed_sq = squared_norm(vol.derivative_volume(r, 2))
     top = _maximum(speed_sq, (bounds.speed * T) ** 2, budget)
     findings.append(SheetFinding("bounds.speed", "speed", "max",
@@ -249,51 +251,61 @@ def certify_sheet(scenario: SheetScenario, r: np.ndarray, horizon: float) -> She
         where = top.where if -top.lower >= -bottom.lower else bottom.where
         findings.append(SheetFinding("bounds.shear", "shear |r_s1 . r_s2|", "max", worst,
                                      bounds.shear, _scaled(where, size, T)))
+    up, down = (_maximum(sign * theta[..., 1], bounds.pitch, budget) for sign in (1.0, -1.0))
+    steepest = up if -up.lower >= -down.lower else down
+    proven_pitch = max(-steepest.lower, 0.0)
+    findings.append(SheetFinding("bounds.pitch", "pitch |theta_2|", "max", proven_pitch,
+                                 float(bounds.pitch), _scaled(steepest.where, size, T)))
     if bounds.angular_rate is not None:
-        d1, d2 = firsts[0] / l1, firsts[1] / l2
-        d1t, d2t = vol.derivative_volume(d1, 2) / T, vol.derivative_volume(d2, 2) / T
-
-        def rate(parts):
-            g11, g22, g12, t11, t22 = parts  # the metric and |r_sit|^2 on a cell
-            area = g11.min() * g22.min() - (np.abs(g12).max()) ** 2
-            if g11.min() <= 0 or area <= 0:
-                return math.inf
-            u1t, u2t = math.sqrt(max(t11.max(), 0.0)), math.sqrt(max(t22.max(), 0.0))
-            first = u1t / math.sqrt(g11.min())
-            normal = (u1t * math.sqrt(g22.max()) + math.sqrt(g11.max()) * u2t) / math.sqrt(area)
-            return math.sqrt(0.5 * (first**2 + normal**2 + (first + normal) ** 2))
-
-        products = [squared_norm(d1), squared_norm(d2), dot(d1, d2), squared_norm(d1t),
-                    squared_norm(d2t)]
-        value, where = _cell_bound(products, rate, bounds.angular_rate, budget)
-        findings.append(SheetFinding("bounds.angular_rate", "angular rate of the frame",
-                                     "max", value, bounds.angular_rate,
-                                     _scaled(where, size, T)))
+        # |omega| = |J(theta) theta_t| <= sqrt(1 + sin |pitch|) |theta_t| (J^T J has the
+        # eigenvalues 1 and 1 +- sin(pitch)), with both factors proven maxima
+        rates = squared_norm(vol.derivative_volume(theta, 2))
+        top = _maximum(rates, (bounds.angular_rate * T) ** 2, budget)
+        gain = math.sqrt(1.0 + math.sin(min(proven_pitch, math.pi / 2)))
+        findings.append(SheetFinding("bounds.angular_rate", "angular rate |J(theta) theta_t|",
+                                     "max", gain * math.sqrt(max(-top.lower, 0.0)) / T,
+                                     bounds.angular_rate, _scaled(top.where, size, T)))
     for index, obstacle in enumerate(scenario.obstacles):
         findings.append(_clearance(scenario, index, obstacle, r, T, budget))
     return SheetCertificate(tuple(findings))
 
 
-def _edges(scenario: SheetScenario, r: np.ndarray, T: float) -> list[SheetFinding]:
+def _edges(scenario: SheetScenario, r: np.ndarray, theta: np.ndarray,
+           T: float) -> list[SheetFinding]:
     """The plan starts and ends as the formations say: every layer of control points the
-    NLP pins (``compiler.sheet.pinned_layers``: the edges' fits, and the layer next to an
-    edge at rest) is the layer it pins, so r(., ., 0) and r(., ., T) are the fitted
-    surfaces and r_t is zero along an edge at rest."""
-    from rodplan.compiler.sheet import pinned_layers
+    NLP pins (``compiler.sheet.pinned_layers`` and ``pinned_attitudes``: the edges' fits
+    and attitudes, and the layer next to an edge at rest) is the layer it pins, so
+    r(., ., 0) and r(., ., T) are the fitted surfaces, theta there the attitudes, and r_t
+    and theta_t are zero along an edge at rest (for a free attitude too)."""
+    from rodplan.compiler.sheet import pinned_attitudes, pinned_layers
 
     n = r.shape[2] - 1
+    degrees = vol.degrees_of(r)
+    pins = pinned_layers(scenario, degrees)
     found = []
-    for k, layer in sorted(pinned_layers(scenario, vol.degrees_of(r)).items()):
-        key = "initial" if k < n / 2 else "final"
-        place = (0.5 * scenario.size[0], 0.5 * scenario.size[1], 0.0 if k < n / 2 else T)
-        gap = float(np.abs(r[:, :, k] - layer).max())
-        if k in (0, n):
-            found.append(SheetFinding(f"formations.{key}", f"the {key} surface (m)", "max",
-                                      gap, EDGE_TOLERANCE, place))
-        else:  # beside an edge, held at it: r_t's control point there is n gap / T
-            found.append(SheetFinding(f"formations.{key}.at_rest", f"at rest at the {key} "
-                                      "surface (m/s)", "max", gap * n / T, EDGE_TOLERANCE,
-                                      place))
+    for name, volume, layers, unit in (
+            ("surface", r, pins, "m"),
+            ("attitude", theta, pinned_attitudes(scenario, degrees, pins), "rad")):
+        for k, layer in sorted(layers.items()):
+            key = "initial" if k < n / 2 else "final"
+            place = (0.5 * scenario.size[0], 0.5 * scenario.size[1], 0.0 if k < n / 2 else T)
+            gap = float(np.abs(volume[:, :, k] - layer).max())
+            if k in (0, n):
+                found.append(SheetFinding(f"formations.{key}", f"the {key} {name} ({unit})",
+                                          "max", gap, EDGE_TOLERANCE, place))
+            else:  # beside an edge, held at it: the t-derivative's control point is n gap / T
+                found.append(SheetFinding(f"formations.{key}.at_rest", f"at rest at the {key} "
+                                          f"{name} ({unit}/s)", "max", gap * n / T,
+                                          EDGE_TOLERANCE, place))
+    for key, edge, inner in (("initial", 0, 1), ("final", n, n - 1)):
+        if getattr(scenario.formations, key).at_rest and getattr(
+                scenario.formations, key).attitude == "free":
+            gap = float(np.abs(theta[:, :, inner] - theta[:, :, edge]).max())
+            found.append(SheetFinding(f"formations.{key}.at_rest",
+                                      f"at rest at the {key} attitude (rad/s)", "max",
+                                      gap * n / T, EDGE_TOLERANCE,
+                                      (0.5 * scenario.size[0], 0.5 * scenario.size[1],
+                                       0.0 if edge == 0 else T)))
     return found
 
 

@@ -1,13 +1,13 @@
-"""A sheet's solution: the volume r(s1, s2, t) by name, its status, and sampling.
+"""A sheet's solution: the volumes r(s1, s2, t) and theta(s1, s2, t) by name, its status,
+and sampling.
 
-The agents' frame is the surface's: ``d1 = r_s1 / |r_s1|``, ``d3`` the unit normal
-``r_s1 x r_s2 / |r_s1 x r_s2|``, ``d2 = d3 x d1``; its angular velocity
-``omega = 1/2 sum_k d_k x d_k,t`` (world), from the exact t-derivatives of the
-volume.  :class:`SheetSolution` also offers what the agents' exports read of a
-rod's ``Solution`` (``agents``, ``agent_positions``, ``agent_curves``,
-``horizon``, ``degree``), so every export format writes a sheet's agents too:
-agent ``k = i N2 + j`` sits at ``(s1, s2) = (i L1 / (N1 - 1), j L2 / (N2 - 1))``,
-and the ``s`` of those formats holds its s1.
+The agents' attitude is R(theta), theta the Z-Y-X Euler angles (a Bernstein volume like
+r); its body rate is ``J(theta) theta_t`` (``compiler.rotations``), from the exact
+t-derivative of the volume.  :class:`SheetSolution` also offers what the agents' exports
+read of a rod's ``Solution`` (``agents``, ``agent_positions``, ``agent_curves``,
+``horizon``, ``degree``), so every export format writes a sheet's agents too: agent
+``k = i N2 + j`` sits at ``(s1, s2) = (i L1 / (N1 - 1), j L2 / (N2 - 1))``, and the ``s``
+of those formats holds its s1.
 """
 
 from __future__ import annotations
@@ -19,15 +19,17 @@ import numpy as np
 
 from rodplan.compiler import volume as vol
 from rodplan.compiler.bernstein import basis
-from rodplan.compiler.rotations import quaternion_from_matrix
+from rodplan.compiler.rotations import quaternion_and_body_rate, rotation_entries
 
 
 @dataclass(frozen=True)
 class SheetSolution:
-    """The control points ``r`` ``(m1+1, m2+1, n+1, 3)`` over ``s1 / L1``, ``s2 / L2`` and
-    ``t / T``, with the sheet's size, agent grid and the solve's status."""
+    """The control points ``r`` and ``theta`` (roll, pitch, yaw), each
+    ``(m1+1, m2+1, n+1, 3)`` over ``s1 / L1``, ``s2 / L2`` and ``t / T``, with the sheet's
+    size, agent grid and the solve's status."""
 
     r: np.ndarray
+    theta: np.ndarray
     horizon: float
     size: tuple[float, float]
     grid: tuple[int, int]
@@ -51,24 +53,31 @@ class SheetSolution:
         s2 = np.linspace(0.0, self.size[1], self.grid[1])
         return np.stack(np.meshgrid(s1, s2, indexing="ij"), axis=-1).reshape(-1, 2)
 
-    def sample(self, s1: Any, s2: Any, t: Any, derivative: tuple[int, int, int] = (0, 0, 0)):
-        """r (or a partial derivative, orders along s1, s2, t) on the grid s1 x s2 x t (m,
-        s): ``(len s1, len s2, len t, 3)``."""
-        coefficients, factor = self.derivative(derivative)
+    def sample(self, s1: Any, s2: Any, t: Any, derivative: tuple[int, int, int] = (0, 0, 0),
+               name: str = "r"):
+        """r (``name="theta"``: the Euler angles), or a partial derivative (orders along s1,
+        s2, t), on the grid s1 x s2 x t (m, s): ``(len s1, len s2, len t, 3)``."""
+        coefficients, factor = self.derivative(derivative, name)
         return factor * vol.evaluate_volume(
             coefficients, np.atleast_1d(s1) / self.size[0], np.atleast_1d(s2) / self.size[1],
             np.clip(np.atleast_1d(t) / self.horizon, 0.0, 1.0))
 
-    def derivative(self, orders: tuple[int, int, int]) -> tuple[np.ndarray, float]:
-        """The control points of a partial derivative of r over the unit cube (orders along
-        s1, s2, t) and the factor that makes it one in metres and seconds."""
-        coefficients, factor = self.r, 1.0
+    def derivative(self, orders: tuple[int, int, int],
+                   name: str = "r") -> tuple[np.ndarray, float]:
+        """The control points of a partial derivative of r (or theta) over the unit cube
+        (orders along s1, s2, t) and the factor that makes it one in metres and seconds."""
+        coefficients, factor = self._field(name), 1.0
         scales = (self.size[0], self.size[1], self.horizon)
         for axis, order in enumerate(orders):
             for _ in range(order):
                 coefficients = vol.derivative_volume(coefficients, axis)
                 factor /= scales[axis]
         return coefficients, factor
+
+    def _field(self, name: str) -> np.ndarray:
+        if name not in ("r", "theta"):
+            raise ValueError(f"a sheet has no field {name!r} (it has 'r' and 'theta')")
+        return self.r if name == "r" else self.theta
 
     def _check(self, agents: int) -> None:
         if agents != self.agent_count:
@@ -85,56 +94,34 @@ class SheetSolution:
 
     def agent_curves(self, agents: int, which: slice | None = None,
                      name: str = "r") -> np.ndarray:
-        """Each agent's exact trajectory: Bernstein control points in t / T, ``(N, n+1, 3)``.
-        ``name="theta"`` (a rod's Euler angles, whose yaw a Crazyswarm export flies) gives
-        zeros: a sheet's frame is not a polynomial, so its agents hold yaw 0."""
+        """Each agent's exact trajectory of ``r`` or ``theta`` (its Euler angles, whose yaw a
+        Crazyswarm export flies): Bernstein control points in t / T, ``(N, n+1, 3)``."""
         self._check(agents)
-        weights = self._weights(which)
-        if name == "theta":
-            return np.zeros((weights.shape[0], self.r.shape[2], 3))
-        if name != "r":
-            raise ValueError(f"a sheet has no field {name!r}")
-        return np.einsum("aij,ijkc->akc", weights, self.r)
+        return np.einsum("aij,ijkc->akc", self._weights(which), self._field(name))
 
     def frames(self, places: np.ndarray, times: Any) -> dict[str, np.ndarray]:
-        """Position, frame ``[d1 d2 d3]`` (columns), velocity and world angular velocity of
-        the points ``places`` ``(K, 2)`` at ``times``: arrays ``(K, len t, ...)``."""
+        """Position, velocity, attitude ``R(theta)`` (columns d1, d2, d3), Euler angles,
+        body rate ``J(theta) theta_t`` and world angular velocity ``R`` times it, of the
+        points ``places`` ``(K, 2)`` at ``times``: arrays ``(K, len t, ...)``."""
         times = np.atleast_1d(np.asarray(times, dtype=float))
         tau = np.clip(times / self.horizon, 0.0, 1.0)
 
-        def field(orders: tuple[int, int, int]) -> np.ndarray:
-            coefficients, factor = self.derivative(orders)
+        def field(name: str, orders: tuple[int, int, int]) -> np.ndarray:
+            coefficients, factor = self.derivative(orders, name)
             m1, m2, _ = vol.degrees_of(coefficients)
             w = self._weights_at(places, (m1, m2))
             curves = np.einsum("aij,ijkc->akc", w, coefficients)
             return factor * np.einsum("tk,akc->atc", basis(curves.shape[1] - 1, tau), curves)
 
-        position, velocity = field((0, 0, 0)), field((0, 0, 1))
-        a, b = field((1, 0, 0)), field((0, 1, 0))
-        a_t, b_t = field((1, 0, 1)), field((0, 1, 1))
-        with np.errstate(all="ignore"):  # a degenerate surface: no frame (see below)
-            return self._frames(position, velocity, a, b, a_t, b_t)
-
-    @staticmethod
-    def _frames(position, velocity, a, b, a_t, b_t) -> dict[str, np.ndarray]:
-        """The frame and its rate from the first derivatives; where the material lines
-        vanish or fold (no normal), the identity frame and no rotation."""
-        length = np.linalg.norm(a, axis=-1, keepdims=True)
-        d1 = a / length
-        d1_t = (a_t - d1 * np.sum(d1 * a_t, axis=-1, keepdims=True)) / length
-        normal = np.cross(a, b)
-        area = np.linalg.norm(normal, axis=-1, keepdims=True)
-        d3 = normal / area
-        normal_t = np.cross(a_t, b) + np.cross(a, b_t)
-        d3_t = (normal_t - d3 * np.sum(d3 * normal_t, axis=-1, keepdims=True)) / area
-        d2 = np.cross(d3, d1)
-        d2_t = np.cross(d3_t, d1) + np.cross(d3, d1_t)
-        omega = 0.5 * (np.cross(d1, d1_t) + np.cross(d2, d2_t) + np.cross(d3, d3_t))
-        frame = np.stack([d1, d2, d3], axis=-1)
-        bad = ~(np.all(np.isfinite(frame), axis=(-2, -1)) & np.all(np.isfinite(omega), axis=-1))
-        frame[bad] = np.eye(3)
-        omega[bad] = 0.0
-        return {"position": position, "frame": frame, "velocity": velocity, "omega": omega}
+        euler, rates = field("theta", (0, 0, 0)), field("theta", (0, 0, 1))
+        quaternion, body = quaternion_and_body_rate(*(euler[..., k] for k in range(3)),
+                                                    *(rates[..., k] for k in range(3)))
+        entries = rotation_entries(*(euler[..., k] for k in range(3)))
+        frame = np.stack([np.stack(row, axis=-1) for row in entries], axis=-2)
+        body = np.stack(body, axis=-1)
+        return {"position": field("r", (0, 0, 0)), "velocity": field("r", (0, 0, 1)),
+                "euler": euler, "frame": frame, "quaternion": np.stack(quaternion, axis=-1),
+                "body_rate": body, "omega": np.einsum("atij,atj->ati", frame, body)}
 
     def _weights_at(self, places: np.ndarray,
                     degrees: tuple[int, int] | None = None) -> np.ndarray:
@@ -147,21 +134,13 @@ class SheetSolution:
     def agents(self, agents: int, times: Any, which: slice | None = None,
                out: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
         """What a rod's ``Solution.agents`` returns, for the agents of ``which``: ``s`` (their
-        s1), ``position``, ``quaternion`` ([x, y, z, w] of the frame), ``velocity`` and
-        ``body_rate`` (the frame's angular velocity in its own axes)."""
+        s1), ``position``, ``quaternion`` ([x, y, z, w] of R(theta)), ``velocity`` and
+        ``body_rate`` (J(theta) theta_t, in the body's own axes)."""
         self._check(agents)
         places = self.places()[slice(None) if which is None else which]
         sampled = self.frames(places, times)
-        frame = sampled["frame"]
-        body = np.einsum("atji,atj->ati", frame, sampled["omega"])
-        result = {
-            "s": places[:, 0],
-            "position": sampled["position"],
-            "quaternion": quaternion_from_matrix(frame.reshape(-1, 3, 3)).reshape(
-                *frame.shape[:2], 4),
-            "velocity": sampled["velocity"],
-            "body_rate": body,
-        }
+        result = {"s": places[:, 0]} | {key: sampled[key] for key in
+                                        ("position", "quaternion", "velocity", "body_rate")}
         if out is not None:
             for key, value in result.items():
                 if key in out:
@@ -170,7 +149,7 @@ class SheetSolution:
         return result
 
 
-SHEET_FORMAT = "rodplan.sheet/1"
+SHEET_FORMAT = "rodplan.sheet/2"
 """The ``format`` of a sheet's ``solution.json``."""
 
 
@@ -202,9 +181,12 @@ def sheet_solution_from(document: dict[str, Any], path: str):
         raise fail("scenario" + (f".{where}" if where else ""),
                    str(first.get("msg", type(error).__name__))[:160]) from None
     shape = (*(d + 1 for d in scenario.discretization.degree), 3)
-    r = _volume_points(document.get("r"), shape, fail)
+    r = _volume_points(document.get("r"), shape, fail, "r")
     if not np.all(np.isfinite(r)) or np.abs(r).max() > MAX_COORDINATE:
         raise fail("r", f"expected finite coordinates of at most {MAX_COORDINATE:g} m")
+    theta = _volume_points(document.get("theta"), shape, fail, "theta")
+    if not np.all(np.isfinite(theta)) or np.abs(theta).max() > MAX_COORDINATE:
+        raise fail("theta", f"expected finite angles of at most {MAX_COORDINATE:g} rad")
     horizon = document.get("horizon")
     if isinstance(horizon, bool) or not isinstance(horizon, int | float) \
             or not 0 < horizon <= MAX_HORIZON:
@@ -218,13 +200,13 @@ def sheet_solution_from(document: dict[str, Any], path: str):
     status = document.get("status")
     if status not in ("solved", "failed", "infeasible", "not_converged"):
         raise fail("status", "not a status of a plan")
-    solution = SheetSolution(r=r, horizon=float(horizon), size=scenario.size,
+    solution = SheetSolution(r=r, theta=theta, horizon=float(horizon), size=scenario.size,
                              grid=tuple(scenario.formation.sheet.agents),  # type: ignore[arg-type]
                              status=str(status))
     return solution, scenario
 
 
-def _volume_points(value: Any, shape: tuple[int, ...], fail) -> np.ndarray:
+def _volume_points(value: Any, shape: tuple[int, ...], fail, name: str) -> np.ndarray:
     """Nested lists of exactly ``shape`` holding JSON numbers (not booleans), as floats."""
     from rodplan.solvers.solution_file import _is_number
 
@@ -233,11 +215,11 @@ def _volume_points(value: Any, shape: tuple[int, ...], fail) -> np.ndarray:
     def walk(node: Any, depth: int, where: str) -> None:
         if depth == len(shape):
             if not _is_number(node):
-                raise fail(f"r{where}", f"{type(node).__name__}, expected a number")
+                raise fail(f"{name}{where}", f"{type(node).__name__}, expected a number")
             return
         if not isinstance(node, list) or len(node) != shape[depth]:
             found = f"{len(node)} items" if isinstance(node, list) else type(node).__name__
-            raise fail(f"r{where}", f"{found}, {expected}")
+            raise fail(f"{name}{where}", f"{found}, {expected}")
         for index, item in enumerate(node):
             walk(item, depth + 1, f"{where}[{index}]")
 

@@ -168,7 +168,7 @@ def write_solution(path: str | os.PathLike[str], document: dict[str, Any]) -> Pa
 def load_document(path: str | os.PathLike[str],
                   formats: tuple[str, ...] = (FORMAT,)) -> dict[str, Any]:
     """The JSON document at ``path``, checked to be one of ``formats`` (by default
-    ``rodplan.solution/1``; a sheet's is ``rodplan.sheet/1``).
+    ``rodplan.solution/1``; a sheet's is ``rodplan.sheet/2``).
 
     The file is untrusted (:func:`dsl.untrusted.read_json`): only a regular
     file is read (``/dev/zero`` and a FIFO are refused at once), its size is

@@ -72,7 +72,7 @@ def _verify_sheet(document: dict[str, Any], path: str) -> None:
     solution, scenario = sheet_solution_from(document, path)
     try:
         with np.errstate(all="ignore"):
-            certificate = certify_sheet(scenario, solution.r, solution.horizon)
+            certificate = certify_sheet(scenario, solution.r, solution.theta, solution.horizon)
     except NotDecided as error:
         raise CommandFailed(f"{path}: not decided: {error}", code=NOT_SOLVED) from None
     for finding in certificate.findings:

@@ -41,14 +41,15 @@ def test_the_nlp_is_the_same_for_ten_by_ten_and_a_million_agents():
     for name in ("x0", "lbx", "ubx", "lbg", "ubg", "p0"):
         np.testing.assert_array_equal(getattr(small, name), getattr(large, name))
     assert small.rows_by_key() == large.rows_by_key()
-    assert (small.variables, small.constraints) == (448, 1050)
+    assert (small.variables, small.constraints) == (823, 1275)
 
 
 def test_every_row_is_traced_to_a_scenario_key_and_a_point_of_the_cube():
     nlp = compile_sheet(load_scenario(DOME))
     assert sum(block.count for block in nlp.blocks) == nlp.constraints
-    assert {block.key for block in nlp.blocks} == {"bounds.speed", "bounds.stretch",
-                                                     "bounds.bending", "obstacles[0]"}
+    assert {block.key for block in nlp.blocks} == {
+        "bounds.speed", "bounds.stretch", "bounds.bending", "bounds.pitch",
+        "bounds.angular_rate", "obstacles[0]"}
     for block in nlp.blocks:
         assert block.points.shape == (block.count, 3)
         assert block.points.min() >= 0.0
@@ -98,10 +99,61 @@ def test_energy_bounds_the_integral_from_above():
     assert integral <= bound + 1e-3
 
 
-def test_the_rate_gain_matches_its_derivation():
-    lo, hi, shear = 0.8, 1.2, 0.3
-    k1, k3 = 1 / lo, 2 * hi / np.sqrt(lo**4 - shear**2)
-    assert rate_gain(lo, hi, shear) == pytest.approx(np.sqrt((k1**2 + k3**2 + (k1 + k3)**2) / 2))
+def test_the_rate_gain_bounds_the_euler_rate_matrix_while_the_pitch_is_bounded():
+    """sqrt(1 + sin p_max) >= ||J(theta)|| for every |pitch| <= p_max (numeric against the
+    matrix of compiler.rotations), attained at the pitch bound."""
+    from rodplan.compiler.rotations import rate_entries
+
+    rng = np.random.default_rng(5)
+    p_max = np.radians(60.0)
+    for _ in range(200):
+        roll, pitch = rng.uniform(-np.pi, np.pi), rng.uniform(-p_max, p_max)
+        matrix = np.array(rate_entries(roll, pitch), dtype=float)
+        assert np.linalg.norm(matrix, 2) <= rate_gain(p_max) + 1e-12
+    attained = np.linalg.norm(np.array(rate_entries(0.3, p_max), dtype=float), 2)
+    assert attained == pytest.approx(rate_gain(p_max))
+
+
+def test_the_edges_attitudes_are_pinned_and_the_surface_frame_is_fitted():
+    """The dome ends in the cap's own frame (``attitude: surface``): the pinned Euler angles
+    give every agent's d3 along the sphere's outward normal, d1 along s1; it starts level
+    (the plane's frame: every angle 0), and at rest both edges hold theta still."""
+    from rodplan.compiler.sheet import edge_attitude, pinned_attitudes
+    from rodplan.dsl import geometry
+
+    scenario = load_scenario(DOME)
+    nlp = compile_sheet(scenario)
+    m1, m2, n = nlp.degree
+    lower = nlp.lbx[nlp.slices["theta"]].reshape(m1 + 1, m2 + 1, n + 1, 3)
+    upper = nlp.ubx[nlp.slices["theta"]].reshape(m1 + 1, m2 + 1, n + 1, 3)
+    pins = pinned_attitudes(scenario, nlp.degree)
+    assert sorted(pins) == [0, 1, n - 1, n]
+    for k, layer in pins.items():
+        np.testing.assert_array_equal(lower[:, :, k], layer)
+        np.testing.assert_array_equal(upper[:, :, k], layer)
+    assert np.all(np.isinf(lower[:, :, 2]))
+    np.testing.assert_allclose(pins[0], 0.0, atol=1e-12)
+    cap = fit_edge(scenario, "final", m1, m2)
+    np.testing.assert_array_equal(pins[n], edge_attitude(scenario, "final", cap))
+    u = np.linspace(0.05, 0.95, 7)
+    euler = vol.evaluate_volume(pins[n][:, :, None, :], u, u, [0.0])[:, :, 0]
+    frames = geometry.euler_to_matrix(euler)
+    points = vol.evaluate_volume(cap[:, :, None, :], u, u, [0.0])[:, :, 0]
+    outward = (points - np.array([0, 0, 0.5])) / 0.5
+    assert np.abs(np.sum(frames[..., 2] * outward, axis=-1) - 1).max() < 2e-2
+
+
+def test_a_free_edge_at_rest_holds_its_attitude_still_by_rows():
+    scenario = load_scenario(DOME)
+    final = scenario.formations.final.model_copy(update={"attitude": "free"})
+    free = scenario.model_copy(update={"formations": scenario.formations.model_copy(
+        update={"final": final})})
+    nlp = compile_sheet(free)
+    (block,) = [b for b in nlp.blocks if b.label == "at rest at the final surface (theta_t)"]
+    assert block.key == "formations.final.at_rest"
+    np.testing.assert_array_equal(nlp.lbg[block.start:block.stop], 0.0)
+    np.testing.assert_array_equal(nlp.ubg[block.start:block.stop], 0.0)
+    assert np.all(block.points[:, 2] == 1.0)
 
 
 def test_the_start_blends_the_edges_and_holds_them_still():
@@ -123,6 +175,9 @@ def test_the_dome_meets_every_bound_on_a_dense_check(sheet_dome_plan):
         assert lo <= dense[f"stretch_min_{axis}"] <= dense[f"stretch_max_{axis}"] <= hi
         assert dense[f"bending_{axis}"] <= bounds.bending
     assert dense["clearance_0"] >= plan.scenario.obstacle_margin(plan.scenario.obstacles[0])
+    assert dense["pitch"] <= bounds.pitch
+    assert dense["angular_rate"] <= bounds.angular_rate
+    assert dense["angular_rate"] > 0.3 * bounds.angular_rate  # the agents do turn outward
     # and it ends as the cap around the ball: every agent 0.5 m from the ball's centre
     final = plan.agents(np.array([plan.horizon]))[:, :, 0]
     distance = np.linalg.norm(final - np.array([0, 0, 0.5]), axis=-1)
@@ -131,3 +186,27 @@ def test_the_dome_meets_every_bound_on_a_dense_check(sheet_dome_plan):
 
 def test_rows_are_stricter_than_their_bounds():
     assert 0.0 < 1.0 - TIGHT <= 1e-4
+
+
+def test_each_row_is_placed_at_its_own_control_point():
+    """Row tracing: r rising like tau^2 makes the speed rows' control points grow with tau,
+    so the rows (and the worst of them) are where their points say."""
+    scenario = load_scenario(DOME)
+    nlp = compile_sheet(scenario)
+    m1, m2, n = nlp.degree
+    x = nlp.x0.copy()
+    r = np.zeros((m1 + 1, m2 + 1, n + 1, 3))
+    r[..., 2] = (np.arange(n + 1) / n)[None, None, :] ** 2
+    r[..., 0] = np.arange(m1 + 1)[:, None, None] * 0.01  # and varying along s1 too
+    x[nlp.slices["r"]] = r.reshape(-1)
+    g = nlp.g_at(x)
+    (block,) = [b for b in nlp.blocks if b.key == "bounds.speed"]
+    values = g[block.start:block.stop]
+    tau = block.points[:, 2]
+    for level in np.unique(tau):  # one value per layer along t, rising with it
+        assert np.ptp(values[tau == level]) < 1e-12
+    layers = [values[tau == level][0] for level in np.unique(tau)]
+    assert np.all(np.diff(layers) > 0)
+    worst = nlp.most_violated(x, count=10)
+    assert all(item["where"][2] == pytest.approx(nlp.horizon_of(x)) for item in worst
+               if item["key"] == "bounds.speed")

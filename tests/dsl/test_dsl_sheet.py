@@ -204,3 +204,39 @@ def test_a_loaded_sheet_knows_its_file_as_a_rod_does(tmp_path):
     scenario = load_scenario(path)
     assert scenario.source_file == str(path)
     assert str(scenario.position(("bounds", "speed"))).startswith(f"{path}:")
+
+
+def test_the_attitudes_default_to_the_surface_frame_at_the_start_and_free_at_the_end():
+    s = sheet()
+    assert s.formations.initial.attitude == "surface"
+    assert s.formations.final.attitude == "free"
+    turned = sheet(final="plane: {center: [0, 0, 1]}\n    attitude: {euler: [0, 10deg, 90deg]}")
+    np.testing.assert_allclose(turned.formations.final.attitude.euler,
+                               [0, np.radians(10), np.pi / 2])
+    assert not [d for d in check_sheet(turned) if d.is_error]
+
+
+def test_a_misspelt_attitude_suggests_the_right_one():
+    with pytest.raises(ScenarioError, match="did you mean 'surface'"):
+        sheet(final="plane: {center: [0, 0, 1]}\n    attitude: surfac")
+    with pytest.raises(ScenarioError, match="'free', 'surface' or"):
+        sheet(final="plane: {center: [0, 0, 1]}\n    attitude: 3")
+
+
+def test_a_surface_without_a_normal_has_no_frame_to_start_in():
+    collapsed = ("patch: [[[0, 0, 0], [0, 0, 0]], [[1, 0, 0], [1, 0, 0]]]\n"
+                 "    attitude: surface")
+    errors = [d for d in check_sheet(sheet(initial=collapsed)) if d.is_error]
+    assert any("no normal somewhere" in d.message for d in errors)
+    free = collapsed.replace("surface", "free")
+    assert not any("normal" in d.message for d in check_sheet(sheet(initial=free)))
+
+
+def test_an_attitude_beyond_the_pitch_bound_is_refused_before_the_solve():
+    steep = ("plane: {center: [0, 0, 0], axes: [[0.5, 0, 0.8660254], [0, 1, 0]]}\n"
+             "    attitude: surface")  # s1 climbs at 60 degrees
+    text = BASE.format(initial=steep, final="plane: {center: [0, 0, 1]}").replace(
+        "speed: 1}", "speed: 1, pitch: 50deg}")
+    errors = [d for d in check_sheet(loads_scenario(text, "s.yaml")) if d.is_error]
+    assert [d.path for d in errors] == [("formations", "initial", "attitude")]
+    assert "60 deg" in errors[0].found

@@ -45,11 +45,12 @@ def test_solve_writes_one_certified_set(tmp_path):
     written = {path.name for path in (tmp_path / "run").iterdir()}
     assert written == {"solution.json", "agents.csv", "recording.rrd"}
     saved = json.loads((tmp_path / "run" / "solution.json").read_text())
-    assert saved["format"] == "rodplan.sheet/1"
+    assert saved["format"] == "rodplan.sheet/2"
     assert saved["status"] == "solved"
     assert saved["certificate"]["certified"] is True
     assert set(saved["files"]) == {"agents.csv", "recording.rrd"}
-    assert saved["problem"]["variables"] == 448
+    assert saved["problem"]["variables"] == 823
+    assert np.asarray(saved["theta"]).shape == np.asarray(saved["r"]).shape
 
 
 def test_the_agent_table_holds_every_agent_at_every_time(dome_run, sheet_dome_plan):
@@ -62,6 +63,15 @@ def test_the_agent_table_holds_every_agent_at_every_time(dome_run, sheet_dome_pl
     assert times[-1] == pytest.approx(sheet_dome_plan.horizon, rel=1e-5)
     corner = [row for row in rows if row["agent"] == "99" and float(row["t"]) == 0.0]
     assert [float(corner[0][k]) for k in "xyz"] == pytest.approx([0.5, 0.5, 1.2])
+    # every drone ends facing out of the dome (attitude: surface): its d3 along the normal
+    last = [row for row in rows if float(row["t"]) == times[-1]]
+    for row in last:
+        x, y, z, w = (float(row[k]) for k in ("qx", "qy", "qz", "qw"))
+        d3 = np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+        position = np.array([float(row[k]) for k in "xyz"])
+        outward = (position - np.array([0, 0, 0.5])) / np.linalg.norm(
+            position - np.array([0, 0, 0.5]))
+        assert d3 @ outward > 0.97
 
 
 def test_verify_passes_the_plan_and_fails_a_plan_pushed_into_the_ball(dome_run, tmp_path):
@@ -113,13 +123,24 @@ def test_an_export_of_another_count_is_refused(dome_run, tmp_path):
     assert "10 x 10 = 100 agents, not 5" in result.output
 
 
-def test_the_agents_frames_follow_the_surface(sheet_dome_plan):
+def test_the_agents_attitudes_start_level_and_are_exact_curves(sheet_dome_plan):
     solution = sheet_dome_plan.solution
     sampled = solution.agents(100, [0.0, sheet_dome_plan.horizon])
     q = sampled["quaternion"]
     np.testing.assert_allclose(np.linalg.norm(q, axis=-1), 1.0, atol=1e-12)
     np.testing.assert_allclose(q[:, 0], [[0, 0, 0, 1]] * 100, atol=1e-9)  # level at the start
     np.testing.assert_allclose(sampled["velocity"], 0.0, atol=1e-9)  # at rest at both ends
+    np.testing.assert_allclose(sampled["body_rate"], 0.0, atol=1e-9)  # and still
+    # the attitude's curves (what a Crazyswarm export flies the yaw of) are theta's own
+    from rodplan.compiler.bernstein import basis
+
+    curves = solution.agent_curves(100, name="theta")
+    t = np.linspace(0, 1, 7)
+    along = np.einsum("tk,akc->atc", basis(curves.shape[1] - 1, t), curves)
+    s1, s2 = sheet_dome_plan.scenario.formation.agent_places()
+    direct = solution.sample(s1, s2, t * solution.horizon, name="theta").reshape(100, 7, 3)
+    np.testing.assert_allclose(along, direct, atol=1e-12)
+    assert np.abs(direct[:, -1]).max() > 0.3  # the cap's frames are not level
 
 
 def test_rod_options_are_refused_for_a_sheet(tmp_path):
@@ -133,7 +154,7 @@ def test_check_reports_the_sheets_problem():
     result = invoke("check", str(DOME))
     assert result.exit_code == 0, result.output
     assert "sheet 1 x 1 m, 10 x 10 agents, degree (4, 4, 4)" in result.output
-    assert "448 variables, 1050 constraint rows" in result.output
+    assert "823 variables, 1275 constraint rows" in result.output
 
 
 @pytest.mark.usefixtures("strict_rerun")
@@ -141,8 +162,9 @@ def test_the_recording_holds_the_mesh_agents_obstacle_and_every_bounds_ratio(dom
     found: dict[str, list] = {}
     for chunk in RrdReader(dome_run / "recording.rrd").stream():
         found.setdefault(chunk.entity_path, []).append(chunk)
-    for entity in ("/world/sheet", "/world/agents", "/world/obstacles/0", "/bounds/speed",
-                   "/bounds/stretch", "/bounds/bending", "/bounds/clearance/0"):
+    for entity in ("/world/sheet", "/world/agents", "/world/agents/d3", "/world/obstacles/0",
+                   "/bounds/speed", "/bounds/stretch", "/bounds/bending", "/bounds/pitch",
+                   "/bounds/angular_rate", "/bounds/clearance/0"):
         assert entity in found, sorted(found)
     rows = sum(chunk.num_rows for chunk in found["/world/sheet"] if not chunk.is_static)
     assert rows == 41
@@ -173,6 +195,9 @@ def test_a_sheet_that_fails_is_a_status_with_its_certificate():
 
 
 def test_angular_rate_and_shear_are_certified_and_hold_densely(tmp_path):
+    """The sheet tilts by 30 degrees and its agents' attitudes turn with it (the final one
+    is the tilted plane's frame): the rate bound is proven and holds on a dense check of
+    the rotation matrices' own finite differences."""
     text = """
 formation:
   sheet: {size: [0.6, 0.6], agents: [5, 5]}
@@ -181,6 +206,7 @@ formations:
     plane: {center: [0, 0, 0]}
   final:
     plane: {center: [0.5, 0, 0.5], axes: [[0.8660254, 0, 0.5], [0, 1, 0]]}
+    attitude: surface
     at_rest: true
 bounds: {stretch: [0.8, 1.2], shear: 0.3, bending: 10, speed: 1.5, angular_rate: 3}
 discretization: {degree: [2, 2, 4]}
@@ -279,6 +305,7 @@ def test_a_wild_sheet_is_refused_quickly(dome_run, tmp_path):
     saved["scenario"]["discretization"]["degree"] = [8, 8, 8]  # the largest a file may hold
     r = np.random.default_rng(0).normal(scale=50.0, size=(9, 9, 9, 3))
     saved["r"] = r.tolist()
+    saved["theta"] = np.random.default_rng(1).normal(scale=3.0, size=(9, 9, 9, 3)).tolist()
     path = tmp_path / "solution.json"
     path.write_text(json.dumps(saved))
     start = time.perf_counter()
@@ -310,7 +337,7 @@ def test_a_rods_command_names_a_sheets_file_for_what_it_is(dome_run, tmp_path):
     shutil.copy(dome_run / "solution.json", source)
     result = invoke("record", str(source))
     assert result.exit_code == 2
-    assert "a sheet's solution (rodplan.sheet/1)" in result.output
+    assert "a sheet's solution (rodplan.sheet/2)" in result.output
 
 
 def test_a_degenerate_sheet_exported_unverified_has_finite_frames(dome_run, tmp_path):

@@ -31,12 +31,26 @@ def dense_values(solution: SheetSolution, scenario, count: int = 21) -> dict[str
         out[f"bending_{axis}"] = float(curvature.max())
         firsts.append(first)
     out["shear"] = float(np.abs(np.sum(firsts[0] * firsts[1], axis=-1)).max())
-    places = np.stack(np.meshgrid(s1, s2, indexing="ij"), axis=-1).reshape(-1, 2)
-    omega = solution.frames(places, t)["omega"]
-    out["angular_rate"] = float(np.linalg.norm(omega, axis=-1).max())
+    out["pitch"] = float(np.abs(solution.sample(s1, s2, t, name="theta")[..., 1]).max())
+    out["angular_rate"] = float(np.linalg.norm(body_rates(solution, s1, s2, t), axis=-1).max())
     points = solution.sample(s1, s2, t)
     times = np.broadcast_to(t, points.shape[:3])
     for index, obstacle in enumerate(scenario.obstacles):
         seen = geometry.relative_points(obstacle.shape, points.reshape(-1, 3), times.reshape(-1))
         out[f"clearance_{index}"] = float(geometry.obstacle_distance(obstacle.shape, seen).min())
     return out
+
+
+def body_rates(solution: SheetSolution, s1, s2, t, step: float = 1e-6) -> np.ndarray:
+    """The attitude's body rate by finite differences of the rotation matrices themselves:
+    ``R^T dR/dt`` is the skew matrix of omega.  ``(len s1, len s2, len t, 3)``."""
+    before = np.clip(t - step, 0.0, solution.horizon)
+    after = np.clip(t + step, 0.0, solution.horizon)
+
+    def rotations(times):
+        return geometry.euler_to_matrix(solution.sample(s1, s2, times, name="theta"))
+
+    now, ahead, behind = rotations(t), rotations(after), rotations(before)
+    skew = np.einsum("...ji,...jk->...ik", now, ahead - behind) / (after - before)[
+        None, None, :, None, None]
+    return np.stack([skew[..., 2, 1], skew[..., 0, 2], skew[..., 1, 0]], axis=-1)
