@@ -21,7 +21,7 @@ from rodplan.compiler.sheet import SheetNLP, compile_sheet
 from rodplan.dsl.sheet import SheetScenario
 from rodplan.solvers.backends import RawResult, SolveOptions, SolverCache, WarmStart, backend
 from rodplan.solvers.sheet_certificate import SheetCertificate, certify_sheet
-from rodplan.solvers.sheet_solution import SHEET_FORMAT, SheetSolution
+from rodplan.solvers.sheet_solution import SHEET_FORMAT, SheetSolution, agents_of
 
 RECORDED_TIMES = 41
 """Frames of the sheet's mesh in a recording."""
@@ -77,8 +77,7 @@ class SheetPlan:
     def solution(self) -> SheetSolution:
         """The plan as a :class:`~solvers.sheet_solution.SheetSolution` (sampling, exports)."""
         return SheetSolution(r=self.r, theta=self.theta, horizon=self.horizon,
-                             size=self.scenario.size,
-                             grid=tuple(self.scenario.formation.sheet.agents),  # type: ignore
+                             size=self.scenario.size, **agents_of(self.scenario),
                              status=self.status, objective=self.raw.objective,
                              iterations=self.raw.iterations)
 
@@ -87,9 +86,8 @@ class SheetPlan:
         return self.solution.sample(s1, s2, t)
 
     def agents(self, t: np.ndarray) -> np.ndarray:
-        """Every agent's position at times ``t``: ``(N1, N2, len t, 3)``."""
-        s1, s2 = self.scenario.formation.agent_places()
-        return self.positions(s1, s2, t)
+        """Every agent's position at times ``t``: ``(N, len t, 3)``, agent k as exported."""
+        return self.solution.frames(self.scenario.formation.agent_places(), t)["position"]
 
 
 GROWTH = (0.05, 0.3, 0.55, 0.8, 1.0)
@@ -171,7 +169,10 @@ def document(plan: SheetPlan) -> dict[str, Any]:
         "problem": {"variables": plan.nlp.variables, "constraints": plan.nlp.constraints,
                     "rows_by_key": plan.nlp.rows_by_key()},
         "size": list(plan.scenario.size),
-        "agents": list(plan.scenario.formation.sheet.agents),
+        "agents": list(plan.scenario.formation.sheet.agents)
+        if plan.scenario.formation.sheet.is_grid else None,
+        "places": None if plan.scenario.formation.sheet.is_grid
+        else [list(place) for place in plan.scenario.formation.sheet.places],
         "degree": list(plan.nlp.degree),
         "horizon": plan.horizon,
         "r": plan.r.tolist(),
@@ -188,8 +189,7 @@ def summary_lines(plan: SheetPlan) -> list[str]:
     raw = plan.raw
     lines = [
         f"status: {plan.status} ({raw.backend}: {raw.return_status})",
-        f"sheet: {plan.scenario.formation.sheet.agents[0]} x "
-        f"{plan.scenario.formation.sheet.agents[1]} agents, volume of degrees "
+        f"sheet: {plan.scenario.formation.sheet.describe_agents()}, volume of degrees "
         f"{tuple(plan.nlp.degree)}, {plan.nlp.variables} variables, "
         f"{plan.nlp.constraints} rows",
         f"horizon: {plan.horizon:.6g} s",
@@ -293,10 +293,8 @@ def record_sheet(solution: SheetSolution, scenario: SheetScenario, path: Path) -
     series = bound_ratios(solution, scenario, s1, s2, times)
     ratios = np.maximum.reduce([value for key, value in series.items()
                                 if not key.startswith("clearance")])
-    agents = solution.sample(*scenario.formation.agent_places(), times)
-    places = np.stack(np.meshgrid(*scenario.formation.agent_places(), indexing="ij"),
-                      axis=-1).reshape(-1, 2)
-    facing = solution.frames(places, times)["frame"][..., 2]  # each agent's d3, (K, t, 3)
+    poses = solution.frames(scenario.formation.agent_places(), times)
+    agents, facing = poses["position"], poses["frame"][..., 2]  # each agent's d3, (N, t, 3)
     centre = mesh[:, :, 0].reshape(-1, 3).mean(axis=0)
     extent = float(np.ptp(mesh.reshape(-1, 3), axis=0).max()) or 1.0
 
@@ -309,8 +307,8 @@ def record_sheet(solution: SheetSolution, scenario: SheetScenario, path: Path) -
             rec.log("world/sheet", rr.Mesh3D(
                 vertex_positions=mesh[:, :, k].reshape(-1, 3), triangle_indices=triangles,
                 vertex_colors=colour_map(ratios[:, :, k].reshape(-1))))
-            rec.log("world/agents", rr.Points3D(agents[:, :, k].reshape(-1, 3), radii=0.01))
-            rec.log("world/agents/d3", rr.Arrows3D(origins=agents[:, :, k].reshape(-1, 3),
+            rec.log("world/agents", rr.Points3D(agents[:, k], radii=0.01))
+            rec.log("world/agents/d3", rr.Arrows3D(origins=agents[:, k],
                                                    vectors=ARROW * extent * facing[:, k]))
             for index, obstacle in enumerate(scenario.obstacles):
                 velocity = getattr(obstacle.shape, "velocity", None)

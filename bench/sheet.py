@@ -73,8 +73,7 @@ def rodplan_run(side: int) -> dict[str, Any]:
 
 def closest_pair(plan) -> float:
     """The smallest distance between two of the plan's agents on 201 times."""
-    points = plan.agents(np.linspace(0.0, plan.horizon, 201))
-    flat = points.reshape(-1, points.shape[2], 3)
+    flat = plan.agents(np.linspace(0.0, plan.horizon, 201))  # (N, 201, 3)
     best = np.inf
     for i in range(flat.shape[0] - 1):
         gaps = np.linalg.norm(flat[i + 1:] - flat[i], axis=-1)
@@ -90,8 +89,8 @@ def per_agent_run(side: int, separation: float) -> dict[str, Any]:
     from rodplan.solvers.backends import SolveOptions, solve
 
     scenario = scenario_at(side)
-    s1, s2 = scenario.formation.agent_places()
-    x, y = np.meshgrid(s1, s2, indexing="ij")
+    places = scenario.formation.agent_places()  # (N, 2), agent k = i N2 + j
+    x, y = places[:, 0], places[:, 1]
     start_points = scenario.formations.initial.points(x, y, scenario.size).reshape(-1, 3)
     end_points = scenario.formations.final.points(x, y, scenario.size).reshape(-1, 3)
     guess = horizon_guess(scenario, initial_volume(scenario, scenario.discretization.degree))

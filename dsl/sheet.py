@@ -24,7 +24,14 @@ import math
 from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import Discriminator, Field, Tag, field_validator, model_validator
+from pydantic import (
+    Discriminator,
+    Field,
+    Tag,
+    field_validator,
+    model_serializer,
+    model_validator,
+)
 from pydantic_core import InitErrorDetails, PydanticCustomError, ValidationError
 
 from rodplan.dsl import geometry
@@ -50,6 +57,7 @@ from rodplan.dsl.types import (
     Integer,
     NonNegativeNumber,
     Number,
+    Pair,
     PositiveNumber,
     PositivePair,
     Text,
@@ -65,6 +73,10 @@ SURFACE_KEYS = ("plane", "cap", "cylinder", "patch", "grid")
 
 MAX_SHEET_AGENTS = 1_000_000
 """Most agents of a sheet, N1 x N2 (as for rods, extraction is what grows)."""
+
+MAX_SHEET_PLACES = 10_000
+"""Most agents given one by one (``formation.sheet.places``): each is a YAML pair, read and
+checked before any work (a grid of up to :data:`MAX_SHEET_AGENTS` costs two numbers)."""
 
 MAX_SHEET_DEGREE = 8
 """Largest degree of each axis of a sheet's volume: the NLP grows like the product of the
@@ -364,6 +376,10 @@ class SheetSize(Model):
     """[N1, N2]: agents on a grid, agent (i, j) at s = (i L1 / (N1 - 1), j L2 / (N2 - 1));
     each at least 2, at most 1 000 000 in all (default [5, 5]). It never changes the
     optimization problem."""
+    places: Annotated[tuple[Pair, ...], Field(min_length=1, max_length=MAX_SHEET_PLACES)] \
+        | None = None
+    """The agents one by one instead of a grid: [[s1, s2], ...] (m), each within
+    [0, L1] x [0, L2], at most 10 000; agent k is the k-th. Not with `agents`."""
 
     @field_validator("agents")
     @classmethod
@@ -376,17 +392,71 @@ class SheetSize(Model):
                        found=f"{agents[0]} x {agents[1]} = {agents[0] * agents[1]}")
         return agents
 
+    @model_validator(mode="after")
+    def _places_on_the_sheet(self) -> SheetSize:
+        if self.places is None:
+            return self
+        if "agents" in self.model_fields_set:
+            raise rule("give the agents as a grid or as places, not both", path=("places",),
+                       found="formation.sheet.agents and formation.sheet.places",
+                       expected="one of them")
+        l1, l2 = self.size
+        for index, (s1, s2) in enumerate(self.places):
+            if not (0.0 <= s1 <= l1 and 0.0 <= s2 <= l2):
+                raise rule("a place is off the sheet", path=("places", index),
+                           found=f"[{s1:g}, {s2:g}]",
+                           expected=f"within [0, {l1:g}] x [0, {l2:g}] (formation.sheet.size)")
+        return self
+
+    @model_serializer(mode="wrap")
+    def _one_of_them(self, handler):
+        """A dump holds the key that was meant: ``places`` without the default grid (so
+        that it validates again, as a solution file's scenario must)."""
+        data = handler(self)
+        if self.places is not None:
+            data.pop("agents", None)
+        else:
+            data.pop("places", None)
+        return data
+
+    @property
+    def is_grid(self) -> bool:
+        """Whether the agents sit on the ``agents`` grid (not given as ``places``)."""
+        return self.places is None
+
+    @property
+    def count(self) -> int:
+        """How many agents: N1 N2, or the number of places."""
+        return self.agents[0] * self.agents[1] if self.is_grid else len(self.places)
+
+    def describe_agents(self) -> str:
+        """``"10 x 10 agents"``, or ``"7 agents (places)"``."""
+        if self.is_grid:
+            return f"{self.agents[0]} x {self.agents[1]} agents"
+        return f"{self.count} agent{'s' if self.count != 1 else ''} (places)"
+
 
 class SheetFormation(Model):
     """``formation`` of a sheet: the single key `sheet`."""
 
     sheet: SheetSize
-    """A two-dimensional formation: `{size: [L1, L2], agents: [N1, N2]}`."""
+    """A two-dimensional formation: `{size: [L1, L2], agents: [N1, N2]}` (or `places`
+    instead of `agents`)."""
 
-    def agent_places(self) -> tuple[np.ndarray, np.ndarray]:
-        """The agents' reference coordinates along s1 and along s2 (m)."""
-        (l1, l2), (n1, n2) = self.sheet.size, self.sheet.agents
-        return np.linspace(0.0, l1, n1), np.linspace(0.0, l2, n2)
+    def agent_places(self) -> np.ndarray:
+        """Every agent's reference coordinates (s1, s2) in metres, ``(N, 2)``: the grid's in
+        the order k = i N2 + j, or the given places in their order."""
+        return sheet_places(self.sheet.size, self.sheet.agents, self.sheet.places)
+
+
+def sheet_places(size, agents, places=None) -> np.ndarray:
+    """The (s1, s2) of every agent, ``(N, 2)``: ``places`` when given, else the ``agents``
+    grid [N1, N2] over ``size`` in the order k = i N2 + j."""
+    if places is not None:
+        return np.asarray(places, dtype=float).reshape(-1, 2)
+    s1 = np.linspace(0.0, size[0], agents[0])
+    s2 = np.linspace(0.0, size[1], agents[1])
+    return np.stack(np.meshgrid(s1, s2, indexing="ij"), axis=-1).reshape(-1, 2)
 
 
 class SheetBounds(Model):
@@ -527,7 +597,12 @@ class SheetScenario(Document):
                     path=("formations", key, "cap", "radius"),
                     found=f"a half diagonal of {math.hypot(l1, l2) / 2:g} m",
                     expected=f"a radius above {math.hypot(l1, l2) / (2 * math.pi):.4g} m"))
-            if isinstance(surface, Grid):
+            if isinstance(surface, Grid) and not self.formation.sheet.is_grid:
+                problems.append(rule(
+                    "a grid surface needs the agents as a grid",
+                    path=("formations", key, "grid"), found="formation.sheet.places",
+                    expected="formation.sheet.agents: [N1, N2] (or another surface)"))
+            elif isinstance(surface, Grid):
                 rows, cols = len(surface.points), len(surface.points[0])
                 if (rows, cols) != tuple(agents):
                     problems.append(rule(

@@ -6,8 +6,8 @@ r); its body rate is ``J(theta) theta_t`` (``compiler.rotations``), from the exa
 t-derivative of the volume.  :class:`SheetSolution` also offers what the agents' exports
 read of a rod's ``Solution`` (``agents``, ``agent_positions``, ``agent_curves``,
 ``horizon``, ``degree``), so every export format writes a sheet's agents too: agent
-``k = i N2 + j`` sits at ``(s1, s2) = (i L1 / (N1 - 1), j L2 / (N2 - 1))``, and the ``s``
-of those formats holds its s1.
+``k = i N2 + j`` sits at ``(s1, s2) = (i L1 / (N1 - 1), j L2 / (N2 - 1))`` (or agent k at
+the k-th of ``formation.sheet.places``), and the ``s`` of those formats holds its s1.
 """
 
 from __future__ import annotations
@@ -32,7 +32,10 @@ class SheetSolution:
     theta: np.ndarray
     horizon: float
     size: tuple[float, float]
-    grid: tuple[int, int]
+    grid: tuple[int, int] | None = None
+    """The agents' grid [N1, N2] (``formation.sheet.agents``), unless ``given``."""
+    given: np.ndarray | None = None
+    """The agents' (s1, s2) one by one (``formation.sheet.places``), ``(N, 2)``."""
     status: str = "solved"
     objective: float = float("nan")
     iterations: int = 0
@@ -44,14 +47,15 @@ class SheetSolution:
 
     @property
     def agent_count(self) -> int:
-        """N1 N2."""
-        return self.grid[0] * self.grid[1]
+        """N1 N2, or the number of places."""
+        return len(self.places())
 
     def places(self) -> np.ndarray:
-        """Every agent's (s1, s2) in metres, agent k = i N2 + j: ``(N1 N2, 2)``."""
-        s1 = np.linspace(0.0, self.size[0], self.grid[0])
-        s2 = np.linspace(0.0, self.size[1], self.grid[1])
-        return np.stack(np.meshgrid(s1, s2, indexing="ij"), axis=-1).reshape(-1, 2)
+        """Every agent's (s1, s2) in metres, ``(N, 2)``: the grid's (agent k = i N2 + j) or
+        the given places."""
+        from rodplan.dsl.sheet import sheet_places
+
+        return sheet_places(self.size, self.grid, self.given)
 
     def sample(self, s1: Any, s2: Any, t: Any, derivative: tuple[int, int, int] = (0, 0, 0),
                name: str = "r"):
@@ -81,8 +85,13 @@ class SheetSolution:
 
     def _check(self, agents: int) -> None:
         if agents != self.agent_count:
-            raise ValueError(f"a sheet has {self.grid[0]} x {self.grid[1]} = "
-                             f"{self.agent_count} agents, not {agents}")
+            raise ValueError(f"a sheet has {self.agents_described()}, not {agents}")
+
+    def agents_described(self) -> str:
+        """``"10 x 10 = 100 agents"`` for a grid, ``"7 agents (places)"`` otherwise."""
+        if self.given is None:
+            return f"{self.grid[0]} x {self.grid[1]} = {self.agent_count} agents"
+        return f"{self.agent_count} agents (places)"
 
     def agent_positions(self, agents: int) -> np.ndarray:
         """The s1 of each agent (what a rod's exports call ``s``)."""
@@ -201,9 +210,16 @@ def sheet_solution_from(document: dict[str, Any], path: str):
     if status not in ("solved", "failed", "infeasible", "not_converged"):
         raise fail("status", "not a status of a plan")
     solution = SheetSolution(r=r, theta=theta, horizon=float(horizon), size=scenario.size,
-                             grid=tuple(scenario.formation.sheet.agents),  # type: ignore[arg-type]
-                             status=str(status))
+                             **agents_of(scenario), status=str(status))
     return solution, scenario
+
+
+def agents_of(scenario) -> dict[str, Any]:
+    """``grid`` or ``given`` of a :class:`SheetSolution` for a sheet scenario's agents."""
+    sheet = scenario.formation.sheet
+    if sheet.is_grid:
+        return {"grid": tuple(sheet.agents)}
+    return {"given": np.asarray(sheet.places, dtype=float)}
 
 
 def _volume_points(value: Any, shape: tuple[int, ...], fail, name: str) -> np.ndarray:

@@ -51,9 +51,10 @@ def describe_size(size: dict[str, Any]) -> str:
 
 def sheet_summary(file: str, scenario: SheetScenario) -> str:
     """One line of a sheet: name, size, agents, degrees and obstacles."""
-    (n1, n2), count = scenario.formation.sheet.agents, len(scenario.obstacles)
+    count = len(scenario.obstacles)
     return (f"{file}: {scenario.name}: sheet {scenario.size[0]:.4g} x {scenario.size[1]:.4g} m, "
-            f"{n1} x {n2} agents, degree {tuple(scenario.discretization.degree)}, {count} "
+            f"{scenario.formation.sheet.describe_agents()}, degree "
+            f"{tuple(scenario.discretization.degree)}, {count} "
             f"obstacle{'s' if count != 1 else ''}")
 
 

@@ -124,7 +124,7 @@ def export_command(
     solution_file: Annotated[str, typer.Argument(help="A solution.json.", metavar="SOLUTION")],
     agents: Annotated[int | None, typer.Option(
         "--agents", min=2, help="Number of agents (required for a rod; a sheet exports its "
-                                "own grid, formation.sheet.agents).")] = None,
+                                "own agents, formation.sheet.agents or places).")] = None,
     rate: Annotated[float | None, typer.Option(
         "--rate", help="Samples per second (default 20).",
         metavar="HZ")] = None,
@@ -166,7 +166,7 @@ def export_command(
         raise bad_option("--tol" if not (math.isfinite(tol) and tol > 0) else "--yaw-tol",
                          "expected a tolerance > 0")
     solution = None
-    if agents is None:  # a sheet's own grid: the target's name needs the count, read first
+    if agents is None:  # a sheet's own agents: the target's name needs the count, read first
         solution = _read(solution_file, unverified)
         if not isinstance(solution, SheetSolution):
             raise bad_option("--agents", "required for a rod's solution (the number of "
@@ -182,9 +182,8 @@ def export_command(
     if solution is None:
         solution = _read(solution_file, unverified)
     if isinstance(solution, SheetSolution) and agents != solution.agent_count:
-        raise bad_option("--agents", f"a sheet exports its own grid of {solution.grid[0]} x "
-                                     f"{solution.grid[1]} = {solution.agent_count} agents, "
-                                     f"not {agents}")
+        raise bad_option("--agents", f"a sheet exports its own agents: "
+                                     f"{solution.agents_described()}, not {agents}")
     if fmt == "bernstein":
         check_samples(agents, solution.degree[-1] + 1, "--agents")
         names = bernstein_names(agents)

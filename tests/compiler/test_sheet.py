@@ -179,7 +179,7 @@ def test_the_dome_meets_every_bound_on_a_dense_check(sheet_dome_plan):
     assert dense["angular_rate"] <= bounds.angular_rate
     assert dense["angular_rate"] > 0.3 * bounds.angular_rate  # the agents do turn outward
     # and it ends as the cap around the ball: every agent 0.5 m from the ball's centre
-    final = plan.agents(np.array([plan.horizon]))[:, :, 0]
+    final = plan.agents(np.array([plan.horizon]))[:, 0]
     distance = np.linalg.norm(final - np.array([0, 0, 0.5]), axis=-1)
     assert np.abs(distance - 0.5).max() < 5e-3
 

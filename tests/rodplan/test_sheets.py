@@ -137,8 +137,8 @@ def test_the_agents_attitudes_start_level_and_are_exact_curves(sheet_dome_plan):
     curves = solution.agent_curves(100, name="theta")
     t = np.linspace(0, 1, 7)
     along = np.einsum("tk,akc->atc", basis(curves.shape[1] - 1, t), curves)
-    s1, s2 = sheet_dome_plan.scenario.formation.agent_places()
-    direct = solution.sample(s1, s2, t * solution.horizon, name="theta").reshape(100, 7, 3)
+    axes = (np.linspace(0, 1, 10),) * 2  # the dome's 10 x 10 grid over its 1 m square
+    direct = solution.sample(*axes, t * solution.horizon, name="theta").reshape(100, 7, 3)
     np.testing.assert_allclose(along, direct, atol=1e-12)
     assert np.abs(direct[:, -1]).max() > 0.3  # the cap's frames are not level
 
@@ -372,3 +372,72 @@ def test_a_rods_export_still_needs_its_agent_count(tmp_path):
     assert result.exit_code == 2
     assert "--agents: required for a rod's solution" in result.output
     assert not list(folder.glob("agents-*"))
+
+
+PLACES = """
+formation:
+  sheet:
+    size: [1.0, 1.0]
+    places: [[0.5, 0.5], [0, 0], [1, 0], [1, 1], [0, 1], [0.25, 0.75], [0.8, 0.3]]
+formations:
+  initial: {plane: {center: [0, 0, 1.2]}}
+  final: {cap: {center: [0, 0, 0.5], radius: 0.5}, attitude: surface, at_rest: true}
+obstacles:
+  - sphere: {center: [0, 0, 0.5], radius: 0.3}
+margin: 0.05
+bounds: {stretch: [0.6, 1.6], bending: 12, speed: 1.0, angular_rate: 3}
+"""
+
+
+def test_agents_given_one_by_one_are_planned_certified_and_exported_in_order(tmp_path):
+    """The same dome for seven agents at given places: the same NLP as the grid's (the
+    problem never depends on the agents), and every output holds agent k at place k."""
+    path = tmp_path / "places.yaml"
+    path.write_text(PLACES)
+    scenario = load_scenario(path)
+    assert scenario.formation.sheet.count == 7
+    result = invoke("solve", str(path), "--out", str(tmp_path / "run"))
+    assert result.exit_code == 0, result.output
+    assert "7 agents (places)" in result.output
+    saved = json.loads((tmp_path / "run" / "solution.json").read_text())
+    assert saved["status"] == "solved"
+    assert saved["agents"] is None
+    assert saved["places"][6] == [0.8, 0.3]
+    with (tmp_path / "run" / "agents.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert {row["agent"] for row in rows} == {str(k) for k in range(7)}
+    first = [row for row in rows if row["agent"] == "1" and float(row["t"]) == 0.0]
+    assert [float(first[0][k]) for k in "xyz"] == pytest.approx([-0.5, -0.5, 1.2])
+    assert invoke("verify", str(tmp_path / "run" / "solution.json")).exit_code == 0
+    out = tmp_path / "cf"
+    exported = invoke("export", str(tmp_path / "run" / "solution.json"), "--format",
+                      "crazyswarm", "--out", str(out))
+    assert exported.exit_code == 0, exported.output
+    wrong = invoke("export", str(tmp_path / "run" / "solution.json"), "--agents", "9")
+    assert wrong.exit_code == 2
+    assert "7 agents (places), not 9" in wrong.output
+
+
+@pytest.mark.parametrize(("places", "message"), [
+    ("[[0.5, 1.5]]", "a place is off the sheet"),
+    ("[]", "at least 1"),
+])
+def test_places_off_the_sheet_or_none_are_refused(places, message):
+    from rodplan.dsl import ScenarioError, loads_scenario
+
+    text = PLACES.replace(
+        "[[0.5, 0.5], [0, 0], [1, 0], [1, 1], [0, 1], [0.25, 0.75], [0.8, 0.3]]", places)
+    with pytest.raises(ScenarioError, match=message):
+        loads_scenario(text, "p.yaml")
+
+
+def test_places_and_a_grid_together_are_refused():
+    from rodplan.dsl import ScenarioError, loads_scenario
+
+    text = PLACES.replace("    size: [1.0, 1.0]\n", "    size: [1.0, 1.0]\n    agents: [3, 3]\n")
+    with pytest.raises(ScenarioError, match="as a grid or as places, not both"):
+        loads_scenario(text, "p.yaml")
+    grid = PLACES.replace("initial: {plane: {center: [0, 0, 1.2]}}",
+                          "initial: {grid: [[[0, 0, 0], [1, 0, 0]], [[0, 1, 0], [1, 1, 0]]]}")
+    with pytest.raises(ScenarioError, match="a grid surface needs the agents as a grid"):
+        loads_scenario(grid, "p.yaml")
