@@ -103,10 +103,15 @@ def _plain(values: dict[str, Any]) -> dict[str, Any]:
 def check(scenario: Scenario) -> list[Diagnostic]:
     """The language checks and, when they pass, the pre-solve proofs of infeasibility
     (what ``rodplan check`` reports): errors, warnings and notes (a sheet's: those of
-    :func:`dsl.sheet.check_sheet`)."""
+    :func:`dsl.sheet.check_sheet`, then of :func:`compiler.sheet.edge_diagnostics`)."""
     diagnostics = check_language(scenario)
-    if not any(d.is_error for d in diagnostics) and not isinstance(scenario, SheetScenario):
-        diagnostics = [*diagnostics, *edge_diagnostics(scenario)]
+    if not any(d.is_error for d in diagnostics):
+        if isinstance(scenario, SheetScenario):
+            from rodplan.compiler.sheet import edge_diagnostics as sheet_edge_diagnostics
+
+            diagnostics = [*diagnostics, *sheet_edge_diagnostics(scenario)]
+        else:
+            diagnostics = [*diagnostics, *edge_diagnostics(scenario)]
     return diagnostics
 
 

@@ -212,7 +212,9 @@ def summary_lines(plan: SheetPlan) -> list[str]:
                          f"violated by {item['violation']:.3g} at {where}")
     if plan.certificate is not None:
         verdict = "certified" if plan.certificate.certified else "FAILS"
-        lines.append(f"certificate ({verdict}; proven on the continuum of (s1, s2, t)):")
+        whose = "" if raw.status == "solved" else " of the solver's last iterate, not a plan"
+        lines.append(f"certificate{whose} ({verdict}; proven on the continuum of (s1, s2, "
+                     "t)):")
         for finding in plan.certificate.findings:
             relation = "<=" if finding.kind == "max" else ">="
             where = ", ".join(f"{axis}={value:.3g}" for axis, value in
@@ -347,16 +349,15 @@ def sheet_solve_into(scenario: SheetScenario, folder: Path, *, rate: float = 20.
                      record: bool = True) -> tuple[SheetPlan, list[Path], list[str]]:
     """What ``rodplan solve`` does for a sheet: check, open (and lock) the folder before
     any work, plan, and write the set as one unit.  Raises ``ScenarioError`` for a
-    scenario ``check_sheet`` refuses, ``rodplan.api.NotSaved`` when the files cannot be
+    scenario ``rodplan.api.check`` refuses, ``rodplan.api.NotSaved`` when the files cannot be
     written and ``rodplan.api.Stopped`` after SIGINT or SIGTERM (the folder is then as it
     was, or holds this run's whole set)."""
-    from rodplan.api import NotSaved, Stopped
+    from rodplan.api import NotSaved, Stopped, check
     from rodplan.dsl import ScenarioError
-    from rodplan.dsl.sheet import check_sheet
     from rodplan.interrupts import interrupt_flag
     from rodplan.outputs import OutputError, Outputs
 
-    errors = [d for d in check_sheet(scenario) if d.is_error]
+    errors = [d for d in check(scenario) if d.is_error]
     if errors:
         raise ScenarioError(errors)
     outputs = Outputs.open(folder)

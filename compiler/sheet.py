@@ -20,7 +20,8 @@ control points, so by the convex hull property the bound holds for every
   the control points of r_uiui;
 * **attitude**: the agents' attitude R(theta) is its own volume of r's degrees, Z-Y-X
   Euler angles theta (as a rod's); the formations pin its edges (``attitude``: the
-  surface's frame, Euler angles, or free) and, at rest, the layer beside them.  The
+  surface's frame, Euler angles, or free) and, at rest, the layer beside them (a free
+  attitude at rest: linear rows hold that layer equal to the edge's).  The
   attitude is not coupled to the surface between the edges (as in the rods' certified
   formulation: no bound rests on the strains of R^T r_s);
 * **pitch**: ``|c| <= pitch_max`` for the control points of theta's pitch;
@@ -327,14 +328,70 @@ def pinned_attitudes(scenario: SheetScenario, degrees: vol.Degrees,
     (theta_t = 0 there).  ``pins``: r's pinned layers, computed unless given."""
     n = degrees[2]
     pins = pinned_layers(scenario, degrees) if pins is None else pins
+    layers = {edge: edge_attitude(scenario, key, pins[edge])
+              for key, edge in (("initial", 0), ("final", n))}
+    _same_turn(scenario, layers, n)
     out = {}
     for key, edge, inner in (("initial", 0, 1), ("final", n, n - 1)):
-        layer = edge_attitude(scenario, key, pins[edge])
+        layer = layers[edge]
         if layer is not None:
             out[edge] = layer
             if getattr(scenario.formations, key).at_rest:
                 out[inner] = layer
     return out
+
+
+def _same_turn(scenario: SheetScenario, layers: dict[int, np.ndarray | None], n: int) -> None:
+    """Roll and yaw of a ``surface`` edge are only known up to 2 pi (``edge_attitude``
+    unwraps within the edge): shift them by whole turns towards the other edge, so that
+    the plan turns the short way (a given ``{euler}`` is kept as written)."""
+    first, last = layers[0], layers[n]
+    if first is None or last is None:
+        return
+    kinds = [scenario.formations.initial.attitude, scenario.formations.final.attitude]
+    moved, other = (n, 0) if kinds[1] == "surface" else (0, n)
+    if kinds[0] != "surface" and kinds[1] != "surface":
+        return
+    for k in (0, 2):
+        turns = np.round((layers[other][..., k].mean() - layers[moved][..., k].mean())
+                         / (2 * np.pi))
+        layers[moved][..., k] += 2 * np.pi * turns
+
+
+def edge_diagnostics(scenario: SheetScenario) -> list:
+    """What only the fitted edges show (``rodplan check`` and every solve run it after
+    ``dsl.sheet.check_sheet``): a ``surface`` attitude of a fitted surface without a normal
+    somewhere, and an edge attitude whose control points (which the certified pitch rows
+    bound, and which the edge pins) pitch beyond ``bounds.pitch``: both make the problem
+    infeasible (errors).  Returns :class:`~dsl.errors.Diagnostic` items."""
+    from rodplan.dsl.check import _Reporter
+
+    degrees: vol.Degrees = tuple(scenario.discretization.degree)  # type: ignore[assignment]
+    found: list = []
+    report = _Reporter(scenario, found)  # type: ignore[arg-type]
+    pins = pinned_layers(scenario, degrees)
+    limit = TIGHT * float(scenario.bounds.pitch)
+    for key, edge in (("initial", 0), ("final", degrees[2])):
+        path = ("formations", key, "attitude")
+        try:
+            layer = edge_attitude(scenario, key, pins[edge])
+        except ValueError:
+            report("error", path, "the fitted surface has no normal somewhere, so attitude: "
+                   "surface has no frame there", found="material lines that vanish or are "
+                   "parallel", expected="a surface with a normal everywhere, or attitude: "
+                   "free or {euler}")
+            continue
+        if layer is None:
+            continue
+        steepest = float(np.abs(layer[..., 1]).max())
+        if steepest > limit:
+            report("error", path, "the edge's attitude pitches beyond bounds.pitch at a "
+                   "control point (the certified rows bound them), so the problem is "
+                   "infeasible", found=f"{np.degrees(steepest):.4g} deg",
+                   expected=f"below {np.degrees(limit):.6g} deg (a larger bounds.pitch, a "
+                            "higher degree, which fits the surface closer, or another "
+                            "attitude)")
+    return found
 
 
 def initial_attitude(degrees: vol.Degrees, pins: dict[int, np.ndarray]) -> np.ndarray:
@@ -460,7 +517,7 @@ def compile_sheet(scenario: SheetScenario) -> SheetNLP:
         formation = getattr(scenario.formations, key)
         if formation.at_rest and edge not in attitudes:  # free there, yet theta_t = 0
             b.add(ca.vertcat(*[c[:, inner] - c[:, edge] for c in angles]), 0.0, 0.0,
-                  f"formations.{key}.at_rest", f"at rest at the {key} surface (theta_t)",
+                  f"formations.{key}.at_rest", f"at rest at the {key} attitude (theta_t)",
                   np.tile(greville(degrees).reshape(m1 + 1, m2 + 1, n + 1, 3)[:, :, edge]
                           .reshape(-1, 3), (3, 1)), where("formations", key, "at_rest"))
     pitch_max = float(bounds.pitch)

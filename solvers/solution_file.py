@@ -187,6 +187,8 @@ def load_document(path: str | os.PathLike[str],
     except ValueError as error:  # e.g. an integer literal beyond Python's digit limit
         raise SolutionFileError(f"{path}: not JSON: {_short(str(error), 120)}") from None
     found = document.get("format") if isinstance(document, dict) else None
+    if found in RETIRED_FORMATS:
+        raise SolutionFileError(f"{path}: format: {found}, {RETIRED_FORMATS[found]}")
     if found not in formats:
         expected = " or ".join(repr(name) for name in formats)
         raise SolutionFileError(
@@ -196,6 +198,12 @@ def load_document(path: str | os.PathLike[str],
 
 
 _LOCATED = re.compile(r"^\d+:\d+: ")
+
+RETIRED_FORMATS = {
+    "rodplan.sheet/1": "a sheet's solution from before sheets had an attitude field (issue "
+                       "18), which this version does not read: solve its scenario again",
+}
+"""Formats rodplan once wrote and no longer reads, and what to do with such a file."""
 
 
 # --------------------------------------------------------------------------- validation

@@ -11,7 +11,7 @@ from rodplan.compiler.compile import compile_scenario
 from rodplan.compiler.nlp import CompiledNLP
 from rodplan.compiler.presolve import edge_diagnostics
 from rodplan.dsl import Diagnostic, Scenario, ScenarioError, check, load_scenario
-from rodplan.dsl.sheet import SheetScenario, check_sheet
+from rodplan.dsl.sheet import SheetScenario
 from rodplan.dsl.sweep import is_sweep_file, load_sweep, variants
 from rodplan.errors import BAD_INPUT
 
@@ -59,10 +59,14 @@ def sheet_summary(file: str, scenario: SheetScenario) -> str:
 
 
 def _sheet_report(file: str, scenario: SheetScenario, quiet: bool) -> dict[str, Any]:
-    """Check a sheet scenario and compile it for its size: its JSON report."""
+    """Check a sheet scenario (the language, then what its fitted edges show) and compile
+    it for its size: its JSON report."""
     from rodplan.compiler.sheet import compile_sheet
+    from rodplan.compiler.sheet import edge_diagnostics as sheet_edge_diagnostics
 
-    diagnostics = check_sheet(scenario)
+    diagnostics = check(scenario)
+    if not any(d.is_error for d in diagnostics):
+        diagnostics = [*diagnostics, *sheet_edge_diagnostics(scenario)]
     ok = not any(d.is_error for d in diagnostics)
     size = None
     if ok:
@@ -85,8 +89,6 @@ def check_file(file: str) -> tuple[Scenario | None, list[Diagnostic]]:
         scenario = load_scenario(file)
     except ScenarioError as error:
         return None, list(error.diagnostics)
-    if isinstance(scenario, SheetScenario):
-        return scenario, check_sheet(scenario)
     return scenario, check(scenario)
 
 

@@ -149,7 +149,7 @@ def test_a_free_edge_at_rest_holds_its_attitude_still_by_rows():
     free = scenario.model_copy(update={"formations": scenario.formations.model_copy(
         update={"final": final})})
     nlp = compile_sheet(free)
-    (block,) = [b for b in nlp.blocks if b.label == "at rest at the final surface (theta_t)"]
+    (block,) = [b for b in nlp.blocks if b.label == "at rest at the final attitude (theta_t)"]
     assert block.key == "formations.final.at_rest"
     np.testing.assert_array_equal(nlp.lbg[block.start:block.stop], 0.0)
     np.testing.assert_array_equal(nlp.ubg[block.start:block.stop], 0.0)
@@ -189,24 +189,75 @@ def test_rows_are_stricter_than_their_bounds():
 
 
 def test_each_row_is_placed_at_its_own_control_point():
-    """Row tracing: r rising like tau^2 makes the speed rows' control points grow with tau,
-    so the rows (and the worst of them) are where their points say."""
+    """Row tracing: with r_z = (1 + 2 u1 + u2) tau^2 the speed rows' control points are
+    ((1 + 2 u1 + u2) (2 k + 1) / n)^2 at (u1, u2, tau = k / (n - 1)), so every row's
+    value says where it is, along s1, s2 and t alike."""
     scenario = load_scenario(DOME)
     nlp = compile_sheet(scenario)
     m1, m2, n = nlp.degree
     x = nlp.x0.copy()
+    u1, u2, k = np.meshgrid(np.arange(m1 + 1) / m1, np.arange(m2 + 1) / m2, np.arange(n + 1),
+                            indexing="ij")
     r = np.zeros((m1 + 1, m2 + 1, n + 1, 3))
-    r[..., 2] = (np.arange(n + 1) / n)[None, None, :] ** 2
-    r[..., 0] = np.arange(m1 + 1)[:, None, None] * 0.01  # and varying along s1 too
+    r[..., 2] = (1 + 2 * u1 + u2) * (k / n) ** 2
     x[nlp.slices["r"]] = r.reshape(-1)
-    g = nlp.g_at(x)
     (block,) = [b for b in nlp.blocks if b.key == "bounds.speed"]
-    values = g[block.start:block.stop]
-    tau = block.points[:, 2]
-    for level in np.unique(tau):  # one value per layer along t, rising with it
-        assert np.ptp(values[tau == level]) < 1e-12
-    layers = [values[tau == level][0] for level in np.unique(tau)]
-    assert np.all(np.diff(layers) > 0)
-    worst = nlp.most_violated(x, count=10)
-    assert all(item["where"][2] == pytest.approx(nlp.horizon_of(x)) for item in worst
-               if item["key"] == "bounds.speed")
+    values = nlp.g_at(x)[block.start:block.stop]
+    p1, p2, tau = block.points.T
+    expected = ((1 + 2 * p1 + p2) * (2 * tau * (n - 1) + 1) / n) ** 2
+    T = nlp.horizon_of(x)
+    np.testing.assert_allclose(values + (TIGHT * scenario.bounds.speed * T) ** 2, expected,
+                               rtol=1e-12)
+
+
+EDGE = """
+name: edge
+formation: {{sheet: {{size: [1.0, 1.0], agents: [4, 4]}}}}
+formations:
+  initial: {{plane: {{center: [0, 0, 1.5]}}}}
+  final: {final}
+bounds: {{stretch: [0.001, 5], bending: 1000, speed: 1.0}}
+"""
+
+
+@pytest.mark.parametrize(("final", "message"), [
+    # a cap so tight that its fitted frames' Euler control points overshoot the 80 degrees
+    ("{cap: {center: [0, 0, 0.5], radius: 0.38}, attitude: surface, at_rest: true}",
+     "pitches beyond bounds.pitch at a control point"),
+    # a fold (the normal vanishes on u1 = 10/19) between the language check's samples
+    ("{patch: {points: [[[0, 0, 0], [0, 1, 0]], [[-1, 0, 0], [-1, -0.9, 0]]]}, "
+     "attitude: surface}", "the fitted surface has no normal somewhere"),
+    # an Euler attitude within the bound, but not within the rows' 1e-5 back-off
+    ("{plane: {center: [0, 0, 0]}, attitude: {euler: [0, 1.3962628, 0]}}",
+     "pitches beyond bounds.pitch at a control point"),
+])
+def test_edges_the_rows_cannot_hold_are_errors_before_any_solve(final, message):
+    """What only the fitted edges show is found by ``rodplan check`` (exit 2), not by a
+    solve that ends infeasible or a traceback."""
+    from rodplan.compiler.sheet import edge_diagnostics
+    from rodplan.dsl import loads_scenario
+    from rodplan.dsl.sheet import check_sheet
+
+    scenario = loads_scenario(EDGE.format(final=final), "edge.yaml")
+    assert not [d for d in check_sheet(scenario) if d.is_error]
+    errors = [d for d in edge_diagnostics(scenario) if d.is_error]
+    assert [d.path for d in errors] == [("formations", "final", "attitude")]
+    assert message in errors[0].message
+    assert errors[0].line == 6  # the final formation's line
+
+
+def test_surface_edges_turn_the_short_way():
+    """Two level sheets facing about -x: their frames' yaws are near +pi and -pi, each
+    edge's own principal value; the final one is moved by a whole turn towards the first."""
+    from rodplan.compiler.sheet import pinned_attitudes
+    from rodplan.dsl import loads_scenario
+
+    text = EDGE.format(final="{plane: {center: [0, 0, 1], axes: [[-1, -0.05, 0], "
+                             "[0.05, -1, 0]]}, attitude: surface}").replace(
+        "initial: {plane: {center: [0, 0, 1.5]}}",
+        "initial: {plane: {center: [0, 0, 0], axes: [[-1, 0.05, 0], [-0.05, -1, 0]]}}")
+    scenario = loads_scenario(text, "turn.yaml")
+    pins = pinned_attitudes(scenario, (2, 2, 3))
+    first, last = pins[0][..., 2].mean(), pins[3][..., 2].mean()
+    assert abs(first) > 3.0
+    assert abs(last - first) == pytest.approx(0.1, abs=2e-3)

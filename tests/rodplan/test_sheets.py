@@ -441,3 +441,16 @@ def test_places_and_a_grid_together_are_refused():
                           "initial: {grid: [[[0, 0, 0], [1, 0, 0]], [[0, 1, 0], [1, 1, 0]]]}")
     with pytest.raises(ScenarioError, match="a grid surface needs the agents as a grid"):
         loads_scenario(grid, "p.yaml")
+
+
+def test_a_sheet_file_of_the_retired_format_says_what_to_do(dome_run, tmp_path):
+    saved = json.loads((dome_run / "solution.json").read_text())
+    saved["format"] = "rodplan.sheet/1"
+    del saved["theta"]
+    path = tmp_path / "solution.json"
+    path.write_text(json.dumps(saved))
+    result = invoke("verify", str(path))
+    assert result.exit_code == 2
+    assert "before sheets had an attitude field" in result.output
+    assert "solve its scenario again" in result.output
+    assert len(result.output.strip().splitlines()) == 1
