@@ -670,6 +670,21 @@ def _minimize(surface: np.ndarray, tol: float, max_patches: int):
     return lower_bound, best_value, best_point, visited
 
 
+def surface_minimum(surface: Any, tol: float = 1e-9, max_patches: int = 1_000_000):
+    """The minimum alone of :func:`surface_range` (half its work): ``(lower, upper,
+    (s, t) of upper, patches)`` with ``lower <= min <= upper <= lower + tol``, ``upper`` a
+    value of the surface.  Raises :class:`NotDecided` as :func:`surface_range` does."""
+    surface = np.asarray(surface, dtype=float)
+    if surface.ndim != 2:
+        raise ValueError(f"surface_minimum takes a scalar surface (m+1, n+1), got "
+                         f"{surface.shape}")
+    if not np.all(np.isfinite(surface)):
+        raise ValueError("surface_minimum needs finite control points")
+    if tol <= 0:
+        raise ValueError(f"tol must be > 0, got {tol}")
+    return _minimize(surface, tol, max_patches)
+
+
 def surface_range(surface: Any, tol: float = 1e-9, max_patches: int = 1_000_000) -> RangeResult:
     """Exact minimum and maximum of a scalar surface on the unit square, to ``tol``.
 

@@ -13,6 +13,7 @@ can be traced back to the line of the scenario that asked for it.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -42,6 +43,11 @@ class RowBlock:
         return self.stop - self.start
 
 
+KNOWN_FUNCTIONS = 64
+"""CasADi functions of :meth:`NLP.function` remembered for their expressions."""
+_FUNCTIONS: OrderedDict = OrderedDict()
+
+
 @dataclass(frozen=True)
 class NLP:
     """The problem of the module docstring, all a backend needs (``solvers.backends``)."""
@@ -62,8 +68,20 @@ class NLP:
         return self.x.numel()
 
     def function(self, name: str, *outputs: ca.SX) -> ca.Function:
-        """A CasADi function ``(x, p) -> outputs``."""
-        return ca.Function(name, [self.x, self.p], list(outputs))
+        """A CasADi function ``(x, p) -> outputs``, built once per set of expressions (a
+        problem renumbered from another, as a replan's, has the same ones: building it
+        again cost 1.5 ms of a 30 ms replan)."""
+        ids = (id(self.x), id(self.p), *(id(o) for o in outputs))
+        known = _FUNCTIONS.get(ids)
+        if known is not None:
+            _FUNCTIONS.move_to_end(ids)
+            return known[1]
+        built = ca.Function(name, [self.x, self.p], list(outputs))
+        # kept with the expressions themselves, so that their ids cannot be reused meanwhile
+        _FUNCTIONS[ids] = ((self.x, self.p, *outputs), built)
+        while len(_FUNCTIONS) > KNOWN_FUNCTIONS:
+            _FUNCTIONS.popitem(last=False)
+        return built
 
     def g_at(self, x: np.ndarray) -> np.ndarray:
         """The constraint values ``g(x, p0)``."""

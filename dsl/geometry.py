@@ -20,6 +20,7 @@ Conventions
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any, Literal
 
@@ -233,7 +234,24 @@ def _speed(curve: Any, u: FloatArray) -> FloatArray:
 
 
 def _arc_table(curve: Any) -> tuple[FloatArray, FloatArray]:
-    """Knots in u and the cumulative arc length at each (8-point Gauss-Legendre)."""
+    """Knots in u and the cumulative arc length at each (8-point Gauss-Legendre); computed
+    once per curve (models are frozen; the arrays are read-only): validating a replanned
+    scenario measured its final curve's length again each time, 2 ms of a 30 ms replan."""
+    try:
+        return _arc_table_of(curve)
+    except TypeError:  # a curve that is not hashable (not a frozen model)
+        return _arc_table_computed(curve)
+
+
+@functools.lru_cache(maxsize=64)
+def _arc_table_of(curve: Any) -> tuple[FloatArray, FloatArray]:
+    knots, lengths = _arc_table_computed(curve)
+    knots.setflags(write=False)
+    lengths.setflags(write=False)
+    return knots, lengths
+
+
+def _arc_table_computed(curve: Any) -> tuple[FloatArray, FloatArray]:
     u0, u1 = parameter_range(curve)
     knots = np.linspace(u0, u1, _TABLE_INTERVALS + 1)
     half = np.diff(knots) / 2.0

@@ -51,7 +51,7 @@ from rodplan.compiler.terms.separation import chord_operator, chord_surface
 from rodplan.dsl import Scenario, geometry
 from rodplan.dsl.limits import MAX_SEPARATED_AGENTS
 from rodplan.dsl.sweep import parse_key_path
-from rodplan.solvers.clearance import surface_clearance
+from rodplan.solvers.clearance import sphere_clearance, surface_clearance
 from rodplan.solvers.findings import Finding
 from rodplan.solvers.rates import rate_range
 from rodplan.solvers.separation_bound import continuum_separation
@@ -157,23 +157,28 @@ def _unit_point(solution: Solution, point: tuple[float, float]) -> tuple[float, 
     return float(point[0] * solution.length), float(point[1] * solution.horizon)
 
 
-def _sqrt_range(squared: np.ndarray, scale: float, tol: float, side: str):
-    """``surface_range`` of a squared norm, tight enough that the norm's interval at the
-    ``side`` ("max" or "min") is at most ``tol * scale`` wide.
+def _sqrt_range(squared: np.ndarray, scale: float, tol: float,
+                side: str) -> tuple[float, float, tuple[float, float]]:
+    """The maximum (``side="max"``) or minimum of a squared norm's surface, as an
+    enclosure ``(low, high)`` of that extreme of the squares and the point where a value in
+    it is attained, tight enough that the norm's interval is at most ``tol * scale`` wide.
 
-    ``sqrt(b) - sqrt(a) <= (b - a) / (2 sqrt(a))``, so a first pass gives ``a``
-    and a second, if needed, the width on the squares that suffices.
+    One branch and bound for the side asked (:func:`compiler.bernstein.surface_minimum`,
+    of ``-squared`` for a maximum), not both extremes.  ``sqrt(b) - sqrt(a) <=
+    (b - a) / (2 sqrt(a))``, so a first pass gives ``a`` and a second, if needed, the width
+    on the squares that suffices.
     """
     width = tol * scale
-    found = bz.surface_range(squared, tol=width * scale)
-    for _ in range(4):
-        low, high = ((found.max_lower, found.max_upper) if side == "max"
-                     else (found.min_lower, found.min_upper))
+    sign = -1.0 if side == "max" else 1.0
+    gap = width * scale
+    for _ in range(5):
+        lower, upper, point, _ = bz.surface_minimum(sign * squared, gap)
+        low, high = (-upper, -lower) if side == "max" else (lower, upper)
         if math.sqrt(max(high, 0.0)) - math.sqrt(max(low, 0.0)) <= width:
             break
         floor = math.sqrt(max(low, 0.0))
-        found = bz.surface_range(squared, tol=2.0 * width * floor if floor > 0 else width**2)
-    return found
+        gap = 2.0 * width * floor if floor > 0 else width**2
+    return low, high, point
 
 
 def _norm_range(solution: Solution, surface: np.ndarray, key: str, quantity: str,
@@ -181,19 +186,19 @@ def _norm_range(solution: Solution, surface: np.ndarray, key: str, quantity: str
                 judged: bool) -> list[Entry]:
     """Entries for ``max norm`` (and ``min norm`` when ``lower_bound`` is given)."""
     squared = bz.squared_norm_surface(surface)
-    found = _sqrt_range(squared, bound, tol, "max")
-    upper = math.sqrt(max(found.max_upper, 0.0))
+    low, high, point = _sqrt_range(squared, bound, tol, "max")
+    upper = math.sqrt(max(high, 0.0))
     entries = [Entry(
-        key, quantity, "max", bound, math.sqrt(max(found.max_lower, 0.0)), upper,
-        *_unit_point(solution, found.argmax), "bernstein",
+        key, quantity, "max", bound, math.sqrt(max(low, 0.0)), upper,
+        *_unit_point(solution, point), "bernstein",
         (upper <= bound * (1 + tol)) if judged else None)]
     if lower_bound is not None and lower_bound > 0:
-        found = _sqrt_range(squared, lower_bound, tol, "min")
-        low = math.sqrt(max(found.min_lower, 0.0))
+        low, high, point = _sqrt_range(squared, lower_bound, tol, "min")
+        least = math.sqrt(max(low, 0.0))
         entries.append(Entry(
-            key, quantity, "min", lower_bound, low, math.sqrt(max(found.min_upper, 0.0)),
-            *_unit_point(solution, found.argmin), "bernstein",
-            (low >= lower_bound * (1 - tol)) if judged else None))
+            key, quantity, "min", lower_bound, least, math.sqrt(max(high, 0.0)),
+            *_unit_point(solution, point), "bernstein",
+            (least >= lower_bound * (1 - tol)) if judged else None))
     return entries
 
 
@@ -221,31 +226,37 @@ def _pitch_entry(solution: Solution, bound: float, tol: float) -> Entry:
                  *_unit_point(solution, point), "bernstein", upper <= bound * (1 + tol))
 
 
-def bound_entries(solution: Solution, scenario: Scenario, tol: float) -> list[Entry]:
-    """Speed, strain, bending, angular rate, pitch and acceleration, of the motion and of
-    the auxiliary fields."""
+def bound_entries(solution: Solution, scenario: Scenario, tol: float,
+                  auxiliaries: bool = True) -> list[Entry]:
+    """Speed, strain, bending, angular rate, pitch and acceleration, of the motion and
+    (unless not ``auxiliaries``) of the auxiliary fields, which are reported, never
+    judged."""
     bounds = scenario.bounds
     fields = solution.fields
     length, horizon = solution.length, solution.horizon
     r_t = bz.derivative_surface(fields["r"], 1) / horizon
     r_s = bz.derivative_surface(fields["r"], 0) / length
     nu_min, nu_max = bounds.strain
+
+    def reported(surface: str, key: str, quantity: str, bound: float,
+                 lower_bound: float | None = None) -> list[Entry]:
+        if not auxiliaries:
+            return []
+        return _norm_range(solution, fields[surface], key, quantity, bound, lower_bound, tol,
+                           False)
+
     entries = [
         *_norm_range(solution, r_t, "bounds.speed", "norm(r_t) (m/s)", bounds.speed, None,
                      tol, True),
-        *_norm_range(solution, fields["v"], "bounds.speed", "norm(v), auxiliary",
-                     bounds.speed, None, tol, False),
+        *reported("v", "bounds.speed", "norm(v), auxiliary", bounds.speed),
         *_norm_range(solution, r_s, "bounds.strain", "norm(r_s)", nu_max, nu_min, tol, True),
-        *_norm_range(solution, fields["l"], "bounds.strain", "norm(l), auxiliary", nu_max,
-                     nu_min, tol, False),
+        *reported("l", "bounds.strain", "norm(l), auxiliary", nu_max, nu_min),
         _rate_entry(solution, 0, "bounds.bending", "norm(J(theta) theta_s) (rad/m)",
                     bounds.bending, tol),
-        *_norm_range(solution, fields["h"], "bounds.bending", "norm(h), auxiliary",
-                     bounds.bending, None, tol, False),
+        *reported("h", "bounds.bending", "norm(h), auxiliary", bounds.bending),
         _rate_entry(solution, 1, "bounds.angular_rate", "norm(J(theta) theta_t) (rad/s)",
                     bounds.angular_rate, tol),
-        *_norm_range(solution, fields["w"], "bounds.angular_rate", "norm(w), auxiliary",
-                     bounds.angular_rate, None, tol, False),
+        *reported("w", "bounds.angular_rate", "norm(w), auxiliary", bounds.angular_rate),
         _pitch_entry(solution, bounds.pitch, tol),
     ]
     if bounds.acceleration is not None:
@@ -272,11 +283,14 @@ def obstacle_entries(solution: Solution, scenario: Scenario, tol: float) -> list
     entries = []
     for index, obstacle in enumerate(scenario.obstacles):
         margin = scenario.obstacle_margin(obstacle)
-        found = surface_clearance(relative_surface(solution, obstacle.shape), obstacle,
-                                  tol=tol)
+        surface, shape = relative_surface(solution, obstacle.shape), obstacle.shape
+        if shape.kind == "sphere":  # the exact polynomial ||r - c||^2, no GJK
+            found, method = sphere_clearance(surface, shape.center, shape.radius, tol), "exact"
+        else:
+            found, method = surface_clearance(surface, obstacle, tol=tol), "gjk"
         entries.append(Entry(
             f"obstacles[{index}]", "clearance (m)", "min", margin, found.lower, found.upper,
-            *_unit_point(solution, (found.s_unit, found.t_unit)), "gjk",
+            *_unit_point(solution, (found.s_unit, found.t_unit)), method,
             found.lower >= margin - tol))
     return entries
 
@@ -525,10 +539,10 @@ def separation_entries(solution: Solution, scenario: Scenario, tol: float,
     key, agents = "formation.separation", rod.agents
     operator = chord_operator(solution.degree[0], agents, 1)
     chord = chord_surface(solution.fields["r"], operator) / scales
-    found = _sqrt_range(bz.squared_norm_surface(chord), 1.0, tol, "min")
-    low, high = math.sqrt(max(found.min_lower, 0.0)), math.sqrt(max(found.min_upper, 0.0))
+    low, high, point = _sqrt_range(bz.squared_norm_surface(chord), 1.0, tol, "min")
+    low, high = math.sqrt(max(low, 0.0)), math.sqrt(max(high, 0.0))
     shrink = 1.0 - 1.0 / (agents - 1)
-    s, t = _unit_point(solution, (found.argmin[0] * shrink, found.argmin[1]))
+    s, t = _unit_point(solution, (point[0] * shrink, point[1]))
     quantity = "separation of neighbours along the whole rod" if isotropic else \
         "ellipsoidal separation of neighbours along the whole rod"
     entries = [Entry(key, f"{quantity} {suffix}", "min", unit, low * unit, high * unit, s, t,
@@ -565,8 +579,9 @@ def certify(solution: Solution, scenario: Scenario, agents: int | None = None,
             tol: float = TOL, kinematics: bool = True) -> Certificate:
     """The certificate of ``solution`` for ``scenario`` (N = ``formation.agents`` by default).
 
-    ``kinematics=False`` leaves out the collocated kinematics' residuals, which are
-    reported, never judged (a replan in flight does not wait for them).
+    ``kinematics=False`` leaves out the collocated kinematics' residuals and the
+    auxiliary fields' norms, which are reported, never judged (a replan in flight does not
+    wait for them).
 
     Raises :class:`CannotCertify` for a plan it cannot be computed for and
     :class:`~compiler.bernstein.NotDecided` for a bound its searches could not
@@ -591,7 +606,7 @@ def certify(solution: Solution, scenario: Scenario, agents: int | None = None,
     found = {entry.quantity: entry for entry in agents_found}
     searched = found.get(ANY_TWO) or found[NEIGHBOURS]  # above ALL_PAIRS_LIMIT: neighbours
     entries = [
-        *bound_entries(solution, scenario, tol),
+        *bound_entries(solution, scenario, tol, auxiliaries=kinematics),
         *obstacle_entries(solution, scenario, tol),
         *formation_entries(solution, scenario, tol),
         *(kinematic_entries(solution) if kinematics else ()),

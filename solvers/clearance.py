@@ -268,6 +268,30 @@ def _patch_lower(
     return lower, result.direction
 
 
+def sphere_clearance(C: ArrayLike, center: ArrayLike, radius: float,
+                     tol: float = 1e-6, max_patches: int = DEFAULT_MAX_PATCHES) -> ClearanceResult:
+    """Certified clearance of a Bernstein surface from a sphere, from the exact polynomial.
+
+    ``q(u, w) = ||r(u, w) - c||^2`` is a Bernstein surface of twice the degrees (the
+    paper's product property), so its minimum is found by the branch and bound of
+    :func:`compiler.bernstein.surface_range` (convex hull and end-point values) with no
+    GJK at all, and the clearance is ``sqrt(min q) - radius`` (``sqrt`` is increasing, so
+    the enclosure carries over).  The squared tolerance ``2 radius tol`` gives the
+    clearance to ``tol`` wherever the surface is outside the sphere (``sqrt(q) >= radius``
+    there, and ``d sqrt(q) = dq / (2 sqrt(q))``).  Measured on the replans of Case 1 (the
+    ``bench/replan.py`` case): about a tenth of :func:`surface_clearance`'s time.
+    """
+    surface = np.asarray(C, dtype=float)
+    if surface.ndim != 3 or surface.shape[2] != 3 or not np.all(np.isfinite(surface)):
+        raise ValueError("sphere_clearance needs finite control points (m+1, n+1, 3)")
+    squared = bz.squared_norm_surface(surface - np.asarray(center, dtype=float))
+    gap = 2.0 * max(float(radius), 1e-12) * tol
+    lower, upper, (s_unit, t_unit), visited = bz.surface_minimum(squared, gap, max_patches)
+    return ClearanceResult(math.sqrt(max(lower, 0.0)) - radius,
+                           math.sqrt(max(upper, 0.0)) - radius, s_unit, t_unit, visited, tol,
+                           True)
+
+
 def surface_clearance(
     C: ArrayLike,
     obstacle: Any,

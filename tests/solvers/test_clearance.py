@@ -318,3 +318,23 @@ def test_points_clearance_is_the_smallest_signed_distance(kind):
     np.testing.assert_array_equal(found.point, grid[found.index])
     result = surface_clearance(C, shape, tol=TOL)
     assert result.lower <= found.value + SLACK
+
+
+def test_the_exact_sphere_clearance_agrees_with_the_gjk_search_and_dense_sampling():
+    """sphere_clearance (the polynomial ||r - c||^2, no GJK) encloses the dense reference
+    as surface_clearance does, for surfaces clear of, touching and through a sphere."""
+    from rodplan.solvers.clearance import sphere_clearance
+
+    rng = np.random.default_rng(11)
+    cases = [(random_surface(rng), random_obstacle("sphere", rng)) for _ in range(4)]
+    touching = shapes_below()["sphere"]
+    cases += [(bowl(), touching), (bowl(depth=0.05), touching)]
+    for C, shape in cases:
+        exact = sphere_clearance(C, shape.center, shape.radius, tol=TOL)
+        reference = check_clearance(exact, C, shape)
+        searched = surface_clearance(C, shape, tol=TOL)
+        assert exact.lower <= searched.upper + SLACK
+        assert searched.lower <= exact.upper + SLACK
+        if reference >= 0:
+            assert exact.upper - exact.lower <= TOL + SLACK
+    assert sphere_clearance(bowl(), touching.center, touching.radius).upper <= TOL
