@@ -184,7 +184,15 @@ def sample(solution: Solution, agents: int, times: Any) -> dict[str, np.ndarray]
 def verify(solution: Solution, scenario: Scenario, *, agents: int | None = None,
            tol: float = TOL) -> Certificate:
     """The certificate of ``solution`` for ``scenario`` on the continuum (what ``rodplan
-    verify`` prints): ``certificate.passed`` and one entry per judged constraint."""
+    verify`` prints): ``certificate.passed`` and one entry per judged constraint.  For a
+    sheet (a :class:`~solvers.sheet_solution.SheetSolution` and its scenario), the
+    :class:`~solvers.sheet_certificate.SheetCertificate` (``certified``, ``findings``)."""
+    if isinstance(scenario, SheetScenario):
+        from rodplan.solvers.sheet_certificate import certify_sheet
+
+        if agents is not None:
+            raise TypeError("agents: not for a sheet (its agents are the scenario's)")
+        return certify_sheet(scenario, solution.r, solution.theta, solution.horizon)
     return certify(solution, scenario, agents=agents, tol=tol)
 
 
@@ -196,8 +204,19 @@ def read(path: str | os.PathLike[str], *, unverified: bool = False) -> tuple[Sol
     file and :class:`rodplan.trusted.PlanRefused` when the recomputed
     certificate fails, unless ``unverified``.
     """
-    from rodplan.trusted import PlanRefused, read_plan, recertify
+    from rodplan.solvers.sheet_solution import SHEET_FORMAT
+    from rodplan.solvers.solution_file import FORMAT, load_document
+    from rodplan.trusted import PlanRefused, read_plan, recertify, sheet_certified
 
+    document = load_document(path, (FORMAT, SHEET_FORMAT))
+    if document.get("format") == SHEET_FORMAT:  # a sheet's: (SheetSolution, SheetScenario)
+        try:
+            checked = sheet_certified(document, str(path))
+        except PlanRefused as error:
+            if not unverified or error.plan is None:
+                raise
+            checked = error.plan
+        return checked.solution, checked.scenario
     plan_read = read_plan(path)
     try:
         checked = recertify(plan_read.document, str(path))
@@ -218,6 +237,15 @@ def save(result: Plan, scenario: Scenario, folder: str | os.PathLike[str], *,
     from rodplan.agents import RATE
     from rodplan.outputs import Outputs, write_set
 
+    if isinstance(scenario, SheetScenario):  # ``result`` is plan()'s SheetPlan
+        from rodplan.sheets import write_sheet_set
+
+        if agents is not None:
+            raise TypeError("agents: not for a sheet (its agents are the scenario's)")
+        with Outputs.open(folder) as outputs:
+            written, _ = write_sheet_set(outputs, result, RATE if rate is None else rate,
+                                         record)
+        return written
     with Outputs.open(folder) as outputs:
         written, _ = write_set(outputs, result, scenario,
                                agents if agents is not None else scenario.formation.agents,
@@ -357,9 +385,15 @@ def export(solution: Solution, path: str | os.PathLike[str], *, agents: int,
 def record(solution: Solution, scenario: Scenario, path: str | os.PathLike[str], *,
            agents: int | None = None, rate: float | None = None,
            certificate: Certificate | None = None) -> Path:
-    """A rerun recording (``.rrd``) of the plan at ``path`` (see :mod:`rodplan.recording`)."""
+    """A rerun recording (``.rrd``) of the plan at ``path`` (see :mod:`rodplan.recording`;
+    a sheet's: :func:`rodplan.sheets.record_sheet`)."""
     from rodplan.agents import RATE
     from rodplan.recording import record as record_plan
+
+    if isinstance(scenario, SheetScenario):
+        from rodplan.sheets import record_sheet
+
+        return record_sheet(solution, scenario, Path(path))
 
     return record_plan(solution, scenario, path, agents=agents,
                        rate=RATE if rate is None else rate, certificate=certificate)

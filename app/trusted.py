@@ -186,7 +186,7 @@ def _certified(plan: SavedPlan, path: str, tol: float = TOL,
     return plan
 
 
-def _sheet_certified(document: dict[str, Any], path: str) -> SavedPlan:
+def sheet_certified(document: dict[str, Any], path: str) -> SavedPlan:
     """A sheet's document validated and re-certified
     (:func:`solvers.sheet_certificate.certify_sheet`), refused as :func:`_certified` does."""
     from rodplan.solvers.sheet_certificate import certify_sheet
@@ -242,7 +242,7 @@ def load_plan(path: str, *, unverified: bool = False, require_solved: bool = Fal
         raise CommandFailed(f"{path}: status: {status if sheet else plan.solution.status}, "
                             f"not solved: no plan to {use}", code=NOT_SOLVED)
     try:
-        return _sheet_certified(document, path) if sheet else _certified(plan, path)
+        return sheet_certified(document, path) if sheet else _certified(plan, path)
     except PlanRefused as error:
         if unverified and error.plan is not None:
             typer.echo(f"{error.path}: warning: {error.detail}; used anyway (--unverified)",

@@ -652,7 +652,7 @@ def _minimize(surface: np.ndarray, tol: float, max_patches: int):
             continue
         if visited >= max_patches:
             raise NotDecided(
-                f"surface_range did not reach tol={tol:g} within {max_patches} patches "
+                f"a surface's minimum did not reach tol={tol:g} within {max_patches} patches "
                 f"(gap {best_value - lower:.3g}); raise max_patches or tol"
             )
         spread_s = np.abs(np.diff(patch, axis=0)).max() if m > 0 else 0.0

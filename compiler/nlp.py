@@ -43,8 +43,9 @@ class RowBlock:
         return self.stop - self.start
 
 
-KNOWN_FUNCTIONS = 64
-"""CasADi functions of :meth:`NLP.function` remembered for their expressions."""
+KNOWN_FUNCTIONS = 8
+"""CasADi functions of :meth:`NLP.function` remembered for their expressions (each holds
+its problem's expressions alive, so few: a replanning loop uses two)."""
 _FUNCTIONS: OrderedDict = OrderedDict()
 
 

@@ -462,7 +462,8 @@ class EulerAttitude(Model):
     R = Rz(yaw) Ry(pitch) Rx(roll), the same for every agent along the edge."""
 
 
-def _attitude_tag(value: Any) -> str | None:
+def attitude_tag(value: Any) -> str | None:
+    """The discriminator of an attitude: a name (``~name``) or ``{euler}`` (``~euler``)."""
     if isinstance(value, str):
         return "~name"
     if isinstance(value, dict | EulerAttitude):
@@ -483,7 +484,7 @@ def _attitude_before(value: Any) -> Any:
 AttitudeName = Annotated[Literal["free", "tangent"], choice_validator(("free", "tangent"))]
 Attitude = Annotated[
     Annotated[AttitudeName, Tag("~name")] | Annotated[EulerAttitude, Tag("~euler")],
-    Discriminator(_attitude_tag),
+    Discriminator(attitude_tag),
 ]
 
 

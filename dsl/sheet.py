@@ -51,6 +51,7 @@ from rodplan.dsl.models import (
     Solver,
     Time,
     _nonzero_unit,
+    attitude_tag,
 )
 from rodplan.dsl.types import (
     Flag,
@@ -280,14 +281,6 @@ class Grid(_Points):
                 + (1 - a) * b * grid[i, j + 1] + a * b * grid[i + 1, j + 1])
 
 
-def _sheet_attitude_tag(value: Any) -> str | None:
-    if isinstance(value, str):
-        return "~name"
-    if isinstance(value, dict | EulerAttitude):
-        return "~euler"
-    return None
-
-
 def _sheet_attitude_before(value: Any) -> Any:
     if isinstance(value, str | dict | EulerAttitude):
         return value
@@ -300,7 +293,7 @@ def _sheet_attitude_before(value: Any) -> Any:
 SheetAttitudeName = Annotated[Literal["free", "surface"], choice_validator(("free", "surface"))]
 SheetAttitude = Annotated[
     Annotated[SheetAttitudeName, Tag("~name")] | Annotated[EulerAttitude, Tag("~euler")],
-    Discriminator(_sheet_attitude_tag),
+    Discriminator(attitude_tag),
 ]
 
 
@@ -376,10 +369,10 @@ class SheetSize(Model):
     """[N1, N2]: agents on a grid, agent (i, j) at s = (i L1 / (N1 - 1), j L2 / (N2 - 1));
     each at least 2, at most 1 000 000 in all (default [5, 5]). It never changes the
     optimization problem."""
-    places: Annotated[tuple[Pair, ...], Field(min_length=1, max_length=MAX_SHEET_PLACES)] \
+    places: Annotated[tuple[Pair, ...], Field(min_length=2, max_length=MAX_SHEET_PLACES)] \
         | None = None
     """The agents one by one instead of a grid: [[s1, s2], ...] (m), each within
-    [0, L1] x [0, L2], at most 10 000; agent k is the k-th. Not with `agents`."""
+    [0, L1] x [0, L2], 2 to 10 000; agent k is the k-th. Not with `agents`."""
 
     @field_validator("agents")
     @classmethod

@@ -276,16 +276,21 @@ def sphere_clearance(C: ArrayLike, center: ArrayLike, radius: float,
     paper's product property), so its minimum is found by the branch and bound of
     :func:`compiler.bernstein.surface_range` (convex hull and end-point values) with no
     GJK at all, and the clearance is ``sqrt(min q) - radius`` (``sqrt`` is increasing, so
-    the enclosure carries over).  The squared tolerance ``2 radius tol`` gives the
-    clearance to ``tol`` wherever the surface is outside the sphere (``sqrt(q) >= radius``
-    there, and ``d sqrt(q) = dq / (2 sqrt(q))``).  Measured on the replans of Case 1 (the
+    the enclosure carries over).  The squared tolerance ``2 max(radius, sqrt(q_hull)) tol``
+    (``q_hull`` the least control point of q, below its minimum) gives the clearance to
+    ``tol`` wherever the surface is outside the sphere (``sqrt(q) >= radius`` there, and
+    ``d sqrt(q) = dq / (2 sqrt(q))``), however far it is.  Measured on the replans of Case 1 (the
     ``bench/replan.py`` case): about a tenth of :func:`surface_clearance`'s time.
     """
     surface = np.asarray(C, dtype=float)
     if surface.ndim != 3 or surface.shape[2] != 3 or not np.all(np.isfinite(surface)):
         raise ValueError("sphere_clearance needs finite control points (m+1, n+1, 3)")
     squared = bz.squared_norm_surface(surface - np.asarray(center, dtype=float))
-    gap = 2.0 * max(float(radius), 1e-12) * tol
+    # the hull's least control point is below min q, so this gap keeps sqrt(q)'s width
+    # within tol at any distance (a fixed 2 radius tol is finer than the doubles of a
+    # squared distance far away: the search would never end)
+    floor = math.sqrt(max(float(squared.min()), 0.0))
+    gap = 2.0 * max(float(radius), floor, 1e-12) * tol
     lower, upper, (s_unit, t_unit), visited = bz.surface_minimum(squared, gap, max_patches)
     return ClearanceResult(math.sqrt(max(lower, 0.0)) - radius,
                            math.sqrt(max(upper, 0.0)) - radius, s_unit, t_unit, visited, tol,

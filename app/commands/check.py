@@ -58,13 +58,13 @@ def sheet_summary(file: str, scenario: SheetScenario) -> str:
             f"obstacle{'s' if count != 1 else ''}")
 
 
-def _sheet_report(file: str, scenario: SheetScenario, quiet: bool) -> dict[str, Any]:
-    """Check a sheet scenario (the language, then what its fitted edges show) and compile
-    it for its size: its JSON report."""
+def _sheet_report(file: str, scenario: SheetScenario, quiet: bool,
+                  diagnostics: list[Diagnostic]) -> dict[str, Any]:
+    """A sheet scenario's report: the language's ``diagnostics``, then what its fitted
+    edges show, and its size compiled: its JSON report."""
     from rodplan.compiler.sheet import compile_sheet
     from rodplan.compiler.sheet import edge_diagnostics as sheet_edge_diagnostics
 
-    diagnostics = check(scenario)
     if not any(d.is_error for d in diagnostics):
         diagnostics = [*diagnostics, *sheet_edge_diagnostics(scenario)]
     ok = not any(d.is_error for d in diagnostics)
@@ -153,7 +153,7 @@ def _scenario_report(file: str, quiet: bool) -> dict[str, Any]:
     JSON report."""
     scenario, diagnostics = check_file(file)
     if isinstance(scenario, SheetScenario):
-        return _sheet_report(file, scenario, quiet)
+        return _sheet_report(file, scenario, quiet, diagnostics)
     ok = scenario is not None and not any(d.is_error for d in diagnostics)
     size = None
     if ok:

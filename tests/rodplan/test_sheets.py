@@ -419,8 +419,9 @@ def test_agents_given_one_by_one_are_planned_certified_and_exported_in_order(tmp
 
 
 @pytest.mark.parametrize(("places", "message"), [
-    ("[[0.5, 1.5]]", "a place is off the sheet"),
-    ("[]", "at least 1"),
+    ("[[0.5, 0.5], [0.5, 1.5]]", "a place is off the sheet"),
+    ("[]", "at least 2"),
+    ("[[0.5, 0.5]]", "at least 2"),
 ])
 def test_places_off_the_sheet_or_none_are_refused(places, message):
     from rodplan.dsl import ScenarioError, loads_scenario
@@ -454,3 +455,18 @@ def test_a_sheet_file_of_the_retired_format_says_what_to_do(dome_run, tmp_path):
     assert "before sheets had an attitude field" in result.output
     assert "solve its scenario again" in result.output
     assert len(result.output.strip().splitlines()) == 1
+
+
+def test_the_python_api_verifies_saves_records_and_reads_a_sheet(sheet_dome_plan, tmp_path):
+    """rodplan.verify, save, record and read take a sheet's plan as the CLI does."""
+    import rodplan
+
+    plan = sheet_dome_plan
+    certificate = rodplan.verify(plan.solution, plan.scenario)
+    assert certificate.certified
+    written = rodplan.save(plan, plan.scenario, tmp_path / "run")
+    assert {path.name for path in written} == {"solution.json", "agents.csv", "recording.rrd"}
+    assert rodplan.record(plan.solution, plan.scenario, tmp_path / "again.rrd").is_file()
+    solution, scenario = rodplan.read(tmp_path / "run" / "solution.json")
+    np.testing.assert_array_equal(solution.theta, plan.theta)
+    assert scenario.model_dump(mode="json") == plan.scenario.model_dump(mode="json")

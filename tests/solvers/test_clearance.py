@@ -338,3 +338,20 @@ def test_the_exact_sphere_clearance_agrees_with_the_gjk_search_and_dense_samplin
         if reference >= 0:
             assert exact.upper - exact.lower <= TOL + SLACK
     assert sphere_clearance(bowl(), touching.center, touching.radius).upper <= TOL
+
+
+def test_the_exact_sphere_clearance_of_a_far_surface_ends_at_its_tolerance():
+    """10 km from a 1 mm ball the squared distance is 1e8: a tolerance fixed on the squares
+    (2 radius tol) is below its doubles' spacing and the search never ends; scaled with
+    the distance it ends at once, to tol in metres."""
+    from rodplan.solvers.clearance import sphere_clearance
+
+    C = random_surface(np.random.default_rng(5))
+    center = np.array([1e4, 0.0, 0.0])
+    found = sphere_clearance(C, center, 1e-3, tol=TOL, max_patches=2000)
+    grid = np.linspace(0, 1, 101)
+    points = bz.evaluate_surface(C, grid, grid).reshape(-1, 3)
+    dense = float(np.linalg.norm(points - center, axis=1).min()) - 1e-3
+    assert found.lower <= dense + SLACK
+    assert found.upper - found.lower <= TOL
+    assert found.patches < 2000
