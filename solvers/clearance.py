@@ -274,13 +274,14 @@ def sphere_clearance(C: ArrayLike, center: ArrayLike, radius: float,
 
     ``q(u, w) = ||r(u, w) - c||^2`` is a Bernstein surface of twice the degrees (the
     paper's product property), so its minimum is found by the branch and bound of
-    :func:`compiler.bernstein.surface_range` (convex hull and end-point values) with no
+    :func:`compiler.bernstein.surface_minimum` (convex hull and end-point values) with no
     GJK at all, and the clearance is ``sqrt(min q) - radius`` (``sqrt`` is increasing, so
     the enclosure carries over).  The squared tolerance ``2 max(radius, sqrt(q_hull)) tol``
     (``q_hull`` the least control point of q, below its minimum) gives the clearance to
     ``tol`` wherever the surface is outside the sphere (``sqrt(q) >= radius`` there, and
-    ``d sqrt(q) = dq / (2 sqrt(q))``), however far it is.  Measured on the replans of Case 1 (the
-    ``bench/replan.py`` case): about a tenth of :func:`surface_clearance`'s time.
+    ``d sqrt(q) = dq / (2 sqrt(q))``), however far it is.  Measured on the replans of
+    Case 1 (the ``bench/replan.py`` case): about a tenth of :func:`surface_clearance`'s
+    time.
     """
     surface = np.asarray(C, dtype=float)
     if surface.ndim != 3 or surface.shape[2] != 3 or not np.all(np.isfinite(surface)):
