@@ -283,9 +283,15 @@ def _edges(scenario: SheetScenario, r: np.ndarray, theta: np.ndarray,
     degrees = vol.degrees_of(r)
     pins = pinned_layers(scenario, degrees)
     found = []
-    for name, volume, layers, unit in (
-            ("surface", r, pins, "m"),
-            ("attitude", theta, pinned_attitudes(scenario, degrees, pins), "rad")):
+    try:
+        attitudes = pinned_attitudes(scenario, degrees, pins)
+    except ValueError:  # a file's scenario whose surface edge has no frame: nothing to match
+        attitudes = {}
+        found.append(SheetFinding("formations", "an edge attitude (the fitted surface has no "
+                                  "normal somewhere)", "max", math.inf, EDGE_TOLERANCE,
+                                  (0.0, 0.0, 0.0)))
+    for name, volume, layers, unit in (("surface", r, pins, "m"),
+                                       ("attitude", theta, attitudes, "rad")):
         for k, layer in sorted(layers.items()):
             key = "initial" if k < n / 2 else "final"
             place = (0.5 * scenario.size[0], 0.5 * scenario.size[1], 0.0 if k < n / 2 else T)

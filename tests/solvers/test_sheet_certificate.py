@@ -191,3 +191,19 @@ def test_a_degenerate_file_is_decided_within_the_budget(sheet_dome_plan):
     certificate = certify_sheet(scenario, flat, plan.theta, plan.horizon)
     assert time.perf_counter() - start < 60  # a guard against a hang, not a speed test
     assert len(certificate.findings) > 300
+
+
+def test_a_scenario_whose_surface_edge_has_no_frame_fails_instead_of_raising(sheet_dome_plan):
+    """An untrusted file may hold a scenario the checks would refuse: a `surface` attitude
+    on a folded patch (its normal vanishes) is a failing finding, not a traceback."""
+    from rodplan.dsl.sheet import SheetScenario
+
+    data = sheet_dome_plan.scenario.model_dump(mode="json")
+    data["formations"]["final"] = {
+        "patch": {"points": [[[0, 0, 0], [0, 1, 0]], [[-1, 0, 0], [-1, -0.9, 0]]]},
+        "attitude": "surface", "at_rest": True}
+    folded = SheetScenario.model_validate(data)
+    certificate = certify_sheet(folded, sheet_dome_plan.r, sheet_dome_plan.theta,
+                                sheet_dome_plan.horizon)
+    assert not certificate.certified
+    assert any("no normal" in f.label and not f.holds for f in certificate.findings)
