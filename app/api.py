@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -301,7 +302,7 @@ def solve_into(scenario: Scenario, folder: str | os.PathLike[str], *,
     after SIGINT or SIGTERM; a solve that fails is the plan's status.
     """
     from rodplan.agents import RATE
-    from rodplan.outputs import OutputError, Outputs, write_set
+    from rodplan.outputs import write_set
     from rodplan.solvers.backends import UnknownBackend, backend
 
     errors = [d for d in (check(scenario) if diagnostics is None else diagnostics)
@@ -317,26 +318,38 @@ def solve_into(scenario: Scenario, folder: str | os.PathLike[str], *,
             where.line if where else None, where.column if where else None)]) from None
     folder = Path(folder)
     count = agents if agents is not None else scenario.formation.agents
+    with writing_run(folder) as (outputs, flag, held):
+        planned = held["plan"] = plan_scenario(scenario, scenario.source_file, agents=count,
+                                               progress=progress, stage=stage)
+        if flag["interrupted"]:
+            raise KeyboardInterrupt
+        if stage is not None:
+            stage("writing")
+        written, notes = write_set(outputs, planned, scenario, count,
+                                   RATE if rate is None else rate, record=record, table=table)
+    return Saved(planned, folder, tuple(written), tuple(notes))
+
+
+@contextmanager
+def writing_run(folder: Path):
+    """One run's output set into ``folder``, as ``rodplan solve`` writes it (rods and sheets
+    alike): the folder opened (and locked) before any work, SIGINT and SIGTERM held as a
+    flag, and what goes wrong inside mapped to :class:`Stopped` (an interrupt) or
+    :class:`NotSaved` (files that cannot be written, with the plan the body put in
+    ``held["plan"]``).  Yields ``(outputs, flag, held)``."""
+    from rodplan.outputs import OutputError, Outputs
+
     outputs = Outputs.open(folder)
-    planned: Plan | None = None
+    held: dict[str, Any] = {"plan": None}
     with outputs, interrupt_flag() as flag:
         try:
-            planned = plan_scenario(scenario, scenario.source_file, agents=count,
-                                    progress=progress, stage=stage)
-            if flag["interrupted"]:
-                raise KeyboardInterrupt
-            if stage is not None:
-                stage("writing")
-            written, notes = write_set(outputs, planned, scenario, count,
-                                       RATE if rate is None else rate, record=record,
-                                       table=table)
+            yield outputs, flag, held
         except KeyboardInterrupt:
             raise Stopped(flag["signal"], outputs.committed, folder) from None
         except (OutputError, OSError) as error:
             reason = str(error) if isinstance(error, OutputError) else \
                 f"{folder}: cannot write: {error.strerror or error}"
-            raise NotSaved(reason, folder, planned) from None
-    return Saved(planned, folder, tuple(written), tuple(notes))
+            raise NotSaved(reason, folder, held["plan"]) from None
 
 
 def export(solution: Solution, path: str | os.PathLike[str], *, agents: int,

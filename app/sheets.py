@@ -352,26 +352,15 @@ def sheet_solve_into(scenario: SheetScenario, folder: Path, *, rate: float = 20.
     scenario ``rodplan.api.check`` refuses, ``rodplan.api.NotSaved`` when the files cannot be
     written and ``rodplan.api.Stopped`` after SIGINT or SIGTERM (the folder is then as it
     was, or holds this run's whole set)."""
-    from rodplan.api import NotSaved, Stopped, check
+    from rodplan.api import check, writing_run
     from rodplan.dsl import ScenarioError
-    from rodplan.interrupts import interrupt_flag
-    from rodplan.outputs import OutputError, Outputs
 
     errors = [d for d in check(scenario) if d.is_error]
     if errors:
         raise ScenarioError(errors)
-    outputs = Outputs.open(folder)
-    planned = None
-    with outputs, interrupt_flag() as flag:
-        try:
-            planned = plan_sheet(scenario)
-            if flag["interrupted"]:
-                raise KeyboardInterrupt
-            written, notes = write_sheet_set(outputs, planned, rate, record)
-        except KeyboardInterrupt:
-            raise Stopped(flag["signal"], outputs.committed, folder) from None
-        except (OutputError, OSError) as error:
-            reason = str(error) if isinstance(error, OutputError) else \
-                f"{folder}: cannot write: {error.strerror or error}"
-            raise NotSaved(reason, folder, None) from None
+    with writing_run(folder) as (outputs, flag, _):
+        planned = plan_sheet(scenario)
+        if flag["interrupted"]:
+            raise KeyboardInterrupt
+        written, notes = write_sheet_set(outputs, planned, rate, record)
     return planned, written, notes

@@ -110,9 +110,9 @@ class SheetBlock:
 class SheetNLP(NLP):
     """One transcribed sheet scenario.
 
-    ``r`` maps ``x`` to r's control points (flat, C order of ``(m1+1, m2+1, n+1, 3)``);
-    ``slices`` names each block of ``x``; ``horizon`` is T when fixed, ``None`` when T is
-    ``x[slices['horizon']]``.
+    ``slices`` names each block of ``x`` (``r`` and ``theta``: control points, C order of
+    ``(m1+1, m2+1, n+1, 3)``; :meth:`r_values`, :meth:`theta_values`); ``horizon`` is T when
+    fixed, ``None`` when T is ``x[slices['horizon']]``.
     """
 
     degree: vol.Degrees = (4, 4, 4)
@@ -120,8 +120,6 @@ class SheetNLP(NLP):
     horizon: float | None = None
     slices: dict[str, slice] = field(default_factory=dict)
     blocks: tuple[SheetBlock, ...] = ()
-    r: ca.SX = field(default=None, repr=False)  # type: ignore[assignment]
-    rate_gain: float | None = None
 
     def r_values(self, x: np.ndarray) -> np.ndarray:
         """r's control points ``(m1+1, m2+1, n+1, 3)`` at a numeric ``x``."""
@@ -555,7 +553,7 @@ def compile_sheet(scenario: SheetScenario) -> SheetNLP:
         x0=np.concatenate(b.start),
         p=growth, p0=np.ones(len(scenario.obstacles)),
         degree=degrees, size=(l1, l2), horizon=horizon_start if fixed else None,
-        slices=dict(b.slices), blocks=tuple(b.blocks), r=r, rate_gain=gain,
+        slices=dict(b.slices), blocks=tuple(b.blocks),
     )
 
 

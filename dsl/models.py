@@ -471,21 +471,25 @@ def attitude_tag(value: Any) -> str | None:
     return None
 
 
-def _attitude_before(value: Any) -> Any:
-    if isinstance(value, str | dict | EulerAttitude):
-        return value
-    raise PydanticCustomError(
-        "choice",
-        "not an accepted attitude",
-        {"expected": "'free', 'tangent' or {euler: [roll, pitch, yaw]}", "found": describe(value)},
-    )
+def attitude_choice(names: tuple[str, ...]) -> tuple[Any, Any]:
+    """An edge's ``attitude`` type, one of ``names`` or ``{euler: [roll, pitch, yaw]}``, and
+    its before-validator (which names what is accepted when neither is given): rods take
+    ``("free", "tangent")``, sheets ``("free", "surface")``."""
+    expected = ", ".join(f"'{name}'" for name in names) + " or {euler: [roll, pitch, yaw]}"
+
+    def before(value: Any) -> Any:
+        if isinstance(value, str | dict | EulerAttitude):
+            return value
+        raise PydanticCustomError("choice", "not an accepted attitude",
+                                  {"expected": expected, "found": describe(value)})
+
+    named = Annotated[Literal[names], choice_validator(names)]  # type: ignore[valid-type]
+    kind = Annotated[Annotated[named, Tag("~name")] | Annotated[EulerAttitude, Tag("~euler")],
+                     Discriminator(attitude_tag)]
+    return kind, before
 
 
-AttitudeName = Annotated[Literal["free", "tangent"], choice_validator(("free", "tangent"))]
-Attitude = Annotated[
-    Annotated[AttitudeName, Tag("~name")] | Annotated[EulerAttitude, Tag("~euler")],
-    Discriminator(attitude_tag),
-]
+Attitude, _attitude_before = attitude_choice(("free", "tangent"))
 
 
 class Formation(OneOf):

@@ -21,18 +21,16 @@ Obstacles, ``margin``, ``time`` and ``solver`` are those of rods.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, ClassVar, Literal
+from typing import Annotated, Any, ClassVar
 
 import numpy as np
 from pydantic import (
-    Discriminator,
     Field,
-    Tag,
     field_validator,
     model_serializer,
     model_validator,
 )
-from pydantic_core import InitErrorDetails, PydanticCustomError, ValidationError
+from pydantic_core import InitErrorDetails, ValidationError
 
 from rodplan.dsl import geometry
 from rodplan.dsl.limits import (
@@ -51,7 +49,7 @@ from rodplan.dsl.models import (
     Solver,
     Time,
     _nonzero_unit,
-    attitude_tag,
+    attitude_choice,
 )
 from rodplan.dsl.types import (
     Flag,
@@ -63,7 +61,6 @@ from rodplan.dsl.types import (
     PositivePair,
     Text,
     Vector,
-    choice_validator,
     describe,
     rule,
     shaped,
@@ -281,20 +278,7 @@ class Grid(_Points):
                 + (1 - a) * b * grid[i, j + 1] + a * b * grid[i + 1, j + 1])
 
 
-def _sheet_attitude_before(value: Any) -> Any:
-    if isinstance(value, str | dict | EulerAttitude):
-        return value
-    raise PydanticCustomError(
-        "choice", "not an accepted attitude",
-        {"expected": "'free', 'surface' or {euler: [roll, pitch, yaw]}",
-         "found": describe(value)})
-
-
-SheetAttitudeName = Annotated[Literal["free", "surface"], choice_validator(("free", "surface"))]
-SheetAttitude = Annotated[
-    Annotated[SheetAttitudeName, Tag("~name")] | Annotated[EulerAttitude, Tag("~euler")],
-    Discriminator(attitude_tag),
-]
+SheetAttitude, _sheet_attitude_before = attitude_choice(("free", "surface"))
 
 
 class SheetEdge(OneOf):
@@ -369,8 +353,8 @@ class SheetSize(Model):
     """[N1, N2]: agents on a grid, agent (i, j) at s = (i L1 / (N1 - 1), j L2 / (N2 - 1));
     each at least 2, at most 1 000 000 in all (default [5, 5]). It never changes the
     optimization problem."""
-    places: Annotated[tuple[Pair, ...], Field(min_length=2, max_length=MAX_SHEET_PLACES)] \
-        | None = None
+    places: Annotated[tuple[Pair, ...], Field(max_length=MAX_SHEET_PLACES,
+                                              json_schema_extra={"minItems": 2})] | None = None
     """The agents one by one instead of a grid: [[s1, s2], ...] (m), each within
     [0, L1] x [0, L2], 2 to 10 000; agent k is the k-th. Not with `agents`."""
 
@@ -393,6 +377,10 @@ class SheetSize(Model):
             raise rule("give the agents as a grid or as places, not both", path=("places",),
                        found="formation.sheet.agents and formation.sheet.places",
                        expected="one of them")
+        if len(self.places) < 2:  # here, not a length rule: a bad item says it alone
+            raise rule("a sheet needs at least 2 agents", path=("places",),
+                       found=f"{len(self.places)} place{'s' if len(self.places) != 1 else ''}",
+                       expected="at least 2 places")
         l1, l2 = self.size
         for index, (s1, s2) in enumerate(self.places):
             if not (0.0 <= s1 <= l1 and 0.0 <= s2 <= l2):
