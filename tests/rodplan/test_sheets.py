@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -282,6 +283,12 @@ def test_replay_records_a_sheets_solution_first(dome_run, tmp_path, monkeypatch)
     (lambda d: d.update(r=np.zeros((5, 5, 3, 3)).tolist()), "shape (5, 5, 5, 3)"),
     (lambda d: d.update(r=(np.ones((5, 5, 5, 3)) * 1e9).tolist()), "finite coordinates"),
     (lambda d: d["r"][0][0][0].__setitem__(1, True), "r[0][0][0][1]: bool, expected a number"),
+    (lambda d: d.pop("theta"), "theta: NoneType, expected control points of shape"),
+    (lambda d: d.update(theta=None), "theta: NoneType, expected control points of shape"),
+    (lambda d: d.update(theta=np.zeros((5, 5, 4, 3)).tolist()), "theta[0][0]: 4 items"),
+    (lambda d: d["theta"][0][0][0].__setitem__(2, True), "theta[0][0][0][2]: bool"),
+    (lambda d: d["theta"][1][0][0].__setitem__(0, "0.1"), "theta[1][0][0][0]: str"),
+    (lambda d: d.update(theta=(np.ones((5, 5, 5, 3)) * 1e300).tolist()), "finite angles"),
     (lambda d: d.update(horizon=-1), "horizon: expected seconds"),
     (lambda d: d["scenario"]["formation"]["sheet"].update(agents=[1, 5]), "scenario.formation"),
     (lambda d: d.pop("scenario"), "scenario: missing"),
@@ -420,16 +427,27 @@ def test_agents_given_one_by_one_are_planned_certified_and_exported_in_order(tmp
 
 @pytest.mark.parametrize(("places", "message"), [
     ("[[0.5, 0.5], [0.5, 1.5]]", "a place is off the sheet"),
-    ("[]", "at least 2"),
-    ("[[0.5, 0.5]]", "at least 2"),
+    ("[[0.5, 0.5], [-0.1, 0.5]]", "a place is off the sheet"),
+    ("[]", "a sheet needs at least 2 agents (found 0 places"),
+    ("[[0.5, 0.5]]", "a sheet needs at least 2 agents (found 1 place,"),
+    ("[[0.5, 0.5], [.nan, 0.5]]", "places"),
+    ("[[0.5, 0.5], [.inf, 0.5]]", "places"),
+    ("[[0.5, 0.5], [true, 0.5]]", "places[1][0]: not a number (found true"),
+    ("[[0.5, 0.5], [0.5, 0.5, 0.5]]", "places[1]: wrong number of items"),
+    ("[[0.5, 0.5], 0.5]", "places[1]: not a list (found 0.5"),
+    ("7", "places"),
+    ("[" + ", ".join(["[0.5, 0.5]"] * 10_001) + "]", "at most 10000"),
 ])
 def test_places_off_the_sheet_or_none_are_refused(places, message):
+    """Each hostile list gets its own message, and only it (no "too few items" beside a bad
+    item)."""
     from rodplan.dsl import ScenarioError, loads_scenario
 
     text = PLACES.replace(
         "[[0.5, 0.5], [0, 0], [1, 0], [1, 1], [0, 1], [0.25, 0.75], [0.8, 0.3]]", places)
-    with pytest.raises(ScenarioError, match=message):
+    with pytest.raises(ScenarioError, match=re.escape(message)) as caught:
         loads_scenario(text, "p.yaml")
+    assert len(caught.value.diagnostics) == 1
 
 
 def test_places_and_a_grid_together_are_refused():
@@ -470,3 +488,21 @@ def test_the_python_api_verifies_saves_records_and_reads_a_sheet(sheet_dome_plan
     solution, scenario = rodplan.read(tmp_path / "run" / "solution.json")
     np.testing.assert_array_equal(solution.theta, plan.theta)
     assert scenario.model_dump(mode="json") == plan.scenario.model_dump(mode="json")
+
+
+
+@pytest.mark.parametrize(("attitude", "message"), [
+    ("tangent", "(found 'tangent', expected one of 'free', 'surface')"),
+    ("surfce", "did you mean 'surface'"),
+    ("3", "'free', 'surface' or {euler: [roll, pitch, yaw]}"),
+    ("{euler: [0, 0]}", "euler"),
+    ("{euler: [0, .nan, 0]}", "euler"),
+    ("{euler: [0, 0, 0], extra: 1}", "extra"),
+])
+def test_hostile_sheet_attitudes_are_one_line_errors(attitude, message):
+    from rodplan.dsl import ScenarioError, loads_scenario
+
+    text = PLACES.replace("attitude: surface", f"attitude: {attitude}")
+    with pytest.raises(ScenarioError, match=re.escape(message)) as caught:
+        loads_scenario(text, "a.yaml")
+    assert all(d.line is not None for d in caught.value.diagnostics)
