@@ -199,7 +199,8 @@ def verify(solution: Solution, scenario: Scenario, *, agents: int | None = None,
 
 def read(path: str | os.PathLike[str], *, unverified: bool = False) -> tuple[Solution,
                                                                                Scenario]:
-    """The plan in a solution file and its scenario, re-certified (the file is untrusted).
+    """The plan in a solution file and its scenario, re-certified (the file is untrusted); a
+    sheet's file gives a :class:`~solvers.sheet_solution.SheetSolution` and its scenario.
 
     Raises :class:`solvers.solution_file.SolutionFileError` for a malformed
     file and :class:`rodplan.trusted.PlanRefused` when the recomputed
@@ -207,24 +208,16 @@ def read(path: str | os.PathLike[str], *, unverified: bool = False) -> tuple[Sol
     """
     from rodplan.solvers.sheet_solution import SHEET_FORMAT
     from rodplan.solvers.solution_file import FORMAT, load_document
-    from rodplan.trusted import PlanRefused, read_plan, recertify, sheet_certified
+    from rodplan.trusted import PlanRefused, recertify, sheet_certified
 
-    document = load_document(path, (FORMAT, SHEET_FORMAT))
-    if document.get("format") == SHEET_FORMAT:  # a sheet's: (SheetSolution, SheetScenario)
-        try:
-            checked = sheet_certified(document, str(path))
-        except PlanRefused as error:
-            if not unverified or error.plan is None:
-                raise
-            checked = error.plan
-        return checked.solution, checked.scenario
-    plan_read = read_plan(path)
+    document = load_document(path, (FORMAT, SHEET_FORMAT))  # read once, validated once
+    certified = sheet_certified if document.get("format") == SHEET_FORMAT else recertify
     try:
-        checked = recertify(plan_read.document, str(path))
-    except PlanRefused:
-        if not unverified:
+        checked = certified(document, str(path))
+    except PlanRefused as error:
+        if not unverified or error.plan is None:
             raise
-        checked = plan_read
+        checked = error.plan  # validated, its certificate failed
     return checked.solution, checked.scenario
 
 
