@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Mapping, Sequence
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -329,12 +329,23 @@ def writing_run(folder: Path):
     alike): the folder opened (and locked) before any work, SIGINT and SIGTERM held as a
     flag, and what goes wrong inside mapped to :class:`Stopped` (an interrupt) or
     :class:`NotSaved` (files that cannot be written, with the plan the body put in
-    ``held["plan"]``).  Yields ``(outputs, flag, held)``."""
-    from rodplan.outputs import OutputError, Outputs
+    ``held["plan"]``).  Yields ``(outputs, flag, held)``.
 
-    outputs = Outputs.open(folder)
+    Signals wait while the folder's staging area is made and handed to its cleanup: an
+    interrupt in between left a stage behind (once in about 60 runs of
+    ``tests/rodplan/test_solve_faults.py``).  ``Outputs.open``'s own refusal
+    (:class:`~rodplan.outputs.OutputError`) comes out as it is.
+    """
+    from rodplan.outputs import OutputError, Outputs, signals_held
+
     held: dict[str, Any] = {"plan": None}
-    with outputs, interrupt_flag() as flag:
+    with ExitStack() as stack:
+        flag = stack.enter_context(interrupt_flag())
+        try:
+            with signals_held():  # its handlers only remember; the flag's are back after
+                outputs = stack.enter_context(Outputs.open(folder))
+        except KeyboardInterrupt:  # one that came meanwhile, delivered as the hold ends
+            raise Stopped(flag["signal"], False, folder) from None
         try:
             yield outputs, flag, held
         except KeyboardInterrupt:

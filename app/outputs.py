@@ -104,7 +104,7 @@ def file_entry(path: Path) -> dict[str, object]:
 
 
 @contextmanager
-def _signals_held() -> Iterator[None]:
+def signals_held() -> Iterator[None]:
     """SIGINT and SIGTERM wait until the block is done (main thread, POSIX).
 
     Blocking them in this thread is not enough: a process-directed signal may be taken by
@@ -260,7 +260,7 @@ class Outputs:
             target = self.folder / subfolder
         removals = [name for name in SET if name not in staged and name not in keep]
         try:
-            with _signals_held():
+            with signals_held():
                 if subfolder is not None:
                     target.mkdir(exist_ok=True)
                     if target.is_symlink() or not target.is_dir():
@@ -288,7 +288,7 @@ class Outputs:
     def close(self) -> None:
         """Remove the staging folder (and the folder, if this run made it and wrote nothing),
         and release the lock."""
-        with _signals_held():  # an interrupt now must not leave the stage half removed
+        with signals_held():  # an interrupt now must not leave the stage half removed
             shutil.rmtree(self.stage, ignore_errors=True)
             if self.created and not self.committed:
                 with suppress(OSError):

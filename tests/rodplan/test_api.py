@@ -184,3 +184,31 @@ def test_solve_into_refuses_a_folder_it_cannot_use_before_solving(tmp_path):
         rodplan.solve_into(scenario, tmp_path / "file", stage=stages.append)
     assert stages == []
     assert (tmp_path / "file").read_text() == "a user's file\n"
+
+
+def test_a_signal_while_the_stage_is_made_waits_and_leaves_nothing(tmp_path, monkeypatch):
+    """SIGINT inside Outputs.open, after its staging folder exists: held until the folder
+    is owned by its cleanup, then a Stopped; nothing of ours is left, and the handlers
+    are the caller's again."""
+    import signal
+
+    from rodplan import outputs as outputs_module
+    from rodplan.api import Stopped, writing_run
+
+    real_open = outputs_module.Outputs.open
+
+    def open_then_interrupted(folder):
+        opened = real_open(folder)
+        signal.raise_signal(signal.SIGINT)
+        return opened
+
+    monkeypatch.setattr(outputs_module.Outputs, "open", staticmethod(open_then_interrupted))
+    before = signal.getsignal(signal.SIGINT)
+    body = []
+    with pytest.raises(Stopped) as stopped, writing_run(tmp_path / "run") as _:
+        body.append("ran")
+    assert body == []
+    assert stopped.value.signal == signal.SIGINT
+    assert not stopped.value.committed
+    assert not (tmp_path / "run").exists()  # made for this run, and taken away again
+    assert signal.getsignal(signal.SIGINT) is before
