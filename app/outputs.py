@@ -16,8 +16,9 @@ runs.  :class:`Outputs` makes them one unit:
 3. :meth:`Outputs.commit` writes a journal naming the staged files and the
    set's names the run does not produce, then moves the staged files into
    place and removes the others, then the journal.  SIGINT and SIGTERM are
-   held back while it runs.  A kill (even SIGKILL) before the journal leaves
-   the earlier set untouched; after it, the next :meth:`Outputs.open` of the
+   held back while it runs.  A kill (even SIGKILL) before the journal is
+   complete (it is written to a draft and renamed) leaves the earlier set
+   untouched, and the next open drops the draft; after it, the next :meth:`Outputs.open` of the
    folder (or :func:`recover`) rolls the commit forward.  Either way the folder
    ends with one complete set.
 
@@ -55,6 +56,8 @@ viewer, and would take the recording's time and size)."""
 """The subfolder that takes a failed run's set when the folder holds a solved plan."""
 
 JOURNAL = ".rodplan-commit.json"
+JOURNAL_DRAFT_PREFIX = ".rodplan-journal-"
+"""A journal being written (renamed to :data:`JOURNAL` once complete); a kill leaves it."""
 STAGE_PREFIX = ".rodplan-stage-"
 
 
@@ -158,6 +161,9 @@ def recover(folder: Path) -> bool:
     for entry in folder.iterdir():
         if entry.name.startswith(STAGE_PREFIX) and entry.is_dir() and not entry.is_symlink():
             shutil.rmtree(entry, ignore_errors=True)
+        elif entry.name.startswith(JOURNAL_DRAFT_PREFIX) and entry.is_file() and \
+                not entry.is_symlink():  # killed before it was complete: nothing was moved
+            entry.unlink(missing_ok=True)
     sync_folder(folder)
     return rolled
 
@@ -304,7 +310,7 @@ class Outputs:
 
 
 def _write_journal(path: Path, content: dict[str, object]) -> None:
-    descriptor, name = tempfile.mkstemp(dir=path.parent, prefix=".rodplan-journal-")
+    descriptor, name = tempfile.mkstemp(dir=path.parent, prefix=JOURNAL_DRAFT_PREFIX)
     try:
         with os.fdopen(descriptor, "w", encoding="utf-8") as handle:
             json.dump(content, handle)
@@ -473,5 +479,6 @@ def read_status(folder: Path) -> str | None:
     return status if isinstance(status, str) else None
 
 
-__all__ = ["FAILED", "JOURNAL", "SET", "OutputError", "Outputs", "check_folder",
-           "file_entry", "locked", "read_status", "recover", "set_problems", "write_set"]
+__all__ = ["FAILED", "JOURNAL", "JOURNAL_DRAFT_PREFIX", "SET", "OutputError", "Outputs",
+           "check_folder", "file_entry", "locked", "read_status", "recover", "set_problems",
+           "write_set"]

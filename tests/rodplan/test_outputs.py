@@ -13,6 +13,7 @@ from rodplan import outputs as outputs_module
 from rodplan.outputs import (
     FAILED,
     JOURNAL,
+    JOURNAL_DRAFT_PREFIX,
     SET,
     STAGE_PREFIX,
     OutputError,
@@ -125,6 +126,20 @@ def test_a_kill_during_the_commit_is_rolled_forward(tmp_path, monkeypatch, stop_
     assert set_problems(folder) == []
     assert hidden(folder) == []
     assert (folder / "notes.txt").read_text() == "mine\n"
+
+
+def test_a_kill_while_the_journal_is_written_keeps_the_earlier_set(tmp_path):
+    """SIGKILL between the journal's draft and its rename (seen once in CI at 1.0 s)."""
+    folder = tmp_path / "run"
+    write_set(folder, "first")
+    stage = folder / f"{STAGE_PREFIX}dead"
+    stage.mkdir()
+    (stage / "agents.csv").write_text("new\n")
+    (folder / f"{JOURNAL_DRAFT_PREFIX}x1y2").write_text('{"stage": ".rodplan-st')
+    assert recover(folder) is False
+    assert tag_of(folder) == "first"
+    assert set_problems(folder) == []
+    assert hidden(folder) == []
 
 
 def test_a_kill_before_the_journal_keeps_the_earlier_set(tmp_path):
