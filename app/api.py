@@ -35,7 +35,7 @@ from rodplan.compiler.presolve import edge_diagnostics
 from rodplan.dsl import Diagnostic, Scenario, ScenarioError, load_scenario, loads_scenario
 from rodplan.dsl import check as check_language
 from rodplan.dsl.loader import validate_data
-from rodplan.dsl.sheet import SheetScenario
+from rodplan.dsl.models import is_sheet
 from rodplan.dsl.yaml_source import SourceMap
 from rodplan.interrupts import interrupt_flag
 from rodplan.pipeline import Plan
@@ -107,7 +107,7 @@ def check(scenario: Scenario) -> list[Diagnostic]:
     :func:`dsl.sheet.check_sheet`, then of :func:`compiler.sheet.edge_diagnostics`)."""
     diagnostics = check_language(scenario)
     if not any(d.is_error for d in diagnostics):
-        if isinstance(scenario, SheetScenario):
+        if is_sheet(scenario):
             from rodplan.compiler.sheet import edge_diagnostics as sheet_edge_diagnostics
 
             diagnostics = [*diagnostics, *sheet_edge_diagnostics(scenario)]
@@ -135,7 +135,7 @@ def plan(scenario: Scenario, *, agents: int | None = None,
     :class:`~solvers.sheet_solution.SheetSolution`, ``plan.certificate``); it takes no
     ``agents`` or overrides (its grid and degrees are in the scenario).
     """
-    if isinstance(scenario, SheetScenario):
+    if is_sheet(scenario):
         return _plan_sheet(scenario, agents, overrides)
     if overrides:
         scenario = with_overrides(scenario, **overrides)
@@ -188,7 +188,7 @@ def verify(solution: Solution, scenario: Scenario, *, agents: int | None = None,
     verify`` prints): ``certificate.passed`` and one entry per judged constraint.  For a
     sheet (a :class:`~solvers.sheet_solution.SheetSolution` and its scenario), the
     :class:`~solvers.sheet_certificate.SheetCertificate` (``certified``, ``findings``)."""
-    if isinstance(scenario, SheetScenario):
+    if is_sheet(scenario):
         from rodplan.solvers.sheet_certificate import certify_sheet
 
         if agents is not None:
@@ -231,7 +231,7 @@ def save(result: Plan, scenario: Scenario, folder: str | os.PathLike[str], *,
     from rodplan.agents import RATE
     from rodplan.outputs import Outputs, write_set
 
-    if isinstance(scenario, SheetScenario):  # ``result`` is plan()'s SheetPlan
+    if is_sheet(scenario):  # ``result`` is plan()'s SheetPlan
         from rodplan.sheets import write_sheet_set
 
         if agents is not None:
@@ -407,7 +407,7 @@ def record(solution: Solution, scenario: Scenario, path: str | os.PathLike[str],
     from rodplan.agents import RATE
     from rodplan.recording import record as record_plan
 
-    if isinstance(scenario, SheetScenario):
+    if is_sheet(scenario):
         from rodplan.sheets import record_sheet
 
         return record_sheet(solution, scenario, Path(path))

@@ -1,6 +1,7 @@
 """Build and solve times of the paper's cases, this tree against an earlier commit.
 
 ``python bench/solve.py [--against REV] [--repeat N] [--max-time S] [--all] [--quick] [--out NAME]``
+``python bench/solve.py --cli-only --against REV [--repeat N] --out NAME`` (the whole command only)
 
 The earlier commit (``--against``, default ``745689e``, the state before the
 certified transcription on r and theta) is checked out in a temporary
@@ -16,7 +17,8 @@ Cases: Case 1 at degrees (4, 4) to (10, 10) and (6, 6) with elevate 2 and with
 split 2 x 2, the 10x helix at (6, 6), the obstacle course as shipped and
 Case 2 at (6, 6) (infeasible on purpose); ``--all`` adds the paper-scale helix
 at (12, 6) split 3 x 1.  Also the wall clock of the whole command
-``rodplan solve scenarios/paper_case1_ellipse.yaml --no-record`` (this tree).
+``rodplan solve scenarios/paper_case1_ellipse.yaml --no-record`` (this tree; both,
+interleaved, with ``--cli-only``).
 
 Writes ``bench/results/solve.json`` (``--out NAME``: ``NAME.json``): per case and tree
 the median, min and max of the build, setup, solve and total seconds, the status, iterations, cost,
@@ -355,25 +357,36 @@ def remove_worktree(worktree: Path) -> None:
         git("worktree", "prune")
 
 
-def time_cli(root: Path, repeat: int) -> dict[str, Any]:
-    """Wall clock of ``rodplan solve scenarios/paper_case1_ellipse.yaml``, code from ``root``."""
+def time_cli(roots: dict[str, Path], repeat: int) -> dict[str, dict[str, Any]]:
+    """Wall clock of ``rodplan solve scenarios/paper_case1_ellipse.yaml --no-record``, code
+    from each tree of ``roots`` (by label), the trees interleaved in every repeat.
+
+    Byte-code is written and used, as an installed package has it
+    (``PYTHONDONTWRITEBYTECODE`` is dropped; a first untimed run per tree compiles)."""
     command = shutil.which("rodplan") or str(Path(sys.executable).parent / "rodplan")
-    env = {**os.environ, "PYTHONPATH": str(import_path(root))}
-    seconds, codes = [], []
-    with tempfile.TemporaryDirectory(prefix="rodplan-bench-") as out:  # untimed: byte-compiles
-        subprocess.run([command, "solve", f"scenarios/{CASE1}", "--out", out, "--no-record"],
-                       cwd=root, env=env, capture_output=True, check=False)
-    for _ in range(repeat):
+    envs = {label: {**{key: value for key, value in os.environ.items()
+                       if key != "PYTHONDONTWRITEBYTECODE"},
+                    "PYTHONPATH": str(import_path(root))} for label, root in roots.items()}
+    args = ["solve", f"scenarios/{CASE1}", "--no-record", "--out"]
+    for label, root in roots.items():  # untimed: byte-compiles
         with tempfile.TemporaryDirectory(prefix="rodplan-bench-") as out:
-            start = time.perf_counter()
-            process = subprocess.run([command, "solve", f"scenarios/{CASE1}", "--out", out,
-                                      "--no-record"],
-                                     cwd=root, env=env, capture_output=True, text=True)
-            seconds.append(time.perf_counter() - start)
-            codes.append(process.returncode)
-        print(f"  rodplan solve {seconds[-1]:6.2f} s  exit {codes[-1]}", flush=True)
-    return {"command": f"rodplan solve scenarios/{CASE1} --out <tmp> --no-record",
-            "wall_seconds": stats(seconds), "exit_codes": codes}
+            subprocess.run([command, *args, out], cwd=root, env=envs[label],
+                           capture_output=True, check=False)
+    seconds: dict[str, list[float]] = {label: [] for label in roots}
+    codes: dict[str, list[int]] = {label: [] for label in roots}
+    for _ in range(repeat):
+        for label, root in roots.items():
+            with tempfile.TemporaryDirectory(prefix="rodplan-bench-") as out:
+                start = time.perf_counter()
+                process = subprocess.run([command, *args, out], cwd=root, env=envs[label],
+                                         capture_output=True, text=True)
+                seconds[label].append(time.perf_counter() - start)
+                codes[label].append(process.returncode)
+            print(f"  {label:4s} rodplan solve {seconds[label][-1]:6.2f} s  "
+                  f"exit {codes[label][-1]}", flush=True)
+    return {label: {"command": f"rodplan solve scenarios/{CASE1} --out <tmp> --no-record",
+                    "wall_seconds": stats(seconds[label]), "exit_codes": codes[label]}
+            for label in roots}
 
 
 def cell(entry: dict[str, Any], key: str) -> str:
@@ -429,6 +442,33 @@ def terminate(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
+def run_cli_only(args: argparse.Namespace) -> None:
+    """``--cli-only``: the whole ``rodplan solve`` of this checkout against ``--against``."""
+    from harness import write_results
+
+    old_commit = git("rev-parse", "--verify", f"{args.against}^{{commit}}")
+    old_root = Path(tempfile.mkdtemp(prefix="rodplan-old-"))
+    new_root = Path(tempfile.mkdtemp(prefix="rodplan-new-"))
+    try:
+        git("worktree", "add", "--detach", str(old_root), old_commit)
+        digest = snapshot(new_root)
+        cli = time_cli({"old": old_root, "new": new_root}, args.repeat)
+    finally:
+        remove_views()
+        remove_worktree(old_root)
+        shutil.rmtree(new_root, ignore_errors=True)
+    old, new = (cli[label]["wall_seconds"]["median"] for label in ("old", "new"))
+    path = write_results(args.out, {
+        "against": args.against, "old_commit": old_commit,
+        "new_commit": git("rev-parse", "HEAD"), "new_snapshot_sha256": digest,
+        "repeat": args.repeat,
+        "method": "each run a fresh rodplan solve process importing the old commit's "
+                  "worktree or a copy of this checkout (uncommitted edits included), "
+                  "interleaved old, new per repeat; byte-code written and used",
+        "rodplan_solve_case1": cli, "ratio": old / new})
+    print(f"old {old:.3f} s, new {new:.3f} s, ratio {old / new:.2f}; written to {path}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -442,6 +482,9 @@ def main() -> None:
                         help="also the paper-scale helix at (12, 6) split 3 x 1 (slow)")
     parser.add_argument("--quick", action="store_true",
                         help="check the script: 1 repeat, Case 1 at 4x4 and 6x6")
+    parser.add_argument("--cli-only", action="store_true",
+                        help="only the whole command, this tree against --against, into "
+                             "NAME.json")
     parser.add_argument("--resolve-only", action="store_true",
                         help="only the re-solve of Case 1 with other numbers, into the saved "
                              "results")
@@ -471,6 +514,10 @@ def main() -> None:
                   f"{entry['seconds']['median']:.3f} s, {entry['iterations']} iterations")
         return
 
+    if args.cli_only:
+        run_cli_only(args)
+        return
+
     repeat = 1 if args.quick else args.repeat
     old_commit = git("rev-parse", "--verify", f"{args.against}^{{commit}}")
     new_commit = git("rev-parse", "--verify", f"{args.new or 'HEAD'}^{{commit}}")
@@ -492,7 +539,7 @@ def main() -> None:
               f"{' + uncommitted changes (snapshot at start)' if dirty else ''}", flush=True)
         results = compare(old_root, new_root, cases(args.quick, args.all), repeat,
                           args.max_time)
-        cli = time_cli(new_root, repeat)
+        cli = time_cli({"new": new_root}, repeat)["new"]
         resolve = run_resolve(new_root, max(repeat, 3))
     finally:
         remove_views()

@@ -535,6 +535,12 @@ def integral_surface(surface: Any) -> Any:
     return out if _is_casadi(out) else out[0, 0]
 
 
+def _distinct(x: np.ndarray) -> int:
+    """How many distinct values ``x`` holds (``np.unique`` would import ``numpy.ma``: 10 ms
+    of every command's start)."""
+    return 0 if x.size == 0 else int(np.count_nonzero(np.diff(np.sort(x.ravel())))) + 1
+
+
 def project_curve(x: Any, values: Any, n: int) -> np.ndarray:
     """Least-squares Bernstein coefficients of degree ``n`` for samples.
 
@@ -545,7 +551,7 @@ def project_curve(x: Any, values: Any, n: int) -> np.ndarray:
     """
     x = np.asarray(x, dtype=float)
     values = np.asarray(values, dtype=float)
-    if len(np.unique(x)) < n + 1:
+    if _distinct(x) < n + 1:
         raise ValueError(f"degree {n} needs at least {n + 1} distinct samples, got {len(x)}")
     flat = values.reshape(len(x), -1)
     coefficients, *_ = np.linalg.lstsq(basis(n, x), flat, rcond=None)

@@ -40,7 +40,14 @@ from rodplan.dsl import geometry
 from rodplan.dsl.errors import Diagnostic, KeyPath, ScenarioError, Severity
 from rodplan.dsl.initial_guess import GuessError, folder_of, locate, read_guess
 from rodplan.dsl.limits import MAX_SAMPLES, MAX_SEPARATED_AGENTS, MAX_SEPARATION_CHORDS
-from rodplan.dsl.models import Ellipse, EulerAttitude, Formation, Scenario, travel_distance
+from rodplan.dsl.models import (
+    Ellipse,
+    EulerAttitude,
+    Formation,
+    Scenario,
+    is_sheet,
+    travel_distance,
+)
 from rodplan.dsl.solver_options import BACKENDS, InvalidOptions, validate_options
 from rodplan.dsl.types import closest
 
@@ -67,9 +74,9 @@ def check(scenario: Scenario) -> list[Diagnostic]:
         Errors, warnings and notes; the scenario is infeasible when any is an error.
         A sheet's scenario gets :func:`dsl.sheet.check_sheet`'s.
     """
-    from rodplan.dsl.sheet import SheetScenario, check_sheet
+    if is_sheet(scenario):
+        from rodplan.dsl.sheet import check_sheet
 
-    if isinstance(scenario, SheetScenario):
         return check_sheet(scenario)
     found: list[Diagnostic] = []
     report = _Reporter(scenario, found)

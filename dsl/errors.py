@@ -16,12 +16,26 @@ only exception the loader and the checks raise for a user's mistake.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
 Severity = Literal["error", "warning", "note"]
 KeyPath = tuple[str | int, ...]
+
+_NAME = r"[A-Za-z_][A-Za-z0-9_]*"
+KEY_PATH = re.compile(rf"^{_NAME}(\[\d+\])*(\.{_NAME}(\[\d+\])*)*$")
+"""A key path of the scenario language: names joined by dots, ``[i]`` for list items."""
+
+
+def parse_key_path(text: str) -> KeyPath:
+    """``"obstacles[0].sphere.center[1]"`` -> ``("obstacles", 0, "sphere", "center", 1)``."""
+    if not KEY_PATH.match(text):
+        raise ValueError(f"not a key path: {text!r}")
+    return tuple(int(index) if index else name
+                 for name, index in re.findall(rf"({_NAME})|\[(\d+)\]", text))
+
 
 def safe_text(text: str) -> str:
     """``text`` with every control, formatting or separator character (all that

@@ -32,6 +32,9 @@ FloatArray = NDArray[np.float64]
 
 _GAUSS_NODES, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(8)
 _TABLE_INTERVALS = 512
+_NEWTON_TOLERANCE = 1e-14
+"""Arc-length error, relative to the curve's length, at which :func:`curve_parameter`'s
+Newton steps stop (they stop after six in any case)."""
 _CONSTANT_SPEED = frozenset({"line", "arc", "helix"})
 
 
@@ -294,8 +297,11 @@ def curve_parameter(
     weight = np.divide(target - cumulative[index], span, out=np.zeros_like(target), where=span > 0)
     u = lower + weight * (upper - lower)
     direction = 1.0 if u1 >= u0 else -1.0
+    tolerance = _NEWTON_TOLERANCE * cumulative[-1]
     for _ in range(6):
         error = cumulative[index] + direction * _partial_length(curve, lower, u) - target
+        if np.all(np.abs(error) <= tolerance):  # Newton from the table: two or three steps
+            break
         speed = np.maximum(_speed(curve, u), 1e-300)
         u = u - direction * error / speed
         u = np.clip(u, np.minimum(lower, upper), np.maximum(lower, upper))

@@ -15,18 +15,20 @@ import types
 import typing
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 from pydantic import BaseModel, ValidationError
 
 from rodplan.dsl.errors import Diagnostic, KeyPath, ScenarioError, sort_diagnostics
 from rodplan.dsl.limits import MAX_NAME_LENGTH
-from rodplan.dsl.models import UNION_TAGS, Scenario
-from rodplan.dsl.sheet import SheetScenario, is_sheet_data
+from rodplan.dsl.models import UNION_TAGS, Scenario, is_sheet_data
 from rodplan.dsl.types import closest, describe
 from rodplan.dsl.untrusted import MAX_SCENARIO_BYTES, UntrustedFileError, read_bytes
 from rodplan.dsl.yaml_source import MAX_DEPTH, DocumentTooLarge, LoadedYaml, SourceMap, load_yaml
+
+if TYPE_CHECKING:
+    from rodplan.dsl.sheet import SheetScenario
 
 Translation = Callable[[dict[str, Any]], tuple[str, str | None]]
 """error -> (message, expected)"""
@@ -289,8 +291,14 @@ def reader_error(filename: str, text: str, error: yaml.YAMLError) -> Diagnostic:
 
 
 def _root_model(data: Any) -> type[Scenario] | type[SheetScenario]:
-    """The model of a scenario's data: a sheet's (``formation.sheet`` given) or a rod's."""
-    return SheetScenario if is_sheet_data(data) else Scenario
+    """The model of a scenario's data: a sheet's (``formation.sheet`` given) or a rod's.
+
+    ``dsl.sheet`` is imported only for a sheet: its models take a rod's run 40 ms to
+    define (``python -X importtime``)."""
+    if is_sheet_data(data):
+        from rodplan.dsl.sheet import SheetScenario
+        return SheetScenario
+    return Scenario
 
 
 def translate(error: dict[str, Any], source: SourceMap, data: Any) -> Diagnostic:

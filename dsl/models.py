@@ -11,6 +11,7 @@ dump back.  Optional keys left unset are omitted from dumps.
 from __future__ import annotations
 
 import math
+import sys
 from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
@@ -31,6 +32,7 @@ from pydantic.json_schema import GetJsonSchemaHandler, JsonSchemaValue
 from pydantic_core import CoreSchema, InitErrorDetails, PydanticCustomError, ValidationError
 
 from rodplan.dsl import geometry
+from rodplan.dsl.docstrings import field_docstring
 from rodplan.dsl.errors import KeyPath
 from rodplan.dsl.limits import (
     ADAPTIVE_PATCHES,
@@ -116,14 +118,27 @@ SHAPE_KEYS = ("sphere", "ellipsoid", "box", "polytope", "halfspace")
 
 
 
+def is_sheet(scenario: Any) -> bool:
+    """Whether ``scenario`` is a ``dsl.sheet.SheetScenario``, without importing ``dsl.sheet``
+    (until it is imported, no sheet exists)."""
+    module = sys.modules.get("rodplan.dsl.sheet")
+    return module is not None and isinstance(scenario, module.SheetScenario)
+
+
+def is_sheet_data(data: Any) -> bool:
+    """Whether plain scenario data describes a sheet (its ``formation`` has ``sheet``:
+    ``dsl.sheet``'s models, which a rod's run does not import)."""
+    return (isinstance(data, dict) and isinstance(data.get("formation"), dict)
+            and "sheet" in data["formation"])
+
+
 class Model(BaseModel):
     """Base of every model: frozen, unknown keys forbidden, unset optionals not dumped."""
 
-    model_config = ConfigDict(
-        frozen=True, extra="forbid", validate_default=False, use_attribute_docstrings=True
-    )
+    model_config = ConfigDict(frozen=True, extra="forbid", validate_default=False)
     """Each field's docstring (the string after it) is its description in the JSON Schema,
-    which editors show on hover; ``tests/dsl/test_dsl_schema.py`` requires one for every key."""
+    which editors show on hover (``dsl.schema`` reads them through ``dsl.docstrings``);
+    ``tests/dsl/test_dsl_schema.py`` requires one for every key."""
 
     @model_serializer(mode="wrap")
     def _omit_unset(self, handler: Any) -> Any:
@@ -1100,7 +1115,7 @@ class Solver(Model):
         schema = handler(core_schema)
         target = handler.resolve_ref_schema(schema)
         target["properties"]["options"] = {
-            "description": cls.model_fields["options"].description,
+            "description": field_docstring(cls, "options"),
             "default": {}, "type": "object"}
         target["allOf"] = [
             {"if": {"properties": {"name": {"const": name}}, "required": ["name"]},

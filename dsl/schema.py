@@ -5,8 +5,11 @@ from __future__ import annotations
 import re
 from typing import Any
 
+from pydantic.json_schema import GenerateJsonSchema, JsonSchemaValue
+from pydantic_core import core_schema
+
+from rodplan.dsl.docstrings import field_docstrings
 from rodplan.dsl.models import Scenario
-from rodplan.dsl.sheet import SheetScenario
 
 SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
 
@@ -21,8 +24,11 @@ def scenario_json_schema() -> dict[str, Any]:
     :mod:`~dsl.models`), which editors show on hover; a docstring's line breaks
     are joined, so that each paragraph is one line.
     """
-    schema = _with_sheets(Scenario.model_json_schema(mode="validation"),
-                          SheetScenario.model_json_schema(mode="validation"))
+    from rodplan.dsl.sheet import SheetScenario  # not imported by a rod's run
+
+    schema = _with_sheets(
+        Scenario.model_json_schema(mode="validation", schema_generator=DescribedSchema),
+        SheetScenario.model_json_schema(mode="validation", schema_generator=DescribedSchema))
     return {
         "$schema": SCHEMA_DIALECT,
         "title": "rodplan scenario",
@@ -33,6 +39,19 @@ def scenario_json_schema() -> dict[str, Any]:
         **{key: _unwrap(value) for key, value in schema.items()
            if key not in ("title", "description")},
     }
+
+
+class DescribedSchema(GenerateJsonSchema):
+    """pydantic's JSON Schema, each model's properties described by their fields'
+    docstrings (:mod:`~dsl.docstrings`; the models do not read them as they are defined)."""
+
+    def model_schema(self, schema: core_schema.ModelSchema) -> JsonSchemaValue:
+        json_schema = super().model_schema(schema)
+        docstrings = field_docstrings(schema["cls"])
+        for name, node in json_schema.get("properties", {}).items():
+            if name in docstrings and "description" not in node:
+                node["description"] = docstrings[name]
+        return json_schema
 
 
 SHEET_KEYS = ("formation", "formations", "bounds", "cost", "discretization")

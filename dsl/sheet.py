@@ -50,6 +50,7 @@ from rodplan.dsl.models import (
     Time,
     _nonzero_unit,
     attitude_choice,
+    is_sheet_data,
 )
 from rodplan.dsl.types import (
     Flag,
@@ -635,12 +636,6 @@ class SheetScenario(Document):
     def size(self) -> tuple[float, float]:
         """(L1, L2)."""
         return tuple(map(float, self.formation.sheet.size))  # type: ignore[return-value]
-
-
-def is_sheet_data(data: Any) -> bool:
-    """Whether plain scenario data describes a sheet (its ``formation`` has ``sheet``)."""
-    return (isinstance(data, dict) and isinstance(data.get("formation"), dict)
-            and "sheet" in data["formation"])
 
 
 def sheet_edge_points(scenario: SheetScenario, key: str, x: np.ndarray,

@@ -44,17 +44,21 @@ import numpy as np
 from pydantic import Discriminator, Field, Tag, ValidationError, field_validator, model_validator
 
 from rodplan.dsl.check import check
-from rodplan.dsl.errors import Diagnostic, KeyPath, ScenarioError, format_path, sort_diagnostics
+from rodplan.dsl.errors import (
+    KEY_PATH,
+    Diagnostic,
+    KeyPath,
+    ScenarioError,
+    format_path,
+    parse_key_path,
+    sort_diagnostics,
+)
 from rodplan.dsl.limits import MAX_NAME_LENGTH, MAX_SWEEP_VARIANTS
 from rodplan.dsl.loader import read_mapping, read_scenario_data, read_text, translate, validate_data
-from rodplan.dsl.models import Model, Scenario
-from rodplan.dsl.sheet import is_sheet_data
+from rodplan.dsl.models import Model, Scenario, is_sheet_data
 from rodplan.dsl.types import Integer, Number, Text, describe, rule
 from rodplan.dsl.yaml_source import SourceEntry, SourceMap
 
-_NAME = r"[A-Za-z_][A-Za-z0-9_]*"
-KEY_PATH = re.compile(rf"^{_NAME}(\[\d+\])*(\.{_NAME}(\[\d+\])*)*$")
-"""A key path of the scenario language: names joined by dots, ``[i]`` for list items."""
 RESERVED = ("count", "seed")
 """Keys of ``random`` that are not key paths."""
 SAFE_COMPONENT = re.compile(r"[A-Za-z0-9_.-]+")
@@ -72,14 +76,6 @@ def safe_component(text: str) -> bool:
     ``..`` nor a hidden name), at most :data:`~dsl.limits.MAX_NAME_LENGTH` characters."""
     return (isinstance(text, str) and 0 < len(text) <= MAX_NAME_LENGTH
             and SAFE_COMPONENT.fullmatch(text) is not None and not text.startswith("."))
-
-
-def parse_key_path(text: str) -> KeyPath:
-    """``"obstacles[0].sphere.center[1]"`` -> ``("obstacles", 0, "sphere", "center", 1)``."""
-    if not KEY_PATH.match(text):
-        raise ValueError(f"not a key path: {text!r}")
-    return tuple(int(index) if index else name
-                 for name, index in re.findall(rf"({_NAME})|\[(\d+)\]", text))
 
 
 class Linspace(Model):

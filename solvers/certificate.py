@@ -49,8 +49,8 @@ from rodplan.compiler.terms.kinematics import KEY as KINEMATICS_KEY
 from rodplan.compiler.terms.obstacles import seen_from
 from rodplan.compiler.terms.separation import chord_operator, chord_surface
 from rodplan.dsl import Scenario, geometry
+from rodplan.dsl.errors import parse_key_path
 from rodplan.dsl.limits import MAX_SEPARATED_AGENTS
-from rodplan.dsl.sweep import parse_key_path
 from rodplan.solvers.clearance import sphere_clearance, surface_clearance
 from rodplan.solvers.findings import Finding
 from rodplan.solvers.rates import rate_range

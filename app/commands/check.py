@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
@@ -11,14 +11,17 @@ from rodplan.compiler.compile import compile_scenario
 from rodplan.compiler.nlp import CompiledNLP
 from rodplan.compiler.presolve import edge_diagnostics
 from rodplan.dsl import Diagnostic, Scenario, ScenarioError, check, load_scenario
-from rodplan.dsl.sheet import SheetScenario
+from rodplan.dsl.models import is_sheet
 from rodplan.dsl.sweep import is_sweep_file, load_sweep, variants
 from rodplan.errors import BAD_INPUT
+
+if TYPE_CHECKING:
+    from rodplan.dsl.sheet import SheetScenario
 
 
 def summary(file: str, scenario: Scenario | SheetScenario) -> str:
     """One line: name, rod length (or sheet size), agents, degrees, obstacles and horizon."""
-    if isinstance(scenario, SheetScenario):
+    if is_sheet(scenario):
         return sheet_summary(file, scenario)
     m, n = scenario.discretization.degree
     count = len(scenario.obstacles)
@@ -152,7 +155,7 @@ def _scenario_report(file: str, quiet: bool) -> dict[str, Any]:
     """Check a scenario file, compile it for its size (printing unless ``quiet``): its
     JSON report."""
     scenario, diagnostics = check_file(file)
-    if isinstance(scenario, SheetScenario):
+    if is_sheet(scenario):
         return _sheet_report(file, scenario, quiet, diagnostics)
     ok = scenario is not None and not any(d.is_error for d in diagnostics)
     size = None

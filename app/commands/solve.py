@@ -17,7 +17,7 @@ import sys
 from collections.abc import Callable
 from enum import Enum
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -26,7 +26,7 @@ from rodplan.api import check as check_scenario
 from rodplan.commands.verify import certificate_lines
 from rodplan.dsl import load_scenario
 from rodplan.dsl.limits import MAX_AGENTS
-from rodplan.dsl.sheet import SheetScenario
+from rodplan.dsl.models import is_sheet
 from rodplan.errors import NOT_SOLVED, CommandFailed
 from rodplan.interrupts import INTERRUPT_CODES
 from rodplan.preflight import check_rate
@@ -34,6 +34,9 @@ from rodplan.solvers.certificate import TOL, Certificate
 from rodplan.solvers.findings import Finding
 from rodplan.solvers.margins import Margin
 from rodplan.solvers.solution import Solution
+
+if TYPE_CHECKING:
+    from rodplan.dsl.sheet import SheetScenario
 
 
 class Table(str, Enum):
@@ -224,7 +227,7 @@ def solve_command(
     """
     samples_per_second = check_rate(rate)
     loaded = load_scenario(scenario_file)
-    if isinstance(loaded, SheetScenario):
+    if is_sheet(loaded):
         return _solve_sheet(loaded, out, samples_per_second, no_record, quiet,
                             degree=degree, elevate=elevate, split=split, solver=solver,
                             max_time=max_time)

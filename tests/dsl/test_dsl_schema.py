@@ -20,6 +20,7 @@ import pytest
 from pydantic import BaseModel
 
 from rodplan.dsl import scenario_json_schema
+from rodplan.dsl.docstrings import field_docstrings
 from rodplan.dsl.models import (
     CURVE_KEYS,
     SHAPE_KEYS,
@@ -113,8 +114,8 @@ def test_every_field_of_every_model_has_a_description():
     assert InitialSheetEdge in seen
     assert Obstacle in seen
     missing = [f"{model.__name__}.{name}" for model in seen
-               for name, info in model.model_fields.items()
-               if not (info.description or "").strip()]
+               for name in model.model_fields
+               if not field_docstrings(model).get(name, "").strip()]
     assert not missing, f"fields without a docstring: {missing}"
 
 

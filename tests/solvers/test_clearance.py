@@ -190,7 +190,10 @@ def test_a_surface_touching_each_shape_has_clearance_zero(kind):
     assert result.lower <= SLACK, result
     assert -SLACK <= result.upper <= TOL, result
     assert result.converged
-    assert not result.penetrates
+    # at an exact touch, rounding may put the point just inside (an ellipsoid's depth is
+    # exact to about 1e-10 of its largest axis, gjk.ellipsoid_closest): ``penetrates`` may
+    # then hold, by no more than SLACK (seen at -8.5e-11 on one machine, 0 on another)
+    assert not result.penetrates or result.upper >= -SLACK
     assert abs(result.s_unit - 0.5) <= 2e-3
     assert abs(result.t_unit - 0.5) <= 2e-3
     check_clearance(result, bowl(), shape)
