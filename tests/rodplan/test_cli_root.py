@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 from typer.testing import CliRunner
 
 from rodplan import __version__
 from rodplan.cli import app
+
+ROOT = Path(__file__).resolve().parents[2]
 
 runner = CliRunner()
 
@@ -46,6 +49,27 @@ def test_the_console_script_imports_only_the_command_it_runs():
     result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                             check=True)
     assert result.stdout.strip().splitlines()[-1] == "check"
+
+
+def test_solving_a_rod_imports_no_sheet_or_sweep_models(tmp_path):
+    """What a rod's solve does not use stays unimported (each took tens of ms of every
+    command's start), and pydantic does not read field docstrings at import."""
+    import subprocess
+    import sys
+
+    probe = ("import sys; sys.argv = ['rodplan', 'solve', sys.argv[1], '--out', sys.argv[2],\n"
+             "                         '--no-record', '-q']\n"
+             "from rodplan import cli\n"
+             "try:\n    cli.main()\nexcept SystemExit as exit:\n    assert not exit.code\n"
+             "from rodplan.dsl.models import Model\n"
+             "print(sorted(name for name in ('rodplan.dsl.sheet', 'rodplan.dsl.sweep',\n"
+             "                               'rodplan.compiler.sheet', 'numpy.ma')\n"
+             "             if name in sys.modules),\n"
+             "      bool(Model.model_config.get('use_attribute_docstrings')))")
+    case = str(ROOT / "scenarios" / "paper_case1_ellipse.yaml")
+    result = subprocess.run([sys.executable, "-c", probe, case, str(tmp_path / "run")],
+                            capture_output=True, text=True, check=True)
+    assert result.stdout.strip().splitlines()[-1] == "[] False"
 
 
 def test_dash_h_is_help_for_the_root_and_every_command():
