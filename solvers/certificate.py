@@ -328,13 +328,14 @@ def formation_entries(solution: Solution, scenario: Scenario, tol: float) -> lis
     """
     length, m = solution.length, solution.degree[0]
     s = np.linspace(0.0, length, EDGE_SAMPLES)
+    along = bz.basis(m, s / length)  # r(s, 0) and r(s, T) are curves of r's edge columns
     entries = []
     for name, column, t in (("initial", 0, 0.0), ("final", -1, solution.horizon)):
         formation = getattr(scenario.formations, name)
         key = f"formations.{name}"
         target, curve, frames = _formation_samples(formation, key, column, length, m)
-        imposed = bz.evaluate_curve(target.position, s / length)
-        achieved = solution.sample("r", s, [t])[:, 0]
+        imposed = along @ target.position
+        achieved = along @ solution.fields["r"][:, column]
         judged = formation.fit != "soft"
         allowed = float(np.linalg.norm(imposed - curve, axis=1).max()) + tol
         distance = np.linalg.norm(achieved - curve, axis=1)
@@ -345,9 +346,9 @@ def formation_entries(solution: Solution, scenario: Scenario, tol: float) -> lis
                              "sampled", worst <= allowed if judged else None))
         if frames is None:
             continue
-        theta = solution.sample("theta", s, [t])[:, 0]
+        theta = along @ solution.fields["theta"][:, column]
         angles = _angles(geometry.euler_to_matrix(theta), frames)
-        imposed_theta = bz.evaluate_curve(target.attitude, s / length)
+        imposed_theta = along @ target.attitude
         allowed = float(_angles(geometry.euler_to_matrix(imposed_theta), frames).max()) + tol
         k = int(angles.argmax())
         worst = float(angles[k])
