@@ -156,6 +156,17 @@ def replanned_scenario(scenario: Scenario, state: State, at: float, remaining: f
     return validate_data(data, scenario.source)
 
 
+REPLAN_IPOPT: dict[str, Any] = {"mu_max": 1e-7}
+"""IPOPT options of a warm replan (under ``solver.options``, which override them), chosen
+by measurement (``bench/replan.py``'s first case, warm replans side by side in one
+process): capping the adaptive barrier parameter keeps IPOPT from re-centring the
+previous plan's slack direction fields at a large barrier and walking back, 8.5
+iterations and 21 ms of IPOPT against 10.5 and 27 ms, the same optimum; ``1e-6`` and
+``1e-9`` were no better, ``3e-8`` and ``3e-7`` a little worse; ``scenarios/crossing_ball.yaml``
+flown in a closed loop is certified at every replan as before.  Not for the other warm
+starts (a sheet's continuation starts from zero multipliers)."""
+
+
 class Planner:
     """Plans a scenario once, then replans in flight (see the module docstring).
 
@@ -223,7 +234,8 @@ class Planner:
             nlp = renumbered(previous_nlp, scenario, state, guess, previous.x)
             if nlp is not None:
                 nlp = replace(nlp, x0=nlp.consistent_start(nlp.x0))
-            options = replace(options, warm=WarmStart.of(previous))
+            options = replace(options, warm=WarmStart.of(previous),
+                              options={**REPLAN_IPOPT, **options.options})
         if nlp is None:
             start = Start(state.position, state.velocity, state.theta)
             nlp = compile_scenario(scenario, patches=self.patches, start=start, guess=guess,

@@ -1,11 +1,13 @@
-"""A replanning change side by side: ``python bench/replan_change.py --old REV [--new REV]``.
+"""A replanning change side by side: ``python bench/replan_change.py --old REV [--new REV]
+[--out NAME]``.
 
 Runs ``bench/replan.py``'s first case (Case 1 at (6, 6), its sphere moved by 1 cm, 15 warm
 replans against cold plans) in fresh processes, each importing a ``git worktree`` of one
 commit (``--old``; ``--new``, default ``HEAD``), alternating old, new, ``--rounds`` times so
 that the load of a shared machine falls on both.  Set ``OPENBLAS_NUM_THREADS=1``.
 
-Writes ``bench/results/replan-change.json``: every run's warm median and 95th percentile,
+Writes ``bench/results/replan-change.json`` (``--out NAME``: ``NAME.json``): every run's
+warm median and 95th percentile,
 its parts (compile, solve, setup, certify) and cold median, the median of each commit's
 run medians and their ratio (old / new).
 """
@@ -55,6 +57,8 @@ def main() -> None:
     parser.add_argument("--new", default="HEAD", metavar="REV")
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--repeat", type=int, default=15)
+    parser.add_argument("--out", default="replan-change", metavar="NAME",
+                        help="results file bench/results/NAME.json (default replan-change)")
     args = parser.parse_args()
     commits = {name: git("rev-parse", "--verify", f"{rev}^{{commit}}")
                for name, rev in (("old", args.old), ("new", args.new))}
@@ -72,7 +76,7 @@ def main() -> None:
         for root in roots.values():
             remove_worktree(root)
     medians = {name: statistics.median(r["median"] for r in found) for name, found in runs.items()}
-    path = write_results("replan-change", {
+    path = write_results(args.out, {
         "old_commit": commits["old"], "new_commit": commits["new"],
         "rounds": args.rounds, "repeat": args.repeat,
         "method": "bench/replan.py case1 in fresh processes importing a worktree of each "
