@@ -8,7 +8,8 @@ makes a new plan whose own t = 0 is the mission time ``at``:
   the state's position curve, pinned, and rows hold its velocity and attitude
   (``compiler.terms.start``), so position and velocity are continuous;
 * obstacles are where the scenario says at ``at`` (a moving one's centre
-  ``center + velocity at``), or as the caller updates them;
+  ``center + velocity at + acceleration at^2 / 2``, its velocity then
+  ``velocity + acceleration at``), or as the caller updates them;
 * a fixed horizon keeps the mission's end (``horizon - at`` remains); a free one
   keeps its bounds, less the time already flown;
 * it is solved on the current plan's patches from the current plan's remainder
@@ -142,9 +143,16 @@ def replanned_scenario(scenario: Scenario, state: State, at: float, remaining: f
     for item in items:
         for shape, place in SHAPE_PLACES.items():
             body = item.get(shape)
-            if isinstance(body, dict) and body.get("velocity") is not None:
-                moved = at * np.asarray(body["velocity"], dtype=float)
-                body[place] = (np.asarray(body[place], dtype=float) + moved).tolist()
+            if not isinstance(body, dict) or (body.get("velocity") is None
+                                              and body.get("acceleration") is None):
+                continue
+            velocity = np.asarray(body.get("velocity") or (0.0, 0.0, 0.0), dtype=float)
+            acceleration = np.asarray(body.get("acceleration") or (0.0, 0.0, 0.0),
+                                      dtype=float)
+            moved = at * velocity + 0.5 * at**2 * acceleration
+            body[place] = (np.asarray(body[place], dtype=float) + moved).tolist()
+            if body.get("acceleration") is not None:  # the velocity at the new t = 0
+                body["velocity"] = (velocity + at * acceleration).tolist()
     data["obstacles"] = items
     timing = data["time"]
     if scenario.time.is_free:
@@ -296,6 +304,7 @@ def _signature(scenario: Scenario) -> tuple:
     halfspaces, boxes and polytopes; a sphere's or ellipsoid's is in its frame, a
     parameter)."""
     return tuple((obstacle.shape_key, geometry.is_moving(obstacle.shape),
+                  geometry.is_accelerating(obstacle.shape),
                   None if needs_directions(obstacle.shape)
                   else scenario.obstacle_margin(obstacle))
                  for obstacle in scenario.obstacles)

@@ -13,8 +13,8 @@ Static:
 * ``world/obstacles/<name or index>``: each obstacle as its shape (Ellipsoids3D
   for spheres and ellipsoids, Boxes3D, Mesh3D for a polytope's hull, a large
   translucent square for a halfspace), as at t = 0; an obstacle that moves has
-  a Transform3D on the timeline, its translation ``velocity t`` at every
-  recorded time;
+  a Transform3D on the timeline, its translation ``velocity t + acceleration t^2 / 2``
+  at every recorded time;
 * ``world/formation/initial``, ``world/formation/final``: the target curves,
   black, wider (:data:`TARGET_RADIUS`) than the rod and the achieved edge,
   which lie on them at t = 0 and t = T, so that they show around those, and
@@ -384,19 +384,19 @@ def _log_world(rec: rr.RecordingStream, solution: Solution, scenario: Scenario,
 
 def _log_moving_obstacles(rec: rr.RecordingStream, scenario: Scenario,
                           times: np.ndarray) -> None:
-    """Each obstacle that moves, translated by ``velocity t`` on the timeline (its shape, as
-    at t = 0, is static)."""
+    """Each obstacle that moves, translated by ``velocity t + acceleration t^2 / 2`` on the
+    timeline (its shape, as at t = 0, is static)."""
     for name, obstacle in zip(obstacle_names(scenario), scenario.obstacles, strict=True):
         log_translation(rec, f"world/obstacles/{name}", obstacle.shape, times)
 
 
 def log_translation(rec: rr.RecordingStream, entity: str, shape: Any,
                     times: np.ndarray) -> None:
-    """``entity``'s Transform3D: the translation ``velocity t`` of an obstacle that moves at
-    each of ``times`` (nothing for one at rest)."""
+    """``entity``'s Transform3D: the translation ``velocity t + acceleration t^2 / 2`` of an
+    obstacle that moves at each of ``times`` (nothing for one at rest)."""
     if not geometry.is_moving(shape):
         return
-    moved = np.outer(times, geometry.obstacle_velocity(shape))
+    moved = geometry.obstacle_offset(shape, times)
     rec.send_columns(entity, indexes=_index(times),
                      columns=rr.Transform3D.columns(translation=moved), strict=True)
 

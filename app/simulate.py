@@ -94,8 +94,10 @@ def true_obstacles(scenario: Scenario, disturb: float, seed: int) -> list[dict[s
     for item in scenario.model_dump(mode="json")["obstacles"]:
         for shape in SHAPE_PLACES:
             body = item.get(shape)
-            if isinstance(body, dict) and body.get("velocity") is not None and disturb > 0:
-                body["velocity"] = (np.asarray(body["velocity"]) +
+            moving = isinstance(body, dict) and (body.get("velocity") is not None
+                                                 or body.get("acceleration") is not None)
+            if moving and disturb > 0:
+                body["velocity"] = (np.asarray(body.get("velocity") or (0.0, 0.0, 0.0)) +
                                     rng.normal(0.0, disturb, 3)).tolist()
         out.append(item)
     return out

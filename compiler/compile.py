@@ -330,7 +330,8 @@ def _moving_frame(obstacle, scenario: Scenario, horizon: float,
     (``(n+1, 3)``, at the guessed ``horizon``)."""
     center, matrix = obstacle_frame(obstacle.shape, scenario.obstacle_margin(obstacle))
     if geometry.is_moving(obstacle.shape):
-        center = center_columns(center, geometry.obstacle_velocity(obstacle.shape), horizon, n)
+        center = center_columns(center, geometry.obstacle_velocity(obstacle.shape), horizon, n,
+                                geometry.obstacle_acceleration(obstacle.shape))
     return center, matrix
 
 

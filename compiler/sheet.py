@@ -39,8 +39,8 @@ control points, so by the convex hull property the bound holds for every
   halfspace by its linear rows.  Each obstacle's size enters through one parameter, its
   growth about its centre (``p``; 1 as given, what ``p0`` holds), so a plan may grow
   the obstacles from small to full size in one solver (``rodplan.sheets.plan_sheet``'s
-  continuation).  An obstacle that moves (``velocity``) is
-  cleared by ``r - v t``, again a volume of r's degrees.
+  continuation).  An obstacle that moves (``velocity``, ``acceleration``) is
+  cleared by ``r - (v t + a t^2 / 2)``, again a volume of r's degrees.
 
 The result is an :class:`SheetNLP` (an ``NLP`` every backend solves) with the
 layout of its variables and the scenario key of every row block.
@@ -567,6 +567,23 @@ def energy(components: list[ca.SX], degrees: vol.Degrees) -> ca.SX:
     return sum(ca.sumsqr(c) for c in components) / count
 
 
+def drifted_components(comps: list, shape, T) -> list:
+    """A volume's components (CasADi ``((m1+1)(m2+1), n+1)`` matrices) as seen from an
+    obstacle that moves: less its offset ``v t + a t^2 / 2``, whose degree-n coefficients in
+    tau are the same in every row (:func:`dsl.geometry.offset_coefficients`; ``T`` the
+    horizon, a variable when free)."""
+    n = comps[0].shape[1] - 1
+    velocity, acceleration = (geometry.obstacle_velocity(shape),
+                              geometry.obstacle_acceleration(shape))
+    linear, square = geometry.time_powers(n)
+    drift_row = ca.DM(linear).T * T
+    bend_row = ca.DM(np.nan_to_num(square)).T * (0.5 * T**2) \
+        if geometry.is_accelerating(shape) else ca.DM.zeros(1, n + 1)
+    return [c - ca.repmat(float(velocity[k]) * drift_row + float(acceleration[k]) * bend_row,
+                          c.shape[0], 1)
+            for k, c in enumerate(comps)]
+
+
 def _obstacle_rows(b: _Builder, scenario: SheetScenario, index: int, obstacle, comps,
                    degrees: vol.Degrees, guess: np.ndarray, T, horizon: float, boxes,
                    where, growth) -> None:
@@ -576,13 +593,9 @@ def _obstacle_rows(b: _Builder, scenario: SheetScenario, index: int, obstacle, c
     margin = scenario.obstacle_margin(obstacle)
     position = where("obstacles", index)
     m1, m2, n = degrees
-    velocity = geometry.obstacle_velocity(shape)
-    if geometry.is_moving(shape):
-        drift_row = ca.DM(np.arange(n + 1) / n).T * T
-        comps = [c - float(velocity[k]) * ca.repmat(drift_row, c.shape[0], 1)
-                 for k, c in enumerate(comps)]
-        offsets = np.arange(n + 1) / n * horizon
-        guess = guess - offsets[None, None, :, None] * velocity
+    if geometry.is_moving(shape):  # seen from the obstacle: less v t + a t^2 / 2
+        comps = drifted_components(comps, shape, T)
+        guess = guess - geometry.offset_coefficients(shape, horizon, n)[None, None, :, :]
     points = greville(vol.product_degrees(FIELD_DEGREE, degrees))
     for cell_index, box in enumerate(boxes):
         cell = [vol.restrict_volume(c, box, degrees) for c in comps]

@@ -153,6 +153,8 @@ def obstacle_numbers(scenario, index: int) -> dict[str, Any]:
     shape, margin, key = obstacle.shape, scenario.obstacle_margin(obstacle), f"obstacles[{index}]"
     out = {f"{key}.velocity": geometry.obstacle_velocity(shape)} \
         if geometry.is_moving(shape) else {}
+    if geometry.is_accelerating(shape):
+        out[f"{key}.acceleration"] = geometry.obstacle_acceleration(shape)
     if needs_directions(shape):  # sphere, ellipsoid: ||M (r - c)|| >= 1
         center, matrix = obstacles.obstacle_frame(shape, margin)
         return {**out, f"{key}.center": center, f"{key} frame": matrix}
@@ -176,8 +178,12 @@ def obstacle_rows(scenario, ctx: Context) -> list[Rows]:
         numbers = obstacle_numbers(scenario, index)
         surfaces = ctx.surfaces  # one that moves: the rows on r as seen from it, r - v t
         if geometry.is_moving(shape):
+            acceleration = (ctx.parameter(f"{key}.acceleration",
+                                          numbers[f"{key}.acceleration"])
+                            if geometry.is_accelerating(shape) else None)
             surfaces = obstacles.drifted(
-                surfaces, ctx.parameter(f"{key}.velocity", numbers[f"{key}.velocity"]))
+                surfaces, ctx.parameter(f"{key}.velocity", numbers[f"{key}.velocity"]),
+                acceleration)
         if needs_directions(shape):
             out.extend(obstacles.ellipsoid_rows(
                 surfaces, ctx.parameter(f"{key}.center", numbers[f"{key}.center"]),

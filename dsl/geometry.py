@@ -407,7 +407,8 @@ def obstacle_distance(shape: Any, points: ArrayLike) -> FloatArray:
 
 SHAPE_PLACES = {"sphere": "center", "ellipsoid": "center", "box": "center",
                 "polytope": "vertices", "halfspace": "point"}
-"""The key of each obstacle shape that says where it is (what its ``velocity`` moves)."""
+"""The key of each obstacle shape that says where it is (what its ``velocity`` and
+``acceleration`` move)."""
 
 
 def obstacle_places(shape: Any) -> FloatArray:
@@ -417,23 +418,73 @@ def obstacle_places(shape: Any) -> FloatArray:
 
 
 def obstacle_velocity(shape: Any) -> FloatArray:
-    """The constant velocity of an obstacle's centre (m/s; zero for one at rest)."""
+    """The velocity of an obstacle at t = 0 (m/s; zero for one at rest)."""
     velocity = getattr(shape, "velocity", None)
     return np.zeros(3) if velocity is None else np.asarray(velocity, dtype=float)
 
 
+def obstacle_acceleration(shape: Any) -> FloatArray:
+    """The constant acceleration of an obstacle (m/s^2; zero for none)."""
+    acceleration = getattr(shape, "acceleration", None)
+    return np.zeros(3) if acceleration is None else np.asarray(acceleration, dtype=float)
+
+
 def is_moving(shape: Any) -> bool:
-    """Whether an obstacle moves (has a nonzero ``velocity``)."""
-    return bool(np.any(obstacle_velocity(shape) != 0.0))
+    """Whether an obstacle moves (has a nonzero ``velocity`` or ``acceleration``)."""
+    return bool(np.any(obstacle_velocity(shape) != 0.0) or is_accelerating(shape))
+
+
+def is_accelerating(shape: Any) -> bool:
+    """Whether an obstacle has a nonzero ``acceleration``."""
+    return bool(np.any(obstacle_acceleration(shape) != 0.0))
+
+
+def obstacle_offset(shape: Any, times: ArrayLike) -> FloatArray:
+    """How far an obstacle has moved at ``times`` (s): ``velocity t + acceleration t^2 / 2``,
+    shape ``(*times.shape, 3)``."""
+    t = np.asarray(times, dtype=float)[..., None]
+    return obstacle_velocity(shape) * t + 0.5 * obstacle_acceleration(shape) * t**2
+
+
+def extreme_times(shape: Any, latest: float) -> FloatArray:
+    """The times in [0, ``latest``] where a coordinate of an obstacle's offset can be
+    extreme: both ends and, for each accelerating axis, its vertex ``-v_k / a_k``."""
+    velocity, acceleration = obstacle_velocity(shape), obstacle_acceleration(shape)
+    turning = [-velocity[k] / acceleration[k] for k in range(3) if acceleration[k] != 0.0]
+    inside = [t for t in turning if 0.0 < t < latest]
+    return np.array([0.0, float(latest), *inside])
+
+
+def time_powers(n: int) -> tuple[FloatArray, FloatArray]:
+    """The degree-``n`` Bernstein coefficients of ``tau`` and of ``tau^2`` on [0, 1]:
+    ``j / n`` and ``j (j - 1) / (n (n - 1))`` (``tau^2`` needs ``n >= 2``: ``nan`` below)."""
+    j = np.arange(n + 1, dtype=float)
+    linear = j / n if n else np.zeros(1)
+    square = j * (j - 1) / (n * (n - 1)) if n >= 2 else np.full(n + 1, np.nan)
+    return linear, square
+
+
+def offset_coefficients(shape: Any, horizon: float, n: int) -> FloatArray:
+    """The Bernstein coefficients, in the plan's unit time ``tau = t / T`` at degree ``n``,
+    of an obstacle's offset ``v t + a t^2 / 2`` over [0, T]: ``(n + 1, 3)``, row j
+    ``v T j / n + a T^2 / 2 j (j - 1) / (n (n - 1))``.  An accelerating obstacle needs
+    ``n >= 2`` (``tau^2`` is not of degree 1; the models refuse it)."""
+    linear, square = time_powers(n)
+    out = np.outer(linear * float(horizon), obstacle_velocity(shape))
+    if is_accelerating(shape):
+        if n < 2:
+            raise ValueError(f"an accelerating obstacle needs degree n >= 2 in t, got {n}")
+        out += np.outer(square * (0.5 * float(horizon) ** 2), obstacle_acceleration(shape))
+    return out
 
 
 def relative_points(shape: Any, points: ArrayLike, times: ArrayLike) -> FloatArray:
     """Points ``(..., 3)`` at ``times`` (s, broadcast against ``points[..., 0]``) as seen
-    from an obstacle that moves: ``x - velocity t``.  Their distance to the obstacle at
-    t = 0 (:func:`obstacle_distance`) is the distance to it at t."""
+    from an obstacle that moves: ``x - (velocity t + acceleration t^2 / 2)``.  Their
+    distance to the obstacle at t = 0 (:func:`obstacle_distance`) is the distance to it
+    at t."""
     x = np.asarray(points, dtype=float)
-    t = np.asarray(times, dtype=float)
-    return x - obstacle_velocity(shape) * t[..., None]
+    return x - obstacle_offset(shape, times)
 
 
 def _sphere_distance(shape: Any, x: FloatArray) -> FloatArray:

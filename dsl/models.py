@@ -656,6 +656,10 @@ class Sphere(Model):
     velocity: Vector | None = None
     """A constant velocity of the centre (m/s): at time t of the plan (s, from the initial
     formation) the centre is `center + velocity t`. Default: at rest."""
+    acceleration: Vector | None = None
+    """A constant acceleration (m/s^2, e.g. gravity on a thrown ball): with it the centre is
+    `center + velocity t + acceleration t^2 / 2` at time t. Needs `discretization.degree`
+    n >= 2. Default: none."""
 
 
 class Ellipsoid(Model):
@@ -672,6 +676,10 @@ class Ellipsoid(Model):
     velocity: Vector | None = None
     """A constant velocity of the centre (m/s; the axes do not turn): at time t of the plan
     the centre is `center + velocity t`. Default: at rest."""
+    acceleration: Vector | None = None
+    """A constant acceleration (m/s^2, e.g. gravity on a thrown ball): with it the centre is
+    `center + velocity t + acceleration t^2 / 2` at time t. Needs `discretization.degree`
+    n >= 2. Default: none."""
 
 
 class Box(Model):
@@ -689,6 +697,10 @@ class Box(Model):
     velocity: Vector | None = None
     """A constant velocity (m/s; the box translates, its axes do not turn): at time t of the
     plan its centre is `center + velocity t`. Default: at rest."""
+    acceleration: Vector | None = None
+    """A constant acceleration (m/s^2, e.g. gravity on a thrown ball): with it the centre is
+    `center + velocity t + acceleration t^2 / 2` at time t. Needs `discretization.degree`
+    n >= 2. Default: none."""
 
 
 class Polytope(Model):
@@ -701,6 +713,10 @@ class Polytope(Model):
     velocity: Vector | None = None
     """A constant velocity (m/s; the hull translates): at time t of the plan each vertex is
     `vertex + velocity t`. Default: at rest."""
+    acceleration: Vector | None = None
+    """A constant acceleration (m/s^2, e.g. gravity on a thrown ball): with it the vertices are
+    `vertex + velocity t + acceleration t^2 / 2` at time t. Needs `discretization.degree`
+    n >= 2. Default: none."""
 
     @field_validator("vertices")
     @classmethod
@@ -727,6 +743,10 @@ class Halfspace(Model):
     velocity: Vector | None = None
     """A constant velocity of the plane (m/s): at time t of the plan it passes through
     `point + velocity t`. Default: at rest."""
+    acceleration: Vector | None = None
+    """A constant acceleration (m/s^2): with it the plane passes through `point + velocity t
+    + acceleration t^2 / 2` at time t. Needs `discretization.degree` n >= 2. Default:
+    none."""
 
     _unit_normal = field_validator("normal")(classmethod(lambda cls, v: _nonzero_unit(v)))
 
@@ -1166,6 +1186,36 @@ class Document(Model):
         """
         return self._source.position(path, key=key) if self._source is not None else None
 
+    def check_moving_obstacles(self, n: int) -> None:
+        """The rules of obstacles that move (a subclass's validator calls it with its degree
+        ``n`` in t): an accelerating one needs ``n >= 2``, and each stays within
+        :data:`~dsl.limits.MAX_COORDINATE` up to the latest horizon (fixed, or the free
+        one's upper bound), as every point must."""
+        timing = self.time  # type: ignore[attr-defined]
+        latest = float(timing.bounds[1] if timing.is_free else timing.horizon)
+        for index, obstacle in enumerate(self.obstacles):  # type: ignore[attr-defined]
+            shape = obstacle.shape
+            if not geometry.is_moving(shape):
+                continue
+            accelerating = geometry.is_accelerating(shape)
+            key = "acceleration" if accelerating else "velocity"
+            path = ("obstacles", index, obstacle.shape_key, key)
+            if accelerating and n < 2:
+                raise rule("an accelerating obstacle needs the degree in t to be at least 2 "
+                           "(its path is quadratic in t)", path=path,
+                           found=f"discretization.degree n = {n}",
+                           expected="n >= 2 in discretization.degree")
+            times = geometry.extreme_times(shape, latest)
+            reached = np.abs(geometry.obstacle_places(shape)[None]
+                             + geometry.obstacle_offset(shape, times)[:, None])
+            if reached.max() > MAX_COORDINATE:
+                at = float(times[int(np.argmax(reached.max(axis=(1, 2))))])
+                raise rule(
+                    "the obstacle moves beyond the coordinate limit within the horizon",
+                    path=path, found=f"{reached.max():.3g} m at t = {at:g} s",
+                    expected=f"coordinates of at most {MAX_COORDINATE:g} m in magnitude up to "
+                             f"the horizon (a smaller {key} or horizon)")
+
     def obstacle_margin(self, obstacle: Obstacle) -> float:
         """The margin of an obstacle: its own, else the global ``margin``."""
         return float(obstacle.margin) if obstacle.margin is not None else \
@@ -1213,22 +1263,7 @@ class Scenario(Document):
 
     @model_validator(mode="after")
     def _obstacles_within_reach(self) -> Scenario:
-        """A moving obstacle stays within :data:`~dsl.limits.MAX_COORDINATE` up to the
-        latest horizon (fixed, or the free one's upper bound), as every point must."""
-        latest = float(self.time.bounds[1] if self.time.is_free else self.time.horizon)
-        for index, obstacle in enumerate(self.obstacles):
-            shape = obstacle.shape
-            if not geometry.is_moving(shape):
-                continue
-            reached = (geometry.obstacle_places(shape)
-                       + latest * geometry.obstacle_velocity(shape))
-            if np.max(np.abs(reached)) > MAX_COORDINATE:
-                raise rule(
-                    "the obstacle moves beyond the coordinate limit within the horizon",
-                    path=("obstacles", index, obstacle.shape_key, "velocity"),
-                    found=f"{np.max(np.abs(reached)):.3g} m at t = {latest:g} s",
-                    expected=f"coordinates of at most {MAX_COORDINATE:g} m in magnitude up to "
-                             "the horizon (a smaller velocity or horizon)")
+        self.check_moving_obstacles(self.discretization.degree[1])
         return self
 
     @model_validator(mode="after")

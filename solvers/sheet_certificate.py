@@ -162,10 +162,10 @@ def _maximum(volume: np.ndarray, scale: float, budget: Budget) -> vol.VolumeBoun
     return _minimum(-volume, scale, budget)
 
 
-def drifted(r: np.ndarray, velocity: np.ndarray, horizon: float) -> np.ndarray:
-    """Control points of r - v t (t = T tau; v t has the coefficients v T k / n)."""
-    n = r.shape[2] - 1
-    return r - (np.arange(n + 1) / n * horizon)[None, None, :, None] * velocity
+def drifted(r: np.ndarray, shape, horizon: float) -> np.ndarray:
+    """Control points of r less the obstacle's offset ``v t + a t^2 / 2`` (t = T tau;
+    :func:`dsl.geometry.offset_coefficients`)."""
+    return r - geometry.offset_coefficients(shape, horizon, r.shape[2] - 1)[None, None]
 
 
 def _cell_bound(volumes: list[np.ndarray], bound, limit: float,
@@ -320,7 +320,7 @@ def _clearance(scenario: SheetScenario, index: int, obstacle, r: np.ndarray, T: 
     shape, key = obstacle.shape, f"obstacles[{index}]"
     margin = scenario.obstacle_margin(obstacle)
     size = scenario.size
-    seen = drifted(r, geometry.obstacle_velocity(shape), T) if geometry.is_moving(shape) else r
+    seen = drifted(r, shape, T) if geometry.is_moving(shape) else r
     label = f"clearance of {obstacle.name or shape.kind}"
     if shape.kind in ("sphere", "ellipsoid"):
         center = np.asarray(shape.center, dtype=float)

@@ -18,37 +18,47 @@ from rodplan.compiler.terms.bounds import directed_lower_bound
 from rodplan.dsl import geometry
 
 
-def center_columns(center, velocity, horizon, n: int) -> np.ndarray:
-    """The centre ``c + v t`` of an obstacle that moves, as Bernstein coefficients of
-    degree n in t over [0, T] (numbers): ``(n+1, 3)``, column j at ``c + v T j / n``
-    (a linear function's coefficients are its values at the Greville points)."""
-    fractions = np.arange(n + 1) / max(n, 1)
-    return np.asarray(center, dtype=float) + np.outer(fractions * float(horizon),
-                                                      np.asarray(velocity, dtype=float))
+def center_columns(center, velocity, horizon, n: int, acceleration=None) -> np.ndarray:
+    """The centre ``c + v t + a t^2 / 2`` of an obstacle that moves, as Bernstein
+    coefficients of degree n in t over [0, T] (numbers): ``(n+1, 3)``, column j at
+    ``c + v T j / n + a T^2 / 2 j (j - 1) / (n (n - 1))``
+    (:func:`dsl.geometry.offset_coefficients`)."""
+    linear, square = geometry.time_powers(n)
+    out = np.asarray(center, dtype=float) + np.outer(linear * float(horizon),
+                                                     np.asarray(velocity, dtype=float))
+    if acceleration is not None and np.any(np.asarray(acceleration) != 0.0):
+        out = out + np.outer(square * (0.5 * float(horizon) ** 2),
+                             np.asarray(acceleration, dtype=float))
+    return out
 
 
 def seen_from(r: np.ndarray, shape, horizon: float) -> np.ndarray:
-    """Numeric control points ``(m+1, n+1, 3)`` of r as seen from ``shape``: r - v t for
-    one that moves (:func:`drifted`'s surfaces in numbers), r itself for one at rest."""
+    """Numeric control points ``(m+1, n+1, 3)`` of r as seen from ``shape``: r less its
+    offset ``v t + a t^2 / 2`` for one that moves (:func:`drifted`'s surfaces in numbers),
+    r itself for one at rest."""
     if not geometry.is_moving(shape):
         return r
-    drift = center_columns(np.zeros(3), geometry.obstacle_velocity(shape), horizon,
-                           r.shape[1] - 1)
-    return r - drift[None, :, :]
+    return r - geometry.offset_coefficients(shape, horizon, r.shape[1] - 1)[None, :, :]
 
 
-def drifted(surfaces: Surfaces, velocity) -> Surfaces:
-    """The surfaces as seen from an obstacle moving at ``velocity``: r(s, t) - v t.
+def drifted(surfaces: Surfaces, velocity, acceleration=None) -> Surfaces:
+    """The surfaces as seen from an obstacle moving at ``velocity`` (and ``acceleration``):
+    r(s, t) - (v t + a t^2 / 2).
 
     ``v t`` on [0, T] has the degree-n coefficients ``v T j / n`` (column j; T the
-    horizon, itself a variable when free), so r - v t is again a Bernstein surface
-    of r's degree, and every clearance row written on it (directions, planes,
+    horizon, itself a variable when free) and ``a t^2 / 2`` the coefficients
+    ``a T^2 / 2 j (j - 1) / (n (n - 1))`` (n >= 2), so r less them is again a Bernstein
+    surface of r's degree, and every clearance row written on it (directions, planes,
     halfspaces) holds for the moving obstacle exactly as for one at rest.
     """
     m1, n1 = surfaces.r[0].shape
-    fractions = ca.DM(np.arange(n1) / max(n1 - 1, 1)).T
-    drift = ca.repmat(fractions, m1, 1) * surfaces.horizon
-    return replace(surfaces, r=[surfaces.r[k] - velocity[k] * drift for k in range(3)])
+    linear, square = geometry.time_powers(n1 - 1)
+    drift = ca.repmat(ca.DM(linear).T, m1, 1) * surfaces.horizon
+    parts = [velocity[k] * drift for k in range(3)]
+    if acceleration is not None:
+        bend = ca.repmat(ca.DM(square).T, m1, 1) * (0.5 * surfaces.horizon**2)
+        parts = [parts[k] + acceleration[k] * bend for k in range(3)]
+    return replace(surfaces, r=[surfaces.r[k] - parts[k] for k in range(3)])
 
 
 def ellipsoid_rows(surfaces: Surfaces, center, frame, directions: ca.SX,

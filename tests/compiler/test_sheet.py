@@ -261,3 +261,23 @@ def test_surface_edges_turn_the_short_way():
     first, last = pins[0][..., 2].mean(), pins[3][..., 2].mean()
     assert abs(first) > 3.0
     assert abs(last - first) == pytest.approx(0.1, abs=2e-3)
+
+
+def test_the_volume_seen_from_an_accelerating_obstacle_is_r_less_its_parabola():
+    import casadi as ca
+
+    from rodplan.compiler.sheet import drifted_components
+    from rodplan.dsl import geometry
+    from rodplan.dsl.models import Sphere
+
+    ball = Sphere(center=(0, 0, 0), radius=0.1, velocity=(0.2, -0.1, 0.3),
+                  acceleration=(0.0, 0.4, -0.9))
+    rows, n = 6, 4
+    values = np.random.default_rng(5).normal(size=(rows, n + 1, 3))
+    T = ca.SX.sym("T")
+    comps = [ca.SX.sym(f"c{k}", rows, n + 1) for k in range(3)]
+    function = ca.Function("d", [*comps, T], drifted_components(comps, ball, T))
+    out = np.stack([np.array(part) for part in function(*[values[..., k] for k in range(3)],
+                                                          1.3)], axis=-1)
+    expected = values - geometry.offset_coefficients(ball, 1.3, n)[None]
+    np.testing.assert_allclose(out, expected, atol=1e-12)

@@ -155,7 +155,8 @@ def test_aliases_and_merge_keys_work_and_bombs_are_refused():
 
 
 def test_allowed_keys_follow_the_models():
-    assert allowed_keys(("obstacles", 3, "box")) == ["center", "size", "euler", "velocity"]
+    assert allowed_keys(("obstacles", 3, "box")) == ["center", "size", "euler", "velocity",
+                                                    "acceleration"]
     assert "semi_axes" in allowed_keys(("formations", "final", "ellipse"))
     assert allowed_keys(("cost", "leader_tracking", "targets", "first")) == ["position", "euler"]
 

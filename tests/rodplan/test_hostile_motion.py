@@ -43,6 +43,50 @@ def test_a_bad_velocity_is_one_error_at_its_key(velocity):
     assert VELOCITIES[velocity] in line
 
 
+THROWN = (ROOT / "scenarios" / "thrown_ball.yaml").read_text(encoding="utf-8")
+ACCELERATIONS = {
+    "[1, 2]": "wrong number of items",
+    "[0, 0, .inf]": "the number is not finite or too large",
+    "down": "not a list",
+    "[1e9, 0, 0]": "a coordinate beyond the limit",
+    # 1 m/s^2 for 100 s is 5 km: within the limit; 300 m/s^2 is 1.5e6 m away at 100 s
+    "[0, 0, -300]": "the obstacle moves beyond the coordinate limit within the horizon",
+}
+
+
+@pytest.mark.parametrize("acceleration", list(ACCELERATIONS))
+def test_a_bad_acceleration_is_one_error_at_its_key(acceleration):
+    text = THROWN.replace("acceleration: [0, 0, -1]", f"acceleration: {acceleration}")
+    with pytest.raises(rodplan.ScenarioError) as caught:
+        loads_scenario(text, "t.yaml")
+    (line,) = str(caught.value).splitlines()
+    assert line.startswith("t.yaml:")
+    assert "obstacles[0].sphere.acceleration" in line
+    assert ACCELERATIONS[acceleration] in line
+
+
+def test_a_thrown_obstacle_is_refused_where_its_peak_passes_the_limit():
+    """Thrown up at 60 km/s against 1200 m/s^2: back where it started at t = 100 s (the
+    horizon's upper bound), within the limit at both ends, but 1.5e6 m up at its peak."""
+    text = THROWN.replace("velocity: [0, -0.2, 0]", "velocity: [0, 0, 60000]").replace(
+        "acceleration: [0, 0, -1]", "acceleration: [0, 0, -1200]")
+    with pytest.raises(rodplan.ScenarioError) as caught:
+        loads_scenario(text, "t.yaml")
+    assert "the obstacle moves beyond the coordinate limit within the horizon" in \
+        str(caught.value)
+    assert "at t = 50 s" in str(caught.value)
+
+
+def test_an_accelerating_obstacle_needs_degree_two_in_t():
+    text = THROWN.replace("degree: [6, 6]", "degree: [6, 1]")
+    with pytest.raises(rodplan.ScenarioError) as caught:
+        loads_scenario(text, "t.yaml")
+    (line,) = str(caught.value).splitlines()
+    assert "obstacles[0].sphere.acceleration" in line
+    assert "degree in t to be at least 2" in line
+    assert "found discretization.degree n = 1" in line
+
+
 def simulate(*args: str):
     start = time.perf_counter()
     result = runner.invoke(build_app(), ["simulate", *args])

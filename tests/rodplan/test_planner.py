@@ -162,3 +162,22 @@ def test_the_readme_replanning_example_runs(monkeypatch, capsys):
     assert printed[0].startswith("solved ")
     assert printed[0].endswith(" True")
     assert printed[1] == "True True"
+
+
+def test_a_replan_sees_an_accelerating_obstacle_where_and_as_fast_as_it_then_is():
+    """At mission time ``at`` the thrown ball is at ``c + v at + a at^2 / 2`` with the
+    velocity ``v + a at``: the replanned scenario's ball then moves as the original one
+    does from ``at`` on."""
+    scenario = load_scenario(SCENARIO.parent / "thrown_ball.yaml")
+    shape = scenario.obstacles[0].shape
+    state = State(np.outer(np.linspace(0, 1, 7), [0.0, 0.0, 0.24]), np.zeros((7, 3)),
+                  np.zeros((7, 3)))
+    at = 0.3
+    replanned = replanned_scenario(scenario, state, at, 1.0).obstacles[0].shape
+    later = np.linspace(0.0, 0.9, 7)
+    from rodplan.dsl import geometry
+
+    np.testing.assert_allclose(
+        np.asarray(replanned.center) + geometry.obstacle_offset(replanned, later),
+        np.asarray(shape.center) + geometry.obstacle_offset(shape, at + later), atol=1e-12)
+    np.testing.assert_allclose(replanned.acceleration, shape.acceleration)

@@ -510,6 +510,14 @@ def test_a_moving_obstacle_moves_on_the_timeline(case1, tmp_path):
     moved = [row[0] for row in column([c for c in chunks if not c.is_static],
                                       "Transform3D:translation")]
     np.testing.assert_allclose(moved, np.outer(times, (0.1, 0.0, -0.05)), atol=1e-6)
+    data["obstacles"][0]["sphere"]["acceleration"] = [0.0, 0.0, -1.0]  # and one thrown
+    thrown = validate_data(data, scenario.source)
+    path = recording.record(solution, thrown, tmp_path / "a.rrd", agents=5, rate=10.0)
+    chunks = chunks_by_entity(path)["/world/obstacles/0"]
+    moved = [row[0] for row in column([c for c in chunks if not c.is_static],
+                                      "Transform3D:translation")]
+    np.testing.assert_allclose(moved, np.outer(times, (0.1, 0.0, -0.05))
+                               + np.outer(times**2, (0.0, 0.0, -0.5)), atol=1e-6)
     clearance = recording.clearance_series(solution, moving, times)["0"]
     seen = geometry.relative_points(moving.obstacles[0].shape,
                                     solution.sample("r", np.linspace(0, solution.length, 201),

@@ -124,3 +124,109 @@ def test_every_shape_that_translates_is_cleared_as_it_moves(shape):
     dense = geometry.obstacle_distance(body, seen.reshape(-1, 3)).min()
     assert dense >= entry.lower - 1e-9
     assert dense >= -1e-6
+
+
+# ----------------------------------------------------------------- accelerating obstacles
+
+
+def dense_parabola_clearance(solution, shape) -> float:
+    """The smallest distance from r(s, t) to a ball on its parabola at t, densely."""
+    times = np.linspace(0.0, solution.horizon, 401)
+    r = solution.sample("r", np.linspace(0.0, solution.length, 101), times)
+    centre = (np.asarray(shape.center) + np.outer(times, shape.velocity)
+              + 0.5 * np.outer(times**2, shape.acceleration))
+    return float((np.linalg.norm(r - centre[None], axis=-1) - shape.radius).min())
+
+
+@pytest.fixture(scope="module")
+def thrown():
+    from rodplan.dsl.loader import load_scenario
+
+    scenario = load_scenario(SCENARIOS / "thrown_ball.yaml")
+    data = scenario.model_dump(mode="json")
+    data["obstacles"][0]["sphere"]["acceleration"] = None
+    straight = validate_data(data, scenario.source)
+    return scenario, rodplan.plan(scenario), rodplan.plan(straight)
+
+
+def test_the_plan_that_knows_the_parabola_clears_the_thrown_ball_and_a_straight_one_not(
+        thrown):
+    scenario, knowing, straight = thrown
+    shape = scenario.obstacles[0].shape
+    assert knowing.solution.status == "solved"
+    assert knowing.certificate.passed
+    (entry,) = [e for e in knowing.certificate.entries if e.key == "obstacles[0]"]
+    assert entry.passed
+    assert entry.lower >= 0.0
+    assert dense_parabola_clearance(knowing.solution, shape) >= entry.lower - 1e-9
+    # planned for a ball flying straight on at its initial velocity: certified for that
+    # scenario, and through the ball that falls
+    assert straight.solution.status == "solved"
+    assert straight.certificate.passed
+    assert dense_parabola_clearance(straight.solution, shape) < -0.01
+    assert [e.key for e in rodplan.verify(straight.solution, scenario).failures] == \
+        ["obstacles[0]"]
+    margins = {m.key: m for m in motion_margins(straight.solution, scenario)}
+    assert margins["obstacles[0]"].value < -0.01
+
+
+def test_the_offset_coefficients_are_the_parabola_in_unit_time():
+    from rodplan.compiler import bernstein as bz
+    from rodplan.dsl.models import Sphere
+
+    ball = Sphere(center=(1, 2, 3), radius=0.1, velocity=(0.3, -0.2, 0.5),
+                  acceleration=(0.1, 0.0, -9.81))
+    horizon, tau = 1.7, np.linspace(0.0, 1.0, 9)
+    for n in (2, 3, 6):
+        coefficients = geometry.offset_coefficients(ball, horizon, n)
+        assert coefficients.shape == (n + 1, 3)
+        np.testing.assert_allclose(bz.evaluate_curve(coefficients, tau),
+                                   geometry.obstacle_offset(ball, horizon * tau), atol=1e-12)
+        np.testing.assert_allclose(
+            center_columns(ball.center, ball.velocity, horizon, n, ball.acceleration),
+            np.asarray(ball.center) + coefficients, atol=1e-12)
+    with pytest.raises(ValueError, match="n >= 2"):
+        geometry.offset_coefficients(ball, horizon, 1)
+    assert geometry.is_moving(Sphere(center=(0, 0, 0), radius=0.1, acceleration=(0, 0, -1)))
+    assert not geometry.is_accelerating(ball.model_copy(update={"acceleration": None}))
+
+
+def test_the_surface_seen_from_an_accelerating_obstacle_is_r_less_its_parabola(case1_solved):
+    from rodplan.compiler import bernstein as bz
+
+    solution, scenario = case1_solved
+    shape = scenario.obstacles[0].shape.model_copy(
+        update={"velocity": (0.1, -0.2, 0.3), "acceleration": (0.0, 0.5, -1.0)})
+    relative = relative_surface(solution, shape)
+    s, t = np.linspace(0, 1, 5), np.linspace(0, 1, 7)
+    expected = bz.evaluate_surface(solution.fields["r"], s, t) - \
+        geometry.obstacle_offset(shape, t * solution.horizon)[None]
+    np.testing.assert_allclose(bz.evaluate_surface(relative, s, t), expected, atol=1e-12)
+
+
+def test_the_acceleration_is_a_parameter_and_the_drifted_surfaces_are_the_parabolas(
+        load_case):
+    """The surfaces the rows are written on (CasADi, T a symbol) against the numeric
+    ``seen_from`` the certificate uses."""
+    import casadi as ca
+
+    from rodplan.compiler.terms import obstacles
+
+    scenario = load_case("thrown_ball")
+    nlp = compile_scenario(scenario)
+    assert {"obstacles[0].velocity", "obstacles[0].acceleration"} <= \
+        {entry.key for entry in nlp.parameters}
+    # the drift of the surfaces, symbolically, against the numbers
+    horizon = ca.SX.sym("T")
+    r = [ca.SX.sym(f"r{k}", 7, 7) for k in range(3)]
+    from rodplan.compiler.surfaces import Surfaces
+
+    shape = scenario.obstacles[0].shape
+    surfaces = Surfaces(r=r, theta=r, l=r, h=r, v=r, w=r, horizon=horizon, length=1.0,
+                        degree=(6, 6))
+    moved = obstacles.drifted(surfaces, shape.velocity, shape.acceleration)
+    values = np.random.default_rng(3).normal(size=(7, 7, 3))
+    function = ca.Function("drift", [*r, horizon], moved.r)
+    out = np.stack([np.array(part) for part in function(*[values[..., k] for k in range(3)],
+                                                          1.4)], axis=-1)
+    np.testing.assert_allclose(out, obstacles.seen_from(values, shape, 1.4), atol=1e-12)

@@ -24,6 +24,8 @@ obstacles:
   - sphere: {center: [0, -1.5, 0.5], radius: 0.2, velocity: [0, 1, 0]}
   - ellipsoid: {center: [-1.5, 0, 0], semi_axes: [0.2, 0.3, 0.1], euler: [0.2, 0, 0]}
   - polytope: {vertices: [[0, 2, 0], [0.3, 2, 0], [0, 2.3, 0], [0, 2, 0.3]]}
+  - sphere: {center: [0.2, 1.2, 1.4], radius: 0.15, velocity: [0, -0.5, 0.4],
+             acceleration: [0, 0, -0.8]}
 bounds: {stretch: [0.5, 5], shear: 0.2, bending: 1000, speed: 100, angular_rate: 1000,
          pitch: 85deg}
 time: {horizon: 2}
