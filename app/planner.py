@@ -142,17 +142,9 @@ def replanned_scenario(scenario: Scenario, state: State, at: float, remaining: f
     items = data["obstacles"] if obstacles is None else copy.deepcopy(list(obstacles))
     for item in items:
         for shape, place in SHAPE_PLACES.items():
-            body = item.get(shape)
-            if not isinstance(body, dict) or (body.get("velocity") is None
-                                              and body.get("acceleration") is None):
-                continue
-            velocity = np.asarray(body.get("velocity") or (0.0, 0.0, 0.0), dtype=float)
-            acceleration = np.asarray(body.get("acceleration") or (0.0, 0.0, 0.0),
-                                      dtype=float)
-            moved = at * velocity + 0.5 * at**2 * acceleration
-            body[place] = (np.asarray(body[place], dtype=float) + moved).tolist()
-            if body.get("acceleration") is not None:  # the velocity at the new t = 0
-                body["velocity"] = (velocity + at * acceleration).tolist()
+            body = item.get(shape) if isinstance(item, dict) else None
+            if isinstance(body, dict):
+                _advance(body, place, at)
     data["obstacles"] = items
     timing = data["time"]
     if scenario.time.is_free:
@@ -162,6 +154,28 @@ def replanned_scenario(scenario: Scenario, state: State, at: float, remaining: f
     else:
         timing["horizon"] = float(scenario.time.horizon) - at
     return validate_data(data, scenario.source)
+
+
+def _advance(body: dict[str, Any], place: str, at: float) -> None:
+    """A moving obstacle's data (``body``, its shape's mapping) moved to mission time
+    ``at``: its ``place`` by ``velocity at + acceleration at^2 / 2`` and, if it
+    accelerates, its velocity to ``velocity + acceleration at``.  Data that is not
+    numbers of the right shapes is left as it is, for validation to report at its key."""
+    if body.get("velocity") is None and body.get("acceleration") is None:
+        return
+    try:
+        velocity = np.asarray(body.get("velocity") or (0.0, 0.0, 0.0), dtype=float)
+        acceleration = np.asarray(body.get("acceleration") or (0.0, 0.0, 0.0), dtype=float)
+        where = np.asarray(body[place], dtype=float)
+    except (KeyError, TypeError, ValueError):
+        return
+    if velocity.shape != (3,) or acceleration.shape != (3,) or where.shape[-1:] != (3,) or \
+            not all(np.isfinite(array).all() for array in (velocity, acceleration, where)):
+        return
+    with np.errstate(all="ignore"):  # an overflow is validation's to report, at its key
+        body[place] = (where + at * velocity + 0.5 * at**2 * acceleration).tolist()
+        if body.get("acceleration") is not None:  # the velocity at the new t = 0
+            body["velocity"] = (velocity + at * acceleration).tolist()
 
 
 REPLAN_IPOPT: dict[str, Any] = {"mu_max": 1e-7}

@@ -130,6 +130,31 @@ def test_a_replan_that_cannot_solve_is_a_status_and_the_plan_stays(planner):
         planner.replan(started + current.horizon + 1.0)
 
 
+@pytest.mark.parametrize(("obstacle", "key"), [
+    ({"sphere": {"center": [0.1, 0.1, 0.1], "radius": 0.03, "velocity": "fast"}},
+     "obstacles[0].sphere.velocity"),
+    ({"sphere": {"center": [0.1, 0.1, 0.1], "radius": 0.03, "acceleration": [1, "x", 0]}},
+     "obstacles[0].sphere.acceleration[1]"),
+    ({"sphere": {"center": "here", "radius": 0.03, "velocity": [0, 1, 0]}},
+     "obstacles[0].sphere.center"),
+    ({"sphere": {"center": [0.1, 0.1, 0.1], "radius": 0.03, "velocity": [0, 1]}},
+     "obstacles[0].sphere.velocity"),
+    ({"sphere": {"center": [0.1, 0.1, 0.1], "radius": 0.03,
+                 "acceleration": [0, 0, float("nan")]}}, "obstacles[0].sphere.acceleration[2]"),
+    ("junk", "obstacles[0]"),
+    ({"sphere": None}, "obstacles[0].sphere"),
+])
+def test_malformed_obstacles_given_to_a_replan_are_a_refused_replan(planner, obstacle, key):
+    """Obstacles from a caller (a tracker, a network): what is not numbers of the right
+    shape is a refused replan naming the key, the plan kept, never numpy's error."""
+    current = planner.current
+    outcome = planner.replan(planner.started + 0.01, obstacles=[obstacle])
+    assert outcome.status == "failed"
+    assert planner.current is current
+    (line,) = outcome.solution.diagnosis[0].constraint.splitlines()
+    assert f": {key}: " in line
+
+
 def test_a_measured_state_is_projected_onto_the_degree(planner):
     state = planner.state(planner.started + 0.1)
     m = state.position.shape[0] - 1
