@@ -42,6 +42,7 @@ from rodplan.compiler.terms.start import Start
 from rodplan.dsl import Scenario, ScenarioError, geometry
 from rodplan.dsl.geometry import SHAPE_PLACES
 from rodplan.dsl.loader import validate_data
+from rodplan.dsl.solver_options import canonical
 from rodplan.pipeline import Plan, plan
 from rodplan.solvers.backends import SolveOptions, SolverCache, WarmStart, solve
 from rodplan.solvers.certificate import CannotCertify, Certificate, certify, judge
@@ -156,16 +157,30 @@ def replanned_scenario(scenario: Scenario, state: State, at: float, remaining: f
     return validate_data(data, scenario.source)
 
 
+def _replan_options(backend: str, given: dict[str, Any]) -> dict[str, Any]:
+    """A warm replan's backend options: :data:`REPLAN_IPOPT` under the ones ``given``
+    (in either spelling, ``mu_max`` or ``ipopt.mu_max``), for IPOPT only."""
+    if backend != "ipopt":
+        return dict(given)
+    named = {canonical(backend, name) for name in given}
+    return {**{k: v for k, v in REPLAN_IPOPT.items() if k not in named}, **given}
+
+
 def _advance(body: dict[str, Any], place: str, at: float) -> None:
     """A moving obstacle's data (``body``, its shape's mapping) moved to mission time
     ``at``: its ``place`` by ``velocity at + acceleration at^2 / 2`` and, if it
-    accelerates, its velocity to ``velocity + acceleration at``.  Data that is not
-    numbers of the right shapes is left as it is, for validation to report at its key."""
-    if body.get("velocity") is None and body.get("acceleration") is None:
+    accelerates, its velocity to ``velocity + acceleration at``.  Data that is not lists
+    of numbers of the right shapes is left as it is, for validation to report at its
+    key."""
+    given = {key: body.get(key) for key in ("velocity", "acceleration")}
+    if all(value is None for value in given.values()) or not all(
+            isinstance(value, list | tuple) for value in (*given.values(), body.get(place))
+            if value is not None):  # scenario data is lists (YAML, JSON)
         return
     try:
-        velocity = np.asarray(body.get("velocity") or (0.0, 0.0, 0.0), dtype=float)
-        acceleration = np.asarray(body.get("acceleration") or (0.0, 0.0, 0.0), dtype=float)
+        velocity, acceleration = (np.zeros(3) if value is None
+                                  else np.asarray(value, dtype=float)
+                                  for value in given.values())
         where = np.asarray(body[place], dtype=float)
     except (KeyError, TypeError, ValueError):
         return
@@ -174,7 +189,7 @@ def _advance(body: dict[str, Any], place: str, at: float) -> None:
         return
     with np.errstate(all="ignore"):  # an overflow is validation's to report, at its key
         body[place] = (where + at * velocity + 0.5 * at**2 * acceleration).tolist()
-        if body.get("acceleration") is not None:  # the velocity at the new t = 0
+        if given["acceleration"] is not None:  # the velocity at the new t = 0
             body["velocity"] = (velocity + at * acceleration).tolist()
 
 
@@ -257,7 +272,7 @@ class Planner:
             if nlp is not None:
                 nlp = replace(nlp, x0=nlp.consistent_start(nlp.x0))
             options = replace(options, warm=WarmStart.of(previous),
-                              options={**REPLAN_IPOPT, **options.options})
+                              options=_replan_options(scenario.solver.name, options.options))
         if nlp is None:
             start = Start(state.position, state.velocity, state.theta)
             nlp = compile_scenario(scenario, patches=self.patches, start=start, guess=guess,

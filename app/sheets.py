@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from rodplan.compiler.sheet import SheetNLP, compile_sheet
+from rodplan.dsl import geometry
 from rodplan.dsl.sheet import SheetScenario
 from rodplan.solvers.backends import RawResult, SolveOptions, SolverCache, WarmStart, backend
 from rodplan.solvers.sheet_certificate import SheetCertificate, certify_sheet
@@ -233,7 +234,6 @@ def bound_ratios(solution: SheetSolution, scenario: SheetScenario, s1: np.ndarra
     curvature over the bound), ``shear`` and ``angular_rate`` (|J(theta) theta_t| over
     the bound) when bounded, ``pitch`` (|pitch| over ``bounds.pitch``), and
     ``clearance/<i>`` (the margin over the distance to obstacle i)."""
-    from rodplan.dsl import geometry
 
     bounds = scenario.bounds
     lo, hi = bounds.stretch
@@ -313,10 +313,9 @@ def record_sheet(solution: SheetSolution, scenario: SheetScenario, path: Path) -
             rec.log("world/agents/d3", rr.Arrows3D(origins=agents[:, k],
                                                    vectors=ARROW * extent * facing[:, k]))
             for index, obstacle in enumerate(scenario.obstacles):
-                velocity = getattr(obstacle.shape, "velocity", None)
-                if velocity is not None:
-                    rec.log(f"world/obstacles/{index}",
-                            rr.Transform3D(translation=np.asarray(velocity) * t))
+                if geometry.is_moving(obstacle.shape):  # by v t + a t^2 / 2
+                    rec.log(f"world/obstacles/{index}", rr.Transform3D(
+                        translation=geometry.obstacle_offset(obstacle.shape, float(t))))
             for name, values in series.items():
                 worst = float(values[:, :, k].max())
                 rec.log(f"bounds/{name}", rr.Scalars(worst if np.isfinite(worst) else 1e3))

@@ -450,8 +450,9 @@ def extreme_times(shape: Any, latest: float) -> FloatArray:
     """The times in [0, ``latest``] where a coordinate of an obstacle's offset can be
     extreme: both ends and, for each accelerating axis, its vertex ``-v_k / a_k``."""
     velocity, acceleration = obstacle_velocity(shape), obstacle_acceleration(shape)
-    turning = [-velocity[k] / acceleration[k] for k in range(3) if acceleration[k] != 0.0]
-    inside = [t for t in turning if 0.0 < t < latest]
+    with np.errstate(all="ignore"):  # a tiny acceleration turns beyond any horizon
+        turning = [-velocity[k] / acceleration[k] for k in range(3) if acceleration[k] != 0.0]
+    inside = [t for t in turning if np.isfinite(t) and 0.0 < t < latest]
     return np.array([0.0, float(latest), *inside])
 
 

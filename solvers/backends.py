@@ -397,6 +397,9 @@ class Blocksqp:
         settings: dict[str, Any] = {
             "linsol": "mumps",   # the default, ma27, needs HSL, which the wheel lacks
             "schur": False,      # the Schur complement step needs ma27 too
+            "restore_feas": False,  # so does the feasibility restoration phase: with it,
+            # a line search that fails raised "Cannot load ... libcasadi_linsol_ma27"
+            # (Case 1 at (4, 4), one BLAS thread, iteration 239); without, that is a status
             "hess_update": 2,    # damped BFGS blocks
             "max_iter": options.max_iter,
             "opttol": options.tol,
@@ -420,11 +423,30 @@ class Blocksqp:
                 return "infeasible", code
             return "failed", code
 
-        with _silenced_stdout():  # qpOASES prints its licence banner from C
-            raw = _run(solver, nlp, self.name, status_of, setup)
+        began = time.perf_counter()
+        try:
+            with _silenced_stdout():  # qpOASES prints its licence banner from C
+                raw = _run(solver, nlp, self.name, status_of, setup)
+        except RuntimeError as error:  # e.g. a plugin the wheel lacks, asked for by options
+            return RawResult(
+                x=np.asarray(nlp.x0, dtype=float), lam_g=np.zeros(nlp.constraints),
+                lam_x=np.zeros(nlp.variables), objective=float("nan"), status="failed",
+                return_status=f"error: {_casadi_reason(error)}", iterations=0,
+                solve_seconds=time.perf_counter() - began, backend=self.name,
+                setup_seconds=setup)
         # one gradient and Jacobian evaluation per iteration, plus the first
         iterations = max(int(raw.stats.get("n_call_nlp_gf_jg", 1)) - 1, 0)
         return replace(raw, iterations=iterations)
+
+
+def _casadi_reason(error: RuntimeError) -> str:
+    """The line of a CasADi error that says what went wrong (a missing plugin's name, or
+    the first line)."""
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    for line in lines:
+        if "Cannot load shared library" in line:
+            return line[line.index("Cannot load"):]
+    return lines[0] if lines else type(error).__name__
 
 
 @contextmanager

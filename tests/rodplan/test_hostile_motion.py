@@ -141,3 +141,13 @@ def test_a_measured_state_is_checked():
         rodplan.State.measured(np.zeros((3, 3)), np.zeros((3, 3)), degree=6)
     with pytest.raises(ValueError, match=r"\(N, 3\)"):
         rodplan.State.measured(np.zeros((10, 2)), np.zeros((10, 2)), degree=6)
+
+
+def test_a_tiny_acceleration_loads_without_an_overflow():
+    import warnings
+
+    text = THROWN.replace("acceleration: [0, 0, -1]", "acceleration: [0, 1e-320, 0]")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # -v / a overflows: it turns beyond any horizon
+        scenario = loads_scenario(text, "t.yaml")
+    assert scenario.obstacles[0].shape.acceleration[1] > 0

@@ -106,6 +106,17 @@ def test_a_warm_replan_caps_the_barrier_under_the_scenarios_own_options(planner,
     assert seen[-1].options["mu_max"] == 1e-5  # the scenario's (the user's) own wins
 
 
+def test_the_replans_barrier_cap_is_for_ipopt_under_the_users_own_spelling():
+    from rodplan.dsl.solver_options import validate_options
+    from rodplan.planner import _replan_options
+
+    assert _replan_options("ipopt", {}) == REPLAN_IPOPT
+    assert _replan_options("blocksqp", {"max_iter": 5}) == {"max_iter": 5}
+    given = {"ipopt.mu_max": 1e-5, "tol": 1e-7}
+    assert _replan_options("ipopt", given) == given
+    validate_options("ipopt", _replan_options("ipopt", given))  # not "given twice"
+
+
 def test_a_state_of_another_degree_is_a_refused_replan(planner):
     current = planner.current
     line = np.outer(np.linspace(0, 1, 3), [0.0, 0.0, 0.24])
@@ -143,6 +154,12 @@ def test_a_replan_that_cannot_solve_is_a_status_and_the_plan_stays(planner):
                  "acceleration": [0, 0, float("nan")]}}, "obstacles[0].sphere.acceleration[2]"),
     ("junk", "obstacles[0]"),
     ({"sphere": None}, "obstacles[0].sphere"),
+    ({"sphere": {"center": [0.1, 0.1, 0.1], "radius": 0.03, "velocity": 0,
+                 "acceleration": [0, 0, -1]}}, "obstacles[0].sphere.velocity"),
+    ({"sphere": {"center": [0.1, 0.1, 0.1], "radius": 0.03, "velocity": np.zeros(3),
+                 "acceleration": [0, 0, -1]}}, "obstacles[0].sphere.velocity"),  # as at rest
+    ({"sphere": {"center": np.zeros(3), "radius": 0.03, "velocity": [0, 1, 0]}},
+     "obstacles[0].sphere.center"),
 ])
 def test_malformed_obstacles_given_to_a_replan_are_a_refused_replan(planner, obstacle, key):
     """Obstacles from a caller (a tracker, a network): what is not numbers of the right

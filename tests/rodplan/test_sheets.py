@@ -506,3 +506,44 @@ def test_hostile_sheet_attitudes_are_one_line_errors(attitude, message):
     with pytest.raises(ScenarioError, match=re.escape(message)) as caught:
         loads_scenario(text, "a.yaml")
     assert all(d.line is not None for d in caught.value.diagnostics)
+
+
+@pytest.mark.usefixtures("strict_rerun")
+def test_a_sheets_recording_moves_an_obstacle_on_its_parabola(tmp_path):
+    """A thrown ball (velocity and acceleration) and one that only accelerates: each is
+    translated by ``v t + a t^2 / 2`` on the timeline, as its certificate sees it."""
+    from rodplan.dsl import geometry, loads_scenario
+    from rodplan.sheets import RECORDED_TIMES, record_sheet
+    from rodplan.solvers.sheet_solution import SheetSolution
+
+    scenario = loads_scenario("""
+formation:
+  sheet: {size: [1.0, 0.8], agents: [3, 3]}
+formations:
+  initial: {plane: {center: [0, 0, 0]}}
+  final: {plane: {center: [0, 0, 1]}}
+obstacles:
+  - sphere: {center: [0.2, 1.2, 1.4], radius: 0.15, velocity: [0, -0.5, 0.4],
+             acceleration: [0, 0, -0.8]}
+  - sphere: {center: [3, 0, 0], radius: 0.1, acceleration: [0, 0.3, 0]}
+bounds: {stretch: [0.5, 5], bending: 1000, speed: 100, angular_rate: 1000}
+time: {horizon: 2}
+""", "thrown.yaml")
+    u1, u2, tau = (np.linspace(0, 1, d + 1) for d in (3, 2, 3))
+    r = np.stack(np.meshgrid(u1 - 0.5, (u2 - 0.5) * 0.8, tau, indexing="ij"), axis=-1)
+    solution = SheetSolution(r=r, theta=np.zeros_like(r), horizon=2.0, size=(1.0, 0.8),
+                             grid=(3, 3))
+    path = record_sheet(solution, scenario, tmp_path / "s.rrd")
+    found: dict[str, list] = {}
+    for chunk in RrdReader(path).stream():
+        found.setdefault(chunk.entity_path, []).append(chunk)
+    times = np.linspace(0.0, 2.0, RECORDED_TIMES)
+    for index in (0, 1):
+        moved = []
+        for chunk in found[f"/world/obstacles/{index}"]:
+            batch = chunk.to_record_batch()
+            name = next((n for n in batch.schema.names if n.endswith("translation")), None)
+            if name is not None and not chunk.is_static:
+                moved.extend(row[0] for row in batch.column(name).to_pylist())
+        np.testing.assert_allclose(
+            moved, geometry.obstacle_offset(scenario.obstacles[index].shape, times), atol=1e-6)
