@@ -21,48 +21,39 @@ HANG = 30.0
 """A guard against hangs, not a speed measure."""
 runner = CliRunner()
 
-VELOCITIES = {
-    "[1, 2]": "wrong number of items",
-    "[.nan, 0, 0]": "the number is not finite or too large",
-    "fast": "not a list",
-    "{x: 1}": "not a list",
-    "[1e9, 0, 0]": "a coordinate beyond the limit",
-    # 2 km/s for the free horizon's 1000 s: 2e6 m away, beyond what a certificate resolves
-    "[0, -2000, 0]": "the obstacle moves beyond the coordinate limit within the horizon",
-}
+THROWN = (ROOT / "scenarios" / "thrown_ball.yaml").read_text(encoding="utf-8")
+MOTIONS = [  # (key, its value in the shipped file, text, a bad value, the message)
+    *[("velocity", "[0, -0.2, 0]", TEXT, value, message) for value, message in (
+        ("[1, 2]", "wrong number of items"),
+        ("[.nan, 0, 0]", "the number is not finite or too large"),
+        ("fast", "not a list"),
+        ("{x: 1}", "not a list"),
+        ("[1e9, 0, 0]", "a coordinate beyond the limit"),
+        # 2 km/s for the free horizon's 1000 s: 2e6 m away, beyond what a certificate
+        # resolves
+        ("[0, -2000, 0]", "the obstacle moves beyond the coordinate limit within the horizon"),
+    )],
+    *[("acceleration", "[0, 0, -1]", THROWN, value, message) for value, message in (
+        ("[1, 2]", "wrong number of items"),
+        ("[0, 0, .inf]", "the number is not finite or too large"),
+        ("down", "not a list"),
+        ("[1e9, 0, 0]", "a coordinate beyond the limit"),
+        # 1 m/s^2 for 100 s is 5 km: within the limit; 300 m/s^2 is 1.5e6 m away at 100 s
+        ("[0, 0, -300]", "the obstacle moves beyond the coordinate limit within the horizon"),
+    )],
+]
 
 
-@pytest.mark.parametrize("velocity", list(VELOCITIES))
-def test_a_bad_velocity_is_one_error_at_its_key(velocity):
-    text = TEXT.replace("velocity: [0, -0.2, 0]", f"velocity: {velocity}")
+@pytest.mark.parametrize(("key", "shipped", "text", "value", "message"), MOTIONS,
+                         ids=[f"{key}={value}" for key, _, _, value, _ in MOTIONS])
+def test_a_bad_velocity_or_acceleration_is_one_error_at_its_key(key, shipped, text, value,
+                                                                message):
     with pytest.raises(rodplan.ScenarioError) as caught:
-        loads_scenario(text, "c.yaml")
+        loads_scenario(text.replace(f"{key}: {shipped}", f"{key}: {value}"), "c.yaml")
     (line,) = str(caught.value).splitlines()
     assert line.startswith("c.yaml:")
-    assert "obstacles[0].sphere.velocity" in line
-    assert VELOCITIES[velocity] in line
-
-
-THROWN = (ROOT / "scenarios" / "thrown_ball.yaml").read_text(encoding="utf-8")
-ACCELERATIONS = {
-    "[1, 2]": "wrong number of items",
-    "[0, 0, .inf]": "the number is not finite or too large",
-    "down": "not a list",
-    "[1e9, 0, 0]": "a coordinate beyond the limit",
-    # 1 m/s^2 for 100 s is 5 km: within the limit; 300 m/s^2 is 1.5e6 m away at 100 s
-    "[0, 0, -300]": "the obstacle moves beyond the coordinate limit within the horizon",
-}
-
-
-@pytest.mark.parametrize("acceleration", list(ACCELERATIONS))
-def test_a_bad_acceleration_is_one_error_at_its_key(acceleration):
-    text = THROWN.replace("acceleration: [0, 0, -1]", f"acceleration: {acceleration}")
-    with pytest.raises(rodplan.ScenarioError) as caught:
-        loads_scenario(text, "t.yaml")
-    (line,) = str(caught.value).splitlines()
-    assert line.startswith("t.yaml:")
-    assert "obstacles[0].sphere.acceleration" in line
-    assert ACCELERATIONS[acceleration] in line
+    assert f"obstacles[0].sphere.{key}" in line
+    assert message in line
 
 
 def test_a_thrown_obstacle_is_refused_where_its_peak_passes_the_limit():

@@ -17,6 +17,7 @@ from rodplan.cli import app
 from rodplan.dsl import load_scenario
 from rodplan.sheets import document, plan_sheet, write_sheet_set
 
+from ..solvers import test_sheet_certificate as certificate_case
 from ..solvers.sheet_dense import dense_values
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -510,25 +511,14 @@ def test_hostile_sheet_attitudes_are_one_line_errors(attitude, message):
 
 @pytest.mark.usefixtures("strict_rerun")
 def test_a_sheets_recording_moves_an_obstacle_on_its_parabola(tmp_path):
-    """A thrown ball (velocity and acceleration) and one that only accelerates: each is
+    """A ball at constant velocity and a thrown one (velocity and acceleration): each is
     translated by ``v t + a t^2 / 2`` on the timeline, as its certificate sees it."""
     from rodplan.dsl import geometry, loads_scenario
     from rodplan.sheets import RECORDED_TIMES, record_sheet
     from rodplan.solvers.sheet_solution import SheetSolution
 
-    scenario = loads_scenario("""
-formation:
-  sheet: {size: [1.0, 0.8], agents: [3, 3]}
-formations:
-  initial: {plane: {center: [0, 0, 0]}}
-  final: {plane: {center: [0, 0, 1]}}
-obstacles:
-  - sphere: {center: [0.2, 1.2, 1.4], radius: 0.15, velocity: [0, -0.5, 0.4],
-             acceleration: [0, 0, -0.8]}
-  - sphere: {center: [3, 0, 0], radius: 0.1, acceleration: [0, 0.3, 0]}
-bounds: {stretch: [0.5, 5], bending: 1000, speed: 100, angular_rate: 1000}
-time: {horizon: 2}
-""", "thrown.yaml")
+    scenario = loads_scenario(certificate_case.SCENARIO, "w.yaml")  # one of its balls moves,
+    # one is thrown
     u1, u2, tau = (np.linspace(0, 1, d + 1) for d in (3, 2, 3))
     r = np.stack(np.meshgrid(u1 - 0.5, (u2 - 0.5) * 0.8, tau, indexing="ij"), axis=-1)
     solution = SheetSolution(r=r, theta=np.zeros_like(r), horizon=2.0, size=(1.0, 0.8),
@@ -538,7 +528,10 @@ time: {horizon: 2}
     for chunk in RrdReader(path).stream():
         found.setdefault(chunk.entity_path, []).append(chunk)
     times = np.linspace(0.0, 2.0, RECORDED_TIMES)
-    for index in (0, 1):
+    moving = [index for index, obstacle in enumerate(scenario.obstacles)
+              if geometry.is_moving(obstacle.shape)]
+    assert any(geometry.is_accelerating(scenario.obstacles[i].shape) for i in moving)
+    for index in moving:
         moved = []
         for chunk in found[f"/world/obstacles/{index}"]:
             batch = chunk.to_record_batch()

@@ -27,11 +27,34 @@ def at_rest(scenario):
 
 
 def dense_clearance(solution, shape) -> float:
-    """The smallest distance from r(s, t) to the ball at t, on a dense grid (a check)."""
+    """The smallest distance from r(s, t) to the ball at t, on a dense grid (a check): its
+    centre at ``center + velocity t + acceleration t^2 / 2``, written out."""
     times = np.linspace(0.0, solution.horizon, 401)
     r = solution.sample("r", np.linspace(0.0, solution.length, 101), times)  # (S, T, 3)
     centre = np.asarray(shape.center) + np.outer(times, shape.velocity)
+    if getattr(shape, "acceleration", None) is not None:
+        centre = centre + 0.5 * np.outer(times**2, shape.acceleration)
     return float((np.linalg.norm(r - centre[None], axis=-1) - shape.radius).min())
+
+
+def assert_knowing_clears_and_naive_hits(scenario, knowing, naive) -> None:
+    """The plan that knows the ball's motion is certified and clears it on a dense check;
+    the plan made for a simpler motion is certified for that one, not for the true ball:
+    a dense check, ``rodplan verify`` and the dense margins all find it inside."""
+    shape = scenario.obstacles[0].shape
+    assert knowing.solution.status == "solved"
+    assert knowing.certificate.passed
+    (entry,) = [e for e in knowing.certificate.entries if e.key == "obstacles[0]"]
+    assert entry.passed
+    assert entry.lower >= 0.0
+    assert dense_clearance(knowing.solution, shape) >= entry.lower - 1e-9
+    assert naive.solution.status == "solved"
+    assert naive.certificate.passed
+    assert dense_clearance(naive.solution, shape) < -0.01
+    verdict = rodplan.verify(naive.solution, scenario)
+    assert [e.key for e in verdict.failures] == ["obstacles[0]"]
+    margins = {m.key: m for m in motion_margins(naive.solution, scenario)}
+    assert margins["obstacles[0]"].value < -0.01
 
 
 @pytest.fixture(scope="module")
@@ -43,22 +66,7 @@ def crossing():
 
 
 def test_the_plan_that_knows_the_motion_clears_the_ball_and_the_static_one_does_not(crossing):
-    scenario, moving, static = crossing
-    shape = scenario.obstacles[0].shape
-    assert moving.solution.status == "solved"
-    assert moving.certificate.passed
-    (entry,) = [e for e in moving.certificate.entries if e.key == "obstacles[0]"]
-    assert entry.passed
-    assert entry.lower >= 0.0
-    assert dense_clearance(moving.solution, shape) >= entry.lower - 1e-9
-    # the plan for the ball at rest is certified for that scenario, not for the moving ball
-    assert static.solution.status == "solved"
-    assert static.certificate.passed
-    assert dense_clearance(static.solution, shape) < -0.01
-    verdict = rodplan.verify(static.solution, scenario)
-    assert [e.key for e in verdict.failures] == ["obstacles[0]"]
-    margins = {m.key: m for m in motion_margins(static.solution, scenario)}
-    assert margins["obstacles[0]"].value < -0.01
+    assert_knowing_clears_and_naive_hits(*crossing)
 
 
 def test_the_surface_seen_from_a_moving_obstacle_is_r_less_its_drift(case1_solved):
@@ -129,15 +137,6 @@ def test_every_shape_that_translates_is_cleared_as_it_moves(shape):
 # ----------------------------------------------------------------- accelerating obstacles
 
 
-def dense_parabola_clearance(solution, shape) -> float:
-    """The smallest distance from r(s, t) to a ball on its parabola at t, densely."""
-    times = np.linspace(0.0, solution.horizon, 401)
-    r = solution.sample("r", np.linspace(0.0, solution.length, 101), times)
-    centre = (np.asarray(shape.center) + np.outer(times, shape.velocity)
-              + 0.5 * np.outer(times**2, shape.acceleration))
-    return float((np.linalg.norm(r - centre[None], axis=-1) - shape.radius).min())
-
-
 @pytest.fixture(scope="module")
 def thrown():
     from rodplan.dsl.loader import load_scenario
@@ -151,23 +150,8 @@ def thrown():
 
 def test_the_plan_that_knows_the_parabola_clears_the_thrown_ball_and_a_straight_one_not(
         thrown):
-    scenario, knowing, straight = thrown
-    shape = scenario.obstacles[0].shape
-    assert knowing.solution.status == "solved"
-    assert knowing.certificate.passed
-    (entry,) = [e for e in knowing.certificate.entries if e.key == "obstacles[0]"]
-    assert entry.passed
-    assert entry.lower >= 0.0
-    assert dense_parabola_clearance(knowing.solution, shape) >= entry.lower - 1e-9
-    # planned for a ball flying straight on at its initial velocity: certified for that
-    # scenario, and through the ball that falls
-    assert straight.solution.status == "solved"
-    assert straight.certificate.passed
-    assert dense_parabola_clearance(straight.solution, shape) < -0.01
-    assert [e.key for e in rodplan.verify(straight.solution, scenario).failures] == \
-        ["obstacles[0]"]
-    margins = {m.key: m for m in motion_margins(straight.solution, scenario)}
-    assert margins["obstacles[0]"].value < -0.01
+    """The straight one: planned for a ball flying straight on at its initial velocity."""
+    assert_knowing_clears_and_naive_hits(*thrown)
 
 
 def test_the_offset_coefficients_are_the_parabola_in_unit_time():
