@@ -193,15 +193,19 @@ def _advance(body: dict[str, Any], place: str, at: float) -> None:
             body["velocity"] = (velocity + at * acceleration).tolist()
 
 
-REPLAN_IPOPT: dict[str, Any] = {"mu_max": 1e-7}
+REPLAN_IPOPT: dict[str, Any] = {"mu_max": 1e-7, "mumps_scaling": 0,
+                                 "mumps_permuting_scaling": 0}
 """IPOPT options of a warm replan (under ``solver.options``, which override them), chosen
 by measurement (``bench/replan.py``'s first case, warm replans side by side in one
 process): capping the adaptive barrier parameter keeps IPOPT from re-centring the
 previous plan's slack direction fields at a large barrier and walking back, 8.5
 iterations and 21 ms of IPOPT against 10.5 and 27 ms, the same optimum; ``1e-6`` and
-``1e-9`` were no better, ``3e-8`` and ``3e-7`` a little worse; ``scenarios/crossing_ball.yaml``
-flown in a closed loop is certified at every replan as before.  Not for the other warm
-starts (a sheet's continuation starts from zero multipliers)."""
+``1e-9`` were no better, ``3e-8`` and ``3e-7`` a little worse.  Near the previous
+optimum MUMPS's scalings of the KKT system cost more than they give: without them, 1.3
+to 1.9 ms less in each of four side-by-side runs, the same iterations and optimum
+(the permuting scaling alone off was slower).  ``scenarios/crossing_ball.yaml`` flown in
+a closed loop takes the same iterations and is certified at every replan as before.
+Not for the other warm starts (a sheet's continuation starts from zero multipliers)."""
 
 
 class Planner:

@@ -113,7 +113,8 @@ def test_the_replans_barrier_cap_is_for_ipopt_under_the_users_own_spelling():
     assert _replan_options("ipopt", {}) == REPLAN_IPOPT
     assert _replan_options("blocksqp", {"max_iter": 5}) == {"max_iter": 5}
     given = {"ipopt.mu_max": 1e-5, "tol": 1e-7}
-    assert _replan_options("ipopt", given) == given
+    assert _replan_options("ipopt", given) == {
+        **{k: v for k, v in REPLAN_IPOPT.items() if k != "mu_max"}, **given}
     validate_options("ipopt", _replan_options("ipopt", given))  # not "given twice"
 
 
