@@ -170,6 +170,23 @@ def test_a_moving_obstacle_is_judged_where_it_is_at_t():
     assert "final surface" in diagnostic.message
 
 
+@pytest.mark.parametrize(("motion", "horizon", "key"), [
+    ("velocity: [0, 0, -6e5]", 2, "velocity"),  # 1.2e6 m down at t = 2 s
+    # up at 1e6 m/s against 4e5 m/s^2: back at t = 5 s, 1.25e6 m up at its peak (t = 2.5 s)
+    ("velocity: [0, 0, 1e6], acceleration: [0, 0, -4e5]", 5, "acceleration"),
+])
+def test_a_sheets_obstacle_that_moves_beyond_the_limit_is_refused(motion, horizon, key):
+    """As for a rod: every point a certificate judges stays within the coordinate limit,
+    the obstacle's whole path included (at its peak, which neither end shows)."""
+    text = BASE.format(initial="plane: {center: [0, 0, 0]}",
+                       final="plane: {center: [0, 0, 1]}")
+    text += f"obstacles:\n  - sphere: {{center: [5, 5, 5], radius: 0.1, {motion}}}\n" \
+            f"time: {{horizon: {horizon}}}\n"
+    with pytest.raises(ScenarioError, match="moves beyond the coordinate limit") as caught:
+        loads_scenario(text, "s.yaml")
+    assert f"obstacles[0].sphere.{key}" in str(caught.value)
+
+
 def test_a_problem_too_large_is_refused_before_anything_is_built():
     text = BASE.format(initial="plane: {center: [0, 0, 0]}", final="plane: {center: [0, 0, 1]}")
     spheres = "".join(f"  - sphere: {{center: [{5 + i}, 5, 5], radius: 0.1}}\n" for i in range(40))
