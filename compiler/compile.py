@@ -42,7 +42,6 @@ from rodplan.compiler.terms.bounds import direction_guess, direction_shape, fit_
 from rodplan.compiler.terms.edges import Pin
 from rodplan.compiler.terms.kinematics import consistent_strains
 from rodplan.compiler.terms.obstacles import (
-    center_columns,
     obstacle_frame,
     plane_guess,
     seen_from,
@@ -330,8 +329,7 @@ def _moving_frame(obstacle, scenario: Scenario, horizon: float,
     (``(n+1, 3)``, at the guessed ``horizon``)."""
     center, matrix = obstacle_frame(obstacle.shape, scenario.obstacle_margin(obstacle))
     if geometry.is_moving(obstacle.shape):
-        center = center_columns(center, geometry.obstacle_velocity(obstacle.shape), horizon, n,
-                                geometry.obstacle_acceleration(obstacle.shape))
+        center = center + geometry.offset_coefficients(obstacle.shape, horizon, n)
     return center, matrix
 
 

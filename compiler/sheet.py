@@ -58,7 +58,7 @@ from rodplan.compiler import volume as vol
 from rodplan.compiler.nlp import NLP
 from rodplan.compiler.table import obstacle_vertices
 from rodplan.compiler.terms.bounds import rate_gain
-from rodplan.compiler.terms.obstacles import ellipsoid_scale
+from rodplan.compiler.terms.obstacles import drifted_components, ellipsoid_scale
 from rodplan.dsl import geometry
 from rodplan.dsl.models import EulerAttitude
 from rodplan.dsl.sheet import SheetScenario
@@ -567,23 +567,6 @@ def energy(components: list[ca.SX], degrees: vol.Degrees) -> ca.SX:
     return sum(ca.sumsqr(c) for c in components) / count
 
 
-def drifted_components(comps: list, shape, T) -> list:
-    """A volume's components (CasADi ``((m1+1)(m2+1), n+1)`` matrices) as seen from an
-    obstacle that moves: less its offset ``v t + a t^2 / 2``, whose degree-n coefficients in
-    tau are the same in every row (:func:`dsl.geometry.offset_coefficients`; ``T`` the
-    horizon, a variable when free)."""
-    n = comps[0].shape[1] - 1
-    velocity, acceleration = (geometry.obstacle_velocity(shape),
-                              geometry.obstacle_acceleration(shape))
-    linear, square = geometry.time_powers(n)
-    drift_row = ca.DM(linear).T * T
-    bend_row = ca.DM(np.nan_to_num(square)).T * (0.5 * T**2) \
-        if geometry.is_accelerating(shape) else ca.DM.zeros(1, n + 1)
-    return [c - ca.repmat(float(velocity[k]) * drift_row + float(acceleration[k]) * bend_row,
-                          c.shape[0], 1)
-            for k, c in enumerate(comps)]
-
-
 def _obstacle_rows(b: _Builder, scenario: SheetScenario, index: int, obstacle, comps,
                    degrees: vol.Degrees, guess: np.ndarray, T, horizon: float, boxes,
                    where, growth) -> None:
@@ -594,7 +577,10 @@ def _obstacle_rows(b: _Builder, scenario: SheetScenario, index: int, obstacle, c
     position = where("obstacles", index)
     m1, m2, n = degrees
     if geometry.is_moving(shape):  # seen from the obstacle: less v t + a t^2 / 2
-        comps = drifted_components(comps, shape, T)
+        acceleration = (geometry.obstacle_acceleration(shape).tolist()  # floats, not numpy's
+                        if geometry.is_accelerating(shape) else None)
+        comps = drifted_components(comps, geometry.obstacle_velocity(shape).tolist(),
+                                   acceleration, T)
         guess = guess - geometry.offset_coefficients(shape, horizon, n)[None, None, :, :]
     points = greville(vol.product_degrees(FIELD_DEGREE, degrees))
     for cell_index, box in enumerate(boxes):

@@ -18,20 +18,6 @@ from rodplan.compiler.terms.bounds import directed_lower_bound
 from rodplan.dsl import geometry
 
 
-def center_columns(center, velocity, horizon, n: int, acceleration=None) -> np.ndarray:
-    """The centre ``c + v t + a t^2 / 2`` of an obstacle that moves, as Bernstein
-    coefficients of degree n in t over [0, T] (numbers): ``(n+1, 3)``, column j at
-    ``c + v T j / n + a T^2 / 2 j (j - 1) / (n (n - 1))``
-    (:func:`dsl.geometry.offset_coefficients`)."""
-    linear, square = geometry.time_powers(n)
-    out = np.asarray(center, dtype=float) + np.outer(linear * float(horizon),
-                                                     np.asarray(velocity, dtype=float))
-    if acceleration is not None and np.any(np.asarray(acceleration) != 0.0):
-        out = out + np.outer(square * (0.5 * float(horizon) ** 2),
-                             np.asarray(acceleration, dtype=float))
-    return out
-
-
 def seen_from(r: np.ndarray, shape, horizon: float) -> np.ndarray:
     """Numeric control points ``(m+1, n+1, 3)`` of r as seen from ``shape``: r less its
     offset ``v t + a t^2 / 2`` for one that moves (:func:`drifted`'s surfaces in numbers),
@@ -43,22 +29,30 @@ def seen_from(r: np.ndarray, shape, horizon: float) -> np.ndarray:
 
 def drifted(surfaces: Surfaces, velocity, acceleration=None) -> Surfaces:
     """The surfaces as seen from an obstacle moving at ``velocity`` (and ``acceleration``):
-    r(s, t) - (v t + a t^2 / 2).
+    r(s, t) - (v t + a t^2 / 2) (:func:`drifted_components` of r)."""
+    return replace(surfaces, r=drifted_components(surfaces.r, velocity, acceleration,
+                                                  surfaces.horizon))
 
-    ``v t`` on [0, T] has the degree-n coefficients ``v T j / n`` (column j; T the
-    horizon, itself a variable when free) and ``a t^2 / 2`` the coefficients
-    ``a T^2 / 2 j (j - 1) / (n (n - 1))`` (n >= 2), so r less them is again a Bernstein
-    surface of r's degree, and every clearance row written on it (directions, planes,
-    halfspaces) holds for the moving obstacle exactly as for one at rest.
+
+def drifted_components(components: list, velocity, acceleration, horizon) -> list:
+    """CasADi matrices whose columns are degree-n coefficients in the unit time tau (a rod's
+    r, ``(m+1, n+1)``; a sheet's volume, ``((m1+1)(m2+1), n+1)``), less an obstacle's offset
+    ``v t + a t^2 / 2`` over [0, T].
+
+    ``v t`` has the degree-n coefficients ``v T j / n`` (column j; T the horizon, itself a
+    variable when free) and ``a t^2 / 2`` the coefficients ``a T^2 / 2 j (j - 1) /
+    (n (n - 1))`` (n >= 2; ``acceleration`` ``None`` for none), the same in every row, so
+    the result is again of r's degrees, and every clearance row written on it
+    (directions, planes, halfspaces) holds for the moving obstacle exactly as for one at
+    rest.  ``velocity`` and ``acceleration``: numbers or parameters.
     """
-    m1, n1 = surfaces.r[0].shape
-    linear, square = geometry.time_powers(n1 - 1)
-    drift = ca.repmat(ca.DM(linear).T, m1, 1) * surfaces.horizon
-    parts = [velocity[k] * drift for k in range(3)]
+    rows, columns = components[0].shape
+    linear, square = geometry.time_powers(columns - 1)
+    offset = [velocity[k] * (ca.DM(linear).T * horizon) for k in range(3)]
     if acceleration is not None:
-        bend = ca.repmat(ca.DM(square).T, m1, 1) * (0.5 * surfaces.horizon**2)
-        parts = [parts[k] + acceleration[k] * bend for k in range(3)]
-    return replace(surfaces, r=[surfaces.r[k] - parts[k] for k in range(3)])
+        bend = ca.DM(square).T * (0.5 * horizon**2)
+        offset = [offset[k] + acceleration[k] * bend for k in range(3)]
+    return [components[k] - ca.repmat(offset[k], rows, 1) for k in range(3)]
 
 
 def ellipsoid_rows(surfaces: Surfaces, center, frame, directions: ca.SX,

@@ -266,7 +266,7 @@ def test_surface_edges_turn_the_short_way():
 def test_the_volume_seen_from_an_accelerating_obstacle_is_r_less_its_parabola():
     import casadi as ca
 
-    from rodplan.compiler.sheet import drifted_components
+    from rodplan.compiler.terms.obstacles import drifted_components
     from rodplan.dsl import geometry
     from rodplan.dsl.models import Sphere
 
@@ -276,7 +276,8 @@ def test_the_volume_seen_from_an_accelerating_obstacle_is_r_less_its_parabola():
     values = np.random.default_rng(5).normal(size=(rows, n + 1, 3))
     T = ca.SX.sym("T")
     comps = [ca.SX.sym(f"c{k}", rows, n + 1) for k in range(3)]
-    function = ca.Function("d", [*comps, T], drifted_components(comps, ball, T))
+    function = ca.Function("d", [*comps, T], drifted_components(
+        comps, list(ball.velocity), list(ball.acceleration), T))
     out = np.stack([np.array(part) for part in function(*[values[..., k] for k in range(3)],
                                                           1.3)], axis=-1)
     expected = values - geometry.offset_coefficients(ball, 1.3, n)[None]

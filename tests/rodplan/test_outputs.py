@@ -128,26 +128,18 @@ def test_a_kill_during_the_commit_is_rolled_forward(tmp_path, monkeypatch, stop_
     assert (folder / "notes.txt").read_text() == "mine\n"
 
 
-def test_a_kill_while_the_journal_is_written_keeps_the_earlier_set(tmp_path):
-    """SIGKILL between the journal's draft and its rename (seen once in CI at 1.0 s)."""
-    folder = tmp_path / "run"
-    write_set(folder, "first")
-    stage = folder / f"{STAGE_PREFIX}dead"
-    stage.mkdir()
-    (stage / "agents.csv").write_text("new\n")
-    (folder / f"{JOURNAL_DRAFT_PREFIX}x1y2").write_text('{"stage": ".rodplan-st')
-    assert recover(folder) is False
-    assert tag_of(folder) == "first"
-    assert set_problems(folder) == []
-    assert hidden(folder) == []
-
-
-def test_a_kill_before_the_journal_keeps_the_earlier_set(tmp_path):
+@pytest.mark.parametrize("draft", [None, '{"stage": ".rodplan-st'],
+                         ids=["before the journal", "while the journal is written"])
+def test_a_kill_before_the_journal_is_complete_keeps_the_earlier_set(tmp_path, draft):
+    """A stage half written, and (SIGKILL between the journal's draft and its rename, seen
+    once in CI at 1.0 s) a journal draft beside it: both are dropped, the set kept."""
     folder = tmp_path / "run"
     write_set(folder, "first")
     stage = folder / f"{STAGE_PREFIX}dead"
     stage.mkdir()
     (stage / "agents.csv").write_text("half")
+    if draft is not None:
+        (folder / f"{JOURNAL_DRAFT_PREFIX}x1y2").write_text(draft)
     assert recover(folder) is False
     assert tag_of(folder) == "first"
     assert set_problems(folder) == []

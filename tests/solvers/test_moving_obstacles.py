@@ -10,7 +10,6 @@ import pytest
 
 import rodplan
 from rodplan.compiler.compile import compile_scenario
-from rodplan.compiler.terms.obstacles import center_columns
 from rodplan.dsl import geometry
 from rodplan.dsl.loader import validate_data
 from rodplan.solvers.certificate import relative_surface
@@ -81,7 +80,8 @@ def test_the_surface_seen_from_a_moving_obstacle_is_r_less_its_drift(case1_solve
     assert np.allclose(bz.evaluate_surface(relative, s, t), expected, atol=1e-12)
     at_rest_shape = scenario.obstacles[0].shape
     assert relative_surface(solution, at_rest_shape) is solution.fields["r"]
-    assert np.allclose(center_columns(np.zeros(3), (1, 0, 0), 2.0, 4)[:, 0],
+    assert np.allclose(geometry.offset_coefficients(shape.model_copy(
+        update={"velocity": (1, 0, 0)}), 2.0, 4)[:, 0],
                        [0, 0.5, 1.0, 1.5, 2.0])
 
 
@@ -166,9 +166,6 @@ def test_the_offset_coefficients_are_the_parabola_in_unit_time():
         assert coefficients.shape == (n + 1, 3)
         np.testing.assert_allclose(bz.evaluate_curve(coefficients, tau),
                                    geometry.obstacle_offset(ball, horizon * tau), atol=1e-12)
-        np.testing.assert_allclose(
-            center_columns(ball.center, ball.velocity, horizon, n, ball.acceleration),
-            np.asarray(ball.center) + coefficients, atol=1e-12)
     with pytest.raises(ValueError, match="n >= 2"):
         geometry.offset_coefficients(ball, horizon, 1)
     assert geometry.is_moving(Sphere(center=(0, 0, 0), radius=0.1, acceleration=(0, 0, -1)))
