@@ -42,7 +42,6 @@ from rodplan.compiler.terms.start import Start
 from rodplan.dsl import Scenario, ScenarioError, geometry
 from rodplan.dsl.geometry import SHAPE_PLACES
 from rodplan.dsl.loader import validate_data
-from rodplan.dsl.solver_options import canonical
 from rodplan.pipeline import Plan, plan
 from rodplan.solvers.backends import SolveOptions, SolverCache, WarmStart, solve
 from rodplan.solvers.certificate import CannotCertify, Certificate, certify, judge
@@ -157,15 +156,6 @@ def replanned_scenario(scenario: Scenario, state: State, at: float, remaining: f
     return validate_data(data, scenario.source)
 
 
-def _replan_options(backend: str, given: dict[str, Any]) -> dict[str, Any]:
-    """A warm replan's backend options: :data:`REPLAN_IPOPT` under the ones ``given``
-    (in either spelling, ``mu_max`` or ``ipopt.mu_max``), for IPOPT only."""
-    if backend != "ipopt":
-        return dict(given)
-    named = {canonical(backend, name) for name in given}
-    return {**{k: v for k, v in REPLAN_IPOPT.items() if k not in named}, **given}
-
-
 def _advance(body: dict[str, Any], place: str, at: float) -> None:
     """A moving obstacle's data (``body``, its shape's mapping) moved to mission time
     ``at``: its ``place`` by ``velocity at + acceleration at^2 / 2`` and, if it
@@ -191,21 +181,6 @@ def _advance(body: dict[str, Any], place: str, at: float) -> None:
         body[place] = (where + at * velocity + 0.5 * at**2 * acceleration).tolist()
         if given["acceleration"] is not None:  # the velocity at the new t = 0
             body["velocity"] = (velocity + at * acceleration).tolist()
-
-
-REPLAN_IPOPT: dict[str, Any] = {"mu_max": 1e-7, "mumps_scaling": 0,
-                                 "mumps_permuting_scaling": 0}
-"""IPOPT options of a warm replan (under ``solver.options``, which override them), chosen
-by measurement (``bench/replan.py``'s first case, warm replans side by side in one
-process): capping the adaptive barrier parameter keeps IPOPT from re-centring the
-previous plan's slack direction fields at a large barrier and walking back, 8.5
-iterations and 21 ms of IPOPT against 10.5 and 27 ms, the same optimum; ``1e-6`` and
-``1e-9`` were no better, ``3e-8`` and ``3e-7`` a little worse.  Near the previous
-optimum MUMPS's scalings of the KKT system cost more than they give: without them, 1.3
-to 1.9 ms less in each of four side-by-side runs, the same iterations and optimum
-(the permuting scaling alone off was slower).  ``scenarios/crossing_ball.yaml`` flown in
-a closed loop takes the same iterations and is certified at every replan as before.
-Not for the other warm starts (a sheet's continuation starts from zero multipliers)."""
 
 
 class Planner:
@@ -275,8 +250,7 @@ class Planner:
             nlp = renumbered(previous_nlp, scenario, state, guess, previous.x)
             if nlp is not None:
                 nlp = replace(nlp, x0=nlp.consistent_start(nlp.x0))
-            options = replace(options, warm=WarmStart.of(previous),
-                              options=_replan_options(scenario.solver.name, options.options))
+            options = replace(options, warm=WarmStart.of(previous))
         if nlp is None:
             start = Start(state.position, state.velocity, state.theta)
             nlp = compile_scenario(scenario, patches=self.patches, start=start, guess=guess,

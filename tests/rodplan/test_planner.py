@@ -3,7 +3,6 @@ position and velocity continuous; a replan that fails leaves the current plan.""
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +12,7 @@ from rodplan.compiler import bernstein as bz
 from rodplan.compiler.compile import compile_scenario
 from rodplan.compiler.terms.start import Start
 from rodplan.dsl.loader import load_scenario
-from rodplan.planner import REPLAN_IPOPT, Planner, State, replanned_scenario
+from rodplan.planner import Planner, State, replanned_scenario
 from rodplan.solvers.backends import SolveOptions, SolverCache
 from rodplan.solvers.backends import backend as backend_named
 
@@ -83,39 +82,6 @@ def test_a_second_replan_reuses_the_solver_and_the_primal_dual_point(planner):
     if "auxiliary" in nlp.layout:
         size = nlp.layout.block("auxiliary").size
         assert np.abs(nlp.g_at(nlp.consistent_start(nlp.x0))[-size:]).max() < 1e-9
-
-
-def test_a_warm_replan_caps_the_barrier_under_the_scenarios_own_options(planner, monkeypatch):
-    import rodplan.planner as module
-
-    seen = []
-
-    def spy(nlp, name, options, cache=None):
-        seen.append(options)
-        return solve(nlp, name, options, cache=cache)
-
-    solve = module.solve
-    monkeypatch.setattr(module, "solve", spy)
-    planner.replan(planner.started + 0.05)
-    warm = seen[-1]
-    assert warm.warm is not None
-    assert {**REPLAN_IPOPT, **planner.scenario.solver.options}.items() <= warm.options.items()
-    custom = replace(planner.options, options={"mu_max": 1e-5})
-    monkeypatch.setattr(planner, "options", custom)
-    planner.replan(planner.started + 0.05)
-    assert seen[-1].options["mu_max"] == 1e-5  # the scenario's (the user's) own wins
-
-
-def test_the_replans_barrier_cap_is_for_ipopt_under_the_users_own_spelling():
-    from rodplan.dsl.solver_options import validate_options
-    from rodplan.planner import _replan_options
-
-    assert _replan_options("ipopt", {}) == REPLAN_IPOPT
-    assert _replan_options("blocksqp", {"max_iter": 5}) == {"max_iter": 5}
-    given = {"ipopt.mu_max": 1e-5, "tol": 1e-7}
-    assert _replan_options("ipopt", given) == {
-        **{k: v for k, v in REPLAN_IPOPT.items() if k != "mu_max"}, **given}
-    validate_options("ipopt", _replan_options("ipopt", given))  # not "given twice"
 
 
 def test_a_state_of_another_degree_is_a_refused_replan(planner):

@@ -112,3 +112,15 @@ def test_the_truth_keeps_obstacles_at_rest_at_rest():
     assert true_obstacles(scenario, 0.0, 0) == data["obstacles"]
     with pytest.raises(ValueError, match="positive"):
         simulate(scenario, float("nan"))
+
+
+@pytest.mark.parametrize(("name", "seed"), [("crossing_ball", 0), ("thrown_ball", 5)])
+def test_a_disturbed_loop_certifies_every_replan(name, seed):
+    """The ball's true velocity off by 2 cm/s per axis, replanned every 0.25 s: every warm
+    replan solves and is certified.  (Capping IPOPT's barrier at 1e-7 for warm replans,
+    measured 1.4 times faster undisturbed, ended these two loops' third replan 5e-7 above
+    the speed bound: refused.)"""
+    scenario = load_scenario(SCENARIO.parent / f"{name}.yaml")
+    run = simulate(scenario, 0.25, disturb=0.02, seed=seed)
+    assert [r.status for r in run.replans] == ["solved"] * len(run.replans)
+    assert all(r.certificate is not None and r.certificate.passed for r in run.replans)
