@@ -14,9 +14,15 @@ makes a new plan whose own t = 0 is the mission time ``at``:
   keeps its bounds, less the time already flown;
 * it is solved on the current plan's patches from the current plan's remainder
   (its restriction to ``[at, end]``, de Casteljau in t), and, from the second
-  replan on, from the previous replan's primal-dual point through the solver
-  built for the first one (one derivative setup: the new numbers are
-  parameters and pins, ``solvers.backends.SolverCache``);
+  replan on, from the previous replan's primal-dual point.  The replans' NLP is
+  compiled once, when the planner is made (a replan at t = 0), and its solvers
+  built then: a replan only renumbers it (the new numbers are parameters and pins,
+  ``solvers.backends.SolverCache``), unless its obstacles change in kind;
+* a warm replan first tries IPOPT's fast warm settings (:data:`REPLAN_FAST`) within
+  :data:`FAST_ITERATIONS`; if that attempt does not solve and certify (a disturbed
+  state can take it hundreds of iterations, or end a bound a hair outside), the
+  replan is solved again from the same start, cold (the scenario's own settings,
+  no multipliers), as the first replan is;
 * it is certified like any plan (every judged entry; the kinematic residuals,
   which a certificate only reports, are left out).  A replan that does not solve or certify is a
   status: the current plan stays the plan (:attr:`Planner.current`).
@@ -42,8 +48,9 @@ from rodplan.compiler.terms.start import Start
 from rodplan.dsl import Scenario, ScenarioError, geometry
 from rodplan.dsl.geometry import SHAPE_PLACES
 from rodplan.dsl.loader import validate_data
+from rodplan.dsl.solver_options import canonical
 from rodplan.pipeline import Plan, plan
-from rodplan.solvers.backends import SolveOptions, SolverCache, WarmStart, solve
+from rodplan.solvers.backends import SolveOptions, SolverCache, WarmStart, prepare, solve
 from rodplan.solvers.certificate import CannotCertify, Certificate, certify, judge
 from rodplan.solvers.findings import Finding
 from rodplan.solvers.refine import Refined, Round
@@ -114,6 +121,10 @@ class Replan:
     """The solver's own time (setup excluded)."""
     certify_seconds: float = 0.0
     """Certifying the new plan."""
+    attempts: int = 1
+    """Solves it took: 2 when the fast warm attempt (:data:`REPLAN_FAST`) did not solve and
+    certify and the replan was solved again with the scenario's own warm settings.
+    ``iterations`` and the seconds count both."""
 
     @property
     def accepted(self) -> bool:
@@ -183,6 +194,37 @@ def _advance(body: dict[str, Any], place: str, at: float) -> None:
             body["velocity"] = (velocity + at * acceleration).tolist()
 
 
+REPLAN_FAST: dict[str, Any] = {"mu_max": 1e-7, "mumps_scaling": 0,
+                                "mumps_permuting_scaling": 0}
+"""IPOPT options of a warm replan's fast attempt (under ``solver.options``, which override
+them), chosen by measurement (``bench/replan.py``; warm replans side by side in one
+process, see the README, *Replanning*).  Capping the adaptive barrier parameter keeps
+IPOPT from re-centring the previous plan's slack direction fields at a large barrier and
+walking back; near the previous optimum MUMPS's scalings of the KKT system cost more
+than they give.  The same optimum as the scenario's own warm settings, in fewer
+iterations.  (A monotone barrier from 1e-7 took half the iterations, but only because it
+stopped at the barrier's own optimum, 1e-4 above the plan's cost: within ``tol``, yet not
+the optimum a cold solve finds.)  On a disturbed state the cap can end a bound a hair
+outside (refused by the certificate) or take hundreds of iterations: hence
+:data:`FAST_ITERATIONS` and the second attempt."""
+
+FAST_ITERATIONS = 25
+"""Iterations the fast attempt may take (it takes 8 to 14 near the previous optimum)
+before the replan is solved again, cold."""
+
+
+def _fast_options(backend: str, options: SolveOptions) -> SolveOptions | None:
+    """The fast attempt's options: :data:`REPLAN_FAST` under the scenario's own (in either
+    spelling, ``mu_init`` or ``ipopt.mu_init``) and at most :data:`FAST_ITERATIONS`; ``None``
+    for backends other than IPOPT."""
+    if backend != "ipopt":
+        return None
+    given = options.options
+    named = {canonical(backend, name) for name in given}
+    fast = {**{k: v for k, v in REPLAN_FAST.items() if k not in named}, **given}
+    return replace(options, options=fast, max_iter=min(options.max_iter, FAST_ITERATIONS))
+
+
 class Planner:
     """Plans a scenario once, then replans in flight (see the module docstring).
 
@@ -214,6 +256,30 @@ class Planner:
         self._signature: tuple | None = None  # of the scenario the last replan solved
         self.cache = SolverCache()
         """The planner's own solvers (IPOPT, cold and warm), kept whatever else runs."""
+        self._template: CompiledNLP | None = None
+        if self.current is not None:
+            self._prepare()
+
+    def _prepare(self) -> None:
+        """Compile the replans' structure once (a replan at t = 0 from the plan's own
+        state) and build its solvers, cold and fast warm, so that no replan in flight
+        compiles or pays a derivative setup unless its obstacles change in kind."""
+        current = self.current
+        state = State.of_plan(current, 0.0)
+        try:
+            scenario = replanned_scenario(self.scenario, state, 0.0, current.horizon)
+        except ScenarioError:  # e.g. a horizon too short to replan: each replan says so
+            return
+        start = Start(state.position, state.velocity, state.theta)
+        nlp = compile_scenario(scenario, patches=self.patches, start=start,
+                               guess=_remainder(current, 0.0), pairs=self.pairs)
+        name = scenario.solver.name
+        prepare(nlp, name, self.options, cache=self.cache)
+        warm = WarmStart(np.zeros(nlp.variables), np.zeros(nlp.constraints))
+        fast = _fast_options(name, replace(self.options, warm=warm))
+        if fast is not None:
+            prepare(nlp, name, fast, cache=self.cache)
+        self._template, self._signature = nlp, _signature(scenario)
 
     def state(self, at: float) -> State:
         """The current plan's state at mission time ``at``."""
@@ -243,47 +309,65 @@ class Planner:
         except ScenarioError as error:
             return self._refused(at, began, str(error))
         guess = _remainder(current, local)
-        options = self.options
-        nlp = None
-        if self._warm is not None and _signature(scenario) == self._signature:
-            previous_nlp, previous = self._warm  # the same structure: new numbers only
-            nlp = renumbered(previous_nlp, scenario, state, guess, previous.x)
+        nlp, warm = None, None
+        if self._template is not None and _signature(scenario) == self._signature:
+            # the same structure: new numbers only, from the last replan's primal-dual point
+            template, previous = self._warm or (self._template, None)
+            nlp = renumbered(template, scenario, state, guess,
+                             template.x0 if previous is None else previous.x)
             if nlp is not None:
                 nlp = replace(nlp, x0=nlp.consistent_start(nlp.x0))
-            options = replace(options, warm=WarmStart.of(previous))
+                warm = None if previous is None else WarmStart.of(previous)
         if nlp is None:
             start = Start(state.position, state.velocity, state.theta)
             nlp = compile_scenario(scenario, patches=self.patches, start=start, guess=guess,
                                    pairs=self.pairs)
-            options = self.options
         compiled = clock.perf_counter()
-        raw = solve(nlp, scenario.solver.name, options, cache=self.cache)
-        solution = invert(nlp, raw, 0.0, options.tol)
+        name = scenario.solver.name
+        fast = None if warm is None else _fast_options(name, replace(self.options, warm=warm))
+        iterations, solve_seconds, certify_seconds, attempts = 0, 0.0, 0.0, 0
+        for attempt in (self.options,) if fast is None else (fast, self.options):
+            if attempt is not fast and self.options.max_time is not None:  # what is left
+                attempt = replace(attempt, max_time=max(
+                    self.options.max_time - (clock.perf_counter() - compiled), 0.0))
+            raw = solve(nlp, name, attempt, cache=self.cache)
+            solved = clock.perf_counter()
+            solution, certificate = self._certified(nlp, raw, scenario, began, compiled)
+            attempts += 1
+            iterations += raw.iterations
+            solve_seconds += raw.solve_seconds
+            certify_seconds += clock.perf_counter() - solved
+            if solution.status == "solved":
+                break
+        if solution.status == "solved":
+            self.current, self.started, self._warm = solution, at, (nlp, raw)
+            self._signature = _signature(scenario)
+        done = clock.perf_counter()
+        outcome = Replan(at, solution.status, solution, certificate, done - began,
+                         iterations, raw.setup_seconds, compiled - began, solve_seconds,
+                         certify_seconds, attempts)
+        self.history.append(outcome)
+        return outcome
+
+    def _certified(self, nlp: CompiledNLP, raw: Any, scenario: Scenario, began: float,
+                   compiled: float) -> tuple[Solution, Certificate | None]:
+        """The solution of one solve of a replan, judged by its certificate (``None``
+        unless it solved); ``status`` is ``"failed"`` when the certificate cannot decide."""
+        solution = invert(nlp, raw, 0.0, self.options.tol)
         if self.patches is not None:  # one round on the first plan's patches
             round_ = Round(len(self.patches), raw.status, raw.return_status, raw.iterations,
                            compiled - began, raw.setup_seconds, raw.solve_seconds)
             solution = replace(solution, refinement=Refined(
                 nlp, raw, self.patches, (round_,), compiled - began, False,
                 self.pairs).to_dict())
-        certificate = None
-        solved = clock.perf_counter()
-        if solution.status == "solved":
-            try:
-                certificate = certify(solution, scenario, kinematics=False)
-            except (NotDecided, CannotCertify) as error:  # the replan is not taken
-                solution = replace(solution, status="failed", diagnosis=(
-                    Finding(key="certificate", constraint=f"not decided: {error}"),))
-            else:
-                solution = judge(solution, certificate, scenario)
-        if solution.status == "solved":
-            self.current, self.started, self._warm = solution, at, (nlp, raw)
-            self._signature = _signature(scenario)
-        done = clock.perf_counter()
-        outcome = Replan(at, solution.status, solution, certificate, done - began,
-                         raw.iterations, raw.setup_seconds, compiled - began, raw.solve_seconds,
-                         done - solved)
-        self.history.append(outcome)
-        return outcome
+        if solution.status != "solved":
+            return solution, None
+        try:
+            certificate = certify(solution, scenario, kinematics=False)
+        except (NotDecided, CannotCertify) as error:  # the replan is not taken
+            return replace(solution, status="failed", diagnosis=(
+                Finding(key="certificate", constraint=f"not decided: {error}"),)), None
+        return judge(solution, certificate, scenario), certificate
 
     def _refused(self, at: float, began: float, reason: str) -> Replan:
         failed = replace(self.current, status="failed",

@@ -338,32 +338,8 @@ class Ipopt:
 
     def solve(self, nlp: NLP, options: SolveOptions,
               cache: SolverCache | None = None) -> RawResult:
-        allowed = validate_options(self.name, options.options)
-        ipopt = {
-            **IPOPT_DEFAULTS,
-            "max_iter": 10**9,  # the monitor stops at options.max_iter
-            "tol": options.tol,
-            "print_level": 0,
-            "sb": "yes",
-        }
-        warm = options.warm
-        if warm is not None and (warm.lam_x.size, warm.lam_g.size) != (nlp.variables,
-                                                                        nlp.constraints):
-            warm = None  # multipliers of another structure: start cold
-        if warm is not None:
-            ipopt.update(IPOPT_WARM)
-        ipopt.update(allowed)
         start = time.perf_counter()
-        key = (self.name, structure_key(nlp), json.dumps(ipopt, sort_keys=True, default=str))
-
-        def build():
-            options.tell("deriving (CasADi builds the derivatives)")
-            monitor = _Monitor(nlp.variables, nlp.constraints)
-            settings: dict[str, Any] = {"ipopt": ipopt, "print_time": False,
-                                        "iteration_callback": monitor}
-            return ca.nlpsol("rodplan", "ipopt", _nlp_dict(nlp), settings), monitor
-
-        (solver, monitor), _ = (cache if cache is not None else SOLVERS).get(key, build)
+        (solver, monitor), warm = self.prepare(nlp, options, cache), self._warm(nlp, options)
         monitor.arm(options.progress, nlp.lbg, nlp.ubg, options.max_iter, options.max_time)
         setup = time.perf_counter() - start
         options.tell("solving (IPOPT)")
@@ -375,6 +351,41 @@ class Ipopt:
             return IPOPT_STATUS.get(code, "failed"), code
 
         return _run(solver, nlp, self.name, status_of, setup, warm)
+
+    def prepare(self, nlp: NLP, options: SolveOptions,
+                cache: SolverCache | None = None) -> tuple[ca.Function, _Monitor]:
+        """The solver (and its iteration monitor) that :meth:`solve` uses for ``nlp`` with
+        ``options``: found in ``cache`` (default :data:`SOLVERS`) or built and kept there."""
+        allowed = validate_options(self.name, options.options)
+        ipopt = {
+            **IPOPT_DEFAULTS,
+            "max_iter": 10**9,  # the monitor stops at options.max_iter
+            "tol": options.tol,
+            "print_level": 0,
+            "sb": "yes",
+        }
+        if self._warm(nlp, options) is not None:
+            ipopt.update(IPOPT_WARM)
+        ipopt.update(allowed)
+        key = (self.name, structure_key(nlp), json.dumps(ipopt, sort_keys=True, default=str))
+
+        def build():
+            options.tell("deriving (CasADi builds the derivatives)")
+            monitor = _Monitor(nlp.variables, nlp.constraints)
+            settings: dict[str, Any] = {"ipopt": ipopt, "print_time": False,
+                                        "iteration_callback": monitor}
+            return ca.nlpsol("rodplan", "ipopt", _nlp_dict(nlp), settings), monitor
+
+        return (cache if cache is not None else SOLVERS).get(key, build)[0]
+
+    @staticmethod
+    def _warm(nlp: NLP, options: SolveOptions) -> WarmStart | None:
+        """``options.warm`` if its multipliers fit ``nlp`` (else a cold start)."""
+        warm = options.warm
+        if warm is not None and (warm.lam_x.size, warm.lam_g.size) != (nlp.variables,
+                                                                        nlp.constraints):
+            return None  # multipliers of another structure: start cold
+        return warm
 
 
 class Blocksqp:
@@ -507,3 +518,13 @@ def solve(nlp: NLP, name: str = "ipopt", options: SolveOptions | None = None,
     if isinstance(chosen, Ipopt):
         return chosen.solve(nlp, options or SolveOptions(), cache=cache)
     return chosen.solve(nlp, options or SolveOptions())
+
+
+def prepare(nlp: NLP, name: str = "ipopt", options: SolveOptions | None = None,
+            cache: SolverCache | None = None) -> None:
+    """Build the solver :func:`solve` would use, into ``cache``, without solving (for
+    IPOPT; the other backends build theirs at each solve): so a later solve pays no
+    derivative setup."""
+    chosen = backend(name)
+    if isinstance(chosen, Ipopt):
+        chosen.prepare(nlp, options or SolveOptions(), cache=cache)

@@ -84,6 +84,57 @@ def test_a_second_replan_reuses_the_solver_and_the_primal_dual_point(planner):
         assert np.abs(nlp.g_at(nlp.consistent_start(nlp.x0))[-size:]).max() < 1e-9
 
 
+def test_the_planner_compiles_and_builds_its_solvers_once_before_any_replan():
+    """``Planner(...)`` compiles the replans' NLP and builds its cold and fast warm solvers:
+    in flight, no replan compiles or derives (the cache only hits)."""
+    planner = Planner(load_scenario(SCENARIO))
+    built = planner.cache.misses
+    assert built == 2  # cold, fast warm
+    replans = [planner.replan(planner.started + 0.05) for _ in range(3)]
+    assert all(replan.accepted for replan in replans)
+    assert planner.cache.misses == built
+    assert all(replan.setup_seconds < 0.05 for replan in replans)
+    assert [replan.attempts for replan in replans] == [1, 1, 1]
+
+
+def test_a_fast_attempt_that_does_not_solve_is_solved_again_cold(planner, monkeypatch):
+    """The fast warm attempt stopped after one iteration: the replan is solved again from
+    the same start, cold, certified, and is (within the solver's tolerance) the plan the
+    fast attempt finds when it may run to the end."""
+    import rodplan.planner as planner_module
+
+    at = planner.started + 0.05
+    state = planner.state(at)
+    warm, previous = planner._warm, (planner.current, planner.started)
+    monkeypatch.setattr(planner_module, "FAST_ITERATIONS", 1)
+    again = planner.replan(at, state=state)
+    assert again.accepted
+    assert again.certificate.passed
+    assert again.attempts == 2
+    assert again.iterations > 1
+    monkeypatch.setattr(planner_module, "FAST_ITERATIONS", 25)
+    planner._warm, (planner.current, planner.started) = warm, previous
+    fast = planner.replan(at, state=state)
+    assert fast.attempts == 1
+    assert again.solution.objective == pytest.approx(fast.solution.objective, rel=1e-4)
+    # the cost is flat near this optimum: the cold solve ends within 1 mm of the fast one
+    np.testing.assert_allclose(again.solution.fields["r"], fast.solution.fields["r"],
+                               atol=1e-3)
+
+
+def test_the_fast_attempt_keeps_the_scenarios_own_options():
+    from rodplan.planner import REPLAN_FAST, _fast_options
+
+    given = SolveOptions(max_iter=10, options={"ipopt.mu_max": 1e-3, "tol": 1e-7})
+    fast = _fast_options("ipopt", given)
+    assert fast.max_iter == 10  # the scenario's, when below FAST_ITERATIONS
+    assert "mu_max" not in fast.options
+    assert fast.options["ipopt.mu_max"] == 1e-3
+    assert {k: fast.options[k] for k in REPLAN_FAST if k != "mu_max"} == {
+        k: v for k, v in REPLAN_FAST.items() if k != "mu_max"}
+    assert _fast_options("blocksqp", given) is None
+
+
 def test_a_state_of_another_degree_is_a_refused_replan(planner):
     current = planner.current
     line = np.outer(np.linspace(0, 1, 3), [0.0, 0.0, 0.24])
