@@ -103,7 +103,11 @@ def _apply_axis0(operator: np.ndarray, coefficients: Any) -> Any:
     if _is_casadi(coefficients):
         return ca.mtimes(_as_casadi_constant(operator), coefficients)
     coefficients = np.asarray(coefficients)
-    return np.tensordot(operator, coefficients, axes=(1, 0))
+    if coefficients.ndim <= 2:
+        return operator @ coefficients
+    rows = operator.shape[0]
+    flat = coefficients.reshape(coefficients.shape[0], -1)
+    return (operator @ flat).reshape(rows, *coefficients.shape[1:])
 
 
 def transform_surface(surface: Any, s_operator: np.ndarray | None, t_operator: np.ndarray | None):
@@ -122,9 +126,14 @@ def transform_surface(surface: Any, s_operator: np.ndarray | None, t_operator: n
     if out.ndim < 2:
         raise ValueError(f"a surface needs at least two axes, got shape {out.shape}")
     if s_operator is not None:
-        out = np.tensordot(s_operator, out, axes=(1, 0))
+        out = _apply_axis0(s_operator, out)
     if t_operator is not None:
-        out = np.moveaxis(np.tensordot(t_operator, out, axes=(1, 1)), 0, 1)
+        t_operator = np.asarray(t_operator)
+        if out.ndim == 2:
+            return out @ t_operator.T
+        shape = out.shape  # (p, n+1) @ (M, n+1, k): broadcast over s
+        out = np.matmul(t_operator, out.reshape(shape[0], shape[1], -1))
+        out = out.reshape(shape[0], t_operator.shape[0], *shape[2:])
     return out
 
 
@@ -661,8 +670,8 @@ def _minimize(surface: np.ndarray, tol: float, max_patches: int):
                 f"a surface's minimum did not reach tol={tol:g} within {max_patches} patches "
                 f"(gap {best_value - lower:.3g}); raise max_patches or tol"
             )
-        spread_s = np.abs(np.diff(patch, axis=0)).max() if m > 0 else 0.0
-        spread_t = np.abs(np.diff(patch, axis=1)).max() if n > 0 else 0.0
+        spread_s = np.abs(patch[1:] - patch[:-1]).max() if m > 0 else 0.0
+        spread_t = np.abs(patch[:, 1:] - patch[:, :-1]).max() if n > 0 else 0.0
         if spread_s >= spread_t:
             mid = 0.5 * (s0 + s1)
             visit(left_s @ patch, (s0, mid, t0, t1))

@@ -247,6 +247,23 @@ def test_project_curve_recovers_a_polynomial_and_fits_least_squares(n, rng):
     assert close(bz.basis(n, x).T @ residual, np.zeros((n + 1, 3)), rtol=1e-9)
 
 
+@pytest.mark.parametrize("trailing", [(), (3,), (2, 3)])
+def test_transform_surface_applies_each_operator_along_its_axis(trailing, rng):
+    """``S C T^T`` per component, whatever the trailing axes (a field, a batch of them)."""
+    surface = rng.normal(size=(4, 5, *trailing))
+    s_operator, t_operator = rng.normal(size=(6, 4)), rng.normal(size=(3, 5))
+    out = bz.transform_surface(surface, s_operator, t_operator)
+    assert out.shape == (6, 3, *trailing)
+    for index in np.ndindex(*trailing):
+        component = surface[(slice(None), slice(None), *index)]
+        np.testing.assert_allclose(out[(slice(None), slice(None), *index)],
+                                   s_operator @ component @ t_operator.T, rtol=RTOL)
+    np.testing.assert_allclose(bz.transform_surface(surface, None, t_operator),
+                               np.einsum("qj,ij...->iq...", t_operator, surface), rtol=RTOL)
+    np.testing.assert_allclose(bz.transform_surface(surface, s_operator, None),
+                               np.einsum("pi,ij...->pj...", s_operator, surface), rtol=RTOL)
+
+
 def test_project_curve_needs_enough_samples():
     with pytest.raises(ValueError, match="at least 4 distinct samples"):
         bz.project_curve([0.0, 0.5, 1.0], [0.0, 1.0, 2.0], 3)
