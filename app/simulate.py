@@ -157,12 +157,14 @@ def _with_clearance(simulation: Simulation, samples: int = 801) -> Simulation:
 
 
 def replan_table(simulation: Simulation) -> list[str]:
-    """The replans as lines: time, status, wall seconds, iterations, setup."""
+    """The replans as lines: time, status, wall seconds, iterations, solves (2 when the
+    fast warm attempt gave way to a cold solve, ``rodplan.planner``), setup."""
     lines = [f"{'#':>3} {'at (s)':>8} {'status':<14} {'seconds':>8} {'iterations':>10} "
-             f"{'setup (s)':>9}"]
+             f"{'solves':>6} {'setup (s)':>9}"]
     for k, replan in enumerate(simulation.replans):
         lines.append(f"{k + 1:>3} {replan.at:>8.3f} {replan.status:<14} {replan.seconds:>8.3f} "
-                     f"{replan.iterations:>10} {replan.setup_seconds:>9.3f}")
+                     f"{replan.iterations:>10} {replan.attempts:>6} "
+                     f"{replan.setup_seconds:>9.3f}")
     seconds = [replan.seconds for replan in simulation.replans]
     if seconds:
         lines.append(f"median {np.median(seconds):.3f} s, 95th percentile "

@@ -14,6 +14,11 @@
    constant velocity) flown in a closed loop replanning every 0.2 s
    (``rodplan.simulate``): each replan's time and status, the closest approach to
    the ball against its margin, the replan rate.
+3. Disturbed closed loops: ``crossing_ball`` and ``thrown_ball``, six seeds each, the
+   balls' true velocities off by 2 cm/s per axis (``simulate(..., disturb=0.02)``),
+   replanning every 0.25 s: how many replans were accepted, how many took a second
+   solve (``Replan.attempts``), their times after each loop's first replan, the most
+   iterations, and the loops' wall time.
 
 Writes ``bench/results/replan.json``.
 """
@@ -108,13 +113,44 @@ def crossing(every: float) -> dict:
     }
 
 
+def disturbed(seeds: int = 6, every: float = 0.25, sigma: float = 0.02) -> dict:
+    from rodplan.dsl.loader import load_scenario
+    from rodplan.simulate import simulate
+
+    loops, seconds, began = [], [], time.perf_counter()
+    for name in ("crossing_ball", "thrown_ball"):
+        scenario = load_scenario(ROOT / "scenarios" / f"{name}.yaml")
+        for seed in range(seeds):
+            replans = simulate(scenario, every, disturb=sigma, seed=seed).replans
+            seconds.extend(replan.seconds for replan in replans[1:])
+            loops.append({
+                "scenario": name, "seed": seed, "replans": len(replans),
+                "accepted": sum(replan.accepted for replan in replans),
+                "second_solves": sum(getattr(replan, "attempts", 1) > 1 for replan in replans),
+                "iterations": [replan.iterations for replan in replans],
+                "seconds": [replan.seconds for replan in replans],
+            })
+    return {
+        "case": f"crossing_ball and thrown_ball, {seeds} seeds each, disturb {sigma} m/s, "
+                f"replanning every {every} s",
+        "replans": sum(loop["replans"] for loop in loops),
+        "accepted": sum(loop["accepted"] for loop in loops),
+        "second_solves": sum(loop["second_solves"] for loop in loops),
+        "replan_seconds_after_the_first": summary(seconds),
+        "most_iterations": max(max(loop["iterations"]) for loop in loops),
+        "wall_seconds": time.perf_counter() - began,
+        "loops": loops,
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=15)
     parser.add_argument("--every", type=float, default=0.2)
     args = parser.parse_args(argv)
     results = {"python": sys.version.split()[0], "repeat": args.repeat,
-               "case1_moved_sphere": case1(args.repeat), "crossing_ball": crossing(args.every)}
+               "case1_moved_sphere": case1(args.repeat), "crossing_ball": crossing(args.every),
+               "disturbed_loops": disturbed()}
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps(results, indent=2) + "\n")
     print(json.dumps(results, indent=2))

@@ -1,15 +1,20 @@
 """A replanning change side by side: ``python bench/replan_change.py --old REV [--new REV]
-[--out NAME]``.
+[--case case1|disturbed] [--out NAME]``.
 
-Runs ``bench/replan.py``'s first case (Case 1 at (6, 6), its sphere moved by 1 cm, 15 warm
-replans against cold plans) in fresh processes, each importing a ``git worktree`` of one
-commit (``--old``; ``--new``, default ``HEAD``), alternating old, new, ``--rounds`` times so
-that the load of a shared machine falls on both.  Set ``OPENBLAS_NUM_THREADS=1``.
+Runs one case of ``bench/replan.py`` (this checkout's) in fresh processes, each importing
+the ``rodplan`` of a ``git worktree`` of one commit (``--old``; ``--new``, default ``HEAD``),
+alternating old, new, ``--rounds`` times so that the load of a shared machine falls on
+both.  Set ``OPENBLAS_NUM_THREADS=1``.
 
-Writes ``bench/results/replan-change.json`` (``--out NAME``: ``NAME.json``): every run's
-warm median and 95th percentile,
-its parts (compile, solve, setup, certify) and cold median, the median of each commit's
-run medians and their ratio (old / new).
+* ``case1`` (default): Case 1 at (6, 6), its sphere moved by 1 cm, 15 warm replans
+  against cold plans; every run's warm median and 95th percentile, its parts (compile,
+  solve, setup, certify) and cold median; the median of each commit's run medians and
+  their ratio (old / new).
+* ``disturbed``: the twelve disturbed closed loops; every run's replans, accepted ones,
+  second solves, median and largest replan time after each loop's first, most
+  iterations and wall time; the ratio of the medians of the runs' wall times.
+
+Writes ``bench/results/replan-change.json`` (``--out NAME``: ``NAME.json``).
 """
 
 from __future__ import annotations
@@ -30,22 +35,31 @@ from solve import git, import_path, remove_views, remove_worktree  # noqa: E402
 
 CHILD = r"""
 import json, sys
-sys.path.insert(0, sys.argv[1] + "/bench")
+sys.path.insert(0, sys.argv[1])
 import replan
-result = replan.case1(int(sys.argv[2]))
-print(json.dumps({
-    "median": result["warm_replan_seconds"]["median"],
-    "p95": result["warm_replan_seconds"]["p95"],
-    "iterations": result["warm_iterations"]["median"],
-    "parts": {name: part["median"] for name, part in result["warm_parts_seconds"].items()},
-    "cold": result["cold_plan_seconds"]["median"]}))
+if sys.argv[2] == "case1":
+    result = replan.case1(int(sys.argv[3]))
+    print(json.dumps({
+        "median": result["warm_replan_seconds"]["median"],
+        "p95": result["warm_replan_seconds"]["p95"],
+        "iterations": result["warm_iterations"]["median"],
+        "parts": {name: part["median"] for name, part in result["warm_parts_seconds"].items()},
+        "cold": result["cold_plan_seconds"]["median"]}))
+else:
+    result = replan.disturbed()
+    after = result["replan_seconds_after_the_first"]
+    print(json.dumps({
+        "median": result["wall_seconds"], "replans": result["replans"],
+        "accepted": result["accepted"], "second_solves": result["second_solves"],
+        "replan_median": after["median"], "replan_max": after["max"],
+        "most_iterations": result["most_iterations"]}))
 """
 
 
-def run(root: Path, repeat: int) -> dict:
-    """One run of the case with the tree ``root`` (a fresh interpreter)."""
+def run(root: Path, case: str, repeat: int) -> dict:
+    """One run of ``case`` with the ``rodplan`` of the tree ``root`` (a fresh interpreter)."""
     env = os.environ | {"PYTHONPATH": str(import_path(root))}
-    done = subprocess.run([sys.executable, "-c", CHILD, str(root), str(repeat)],
+    done = subprocess.run([sys.executable, "-c", CHILD, str(HERE), case, str(repeat)],
                           capture_output=True, text=True, env=env, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -57,6 +71,7 @@ def main() -> None:
     parser.add_argument("--new", default="HEAD", metavar="REV")
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--repeat", type=int, default=15)
+    parser.add_argument("--case", choices=("case1", "disturbed"), default="case1")
     parser.add_argument("--out", default="replan-change", metavar="NAME",
                         help="results file bench/results/NAME.json (default replan-change)")
     args = parser.parse_args()
@@ -69,7 +84,7 @@ def main() -> None:
             git("worktree", "add", "--detach", str(roots[name]), commit)
         for round_ in range(args.rounds):
             for name in ("old", "new"):
-                runs[name].append(run(roots[name], args.repeat))
+                runs[name].append(run(roots[name], args.case, args.repeat))
                 print(name, round_ + 1, json.dumps(runs[name][-1]), flush=True)
     finally:
         remove_views()
@@ -78,15 +93,17 @@ def main() -> None:
     medians = {name: statistics.median(r["median"] for r in found) for name, found in runs.items()}
     path = write_results(args.out, {
         "old_commit": commits["old"], "new_commit": commits["new"],
-        "rounds": args.rounds, "repeat": args.repeat,
-        "method": "bench/replan.py case1 in fresh processes importing a worktree of each "
-                  "commit, alternating old, new; medians of the runs' medians",
+        "case": args.case, "rounds": args.rounds, "repeat": args.repeat,
+        "method": f"bench/replan.py {args.case} (this checkout's) in fresh processes "
+                  "importing the rodplan of a worktree of each commit, alternating old, new; "
+                  "medians of the runs' medians (disturbed: of their wall seconds)",
         "old": {"median_of_medians": medians["old"], "runs": runs["old"]},
         "new": {"median_of_medians": medians["new"], "runs": runs["new"]},
         "ratio": medians["old"] / medians["new"],
     })
-    print(f"old {medians['old'] * 1e3:.1f} ms, new {medians['new'] * 1e3:.1f} ms, ratio "
-          f"{medians['old'] / medians['new']:.2f}; written to {path}")
+    unit, scale = ("ms", 1e3) if args.case == "case1" else ("s", 1.0)
+    print(f"old {medians['old'] * scale:.1f} {unit}, new {medians['new'] * scale:.1f} {unit}, "
+          f"ratio {medians['old'] / medians['new']:.2f}; written to {path}")
 
 
 if __name__ == "__main__":

@@ -76,6 +76,9 @@ def test_the_table_and_the_recording(disturbed, tmp_path):
     _, simulation = disturbed
     lines = replan_table(simulation)
     assert len(lines) == len(simulation.replans) + 2
+    assert lines[0].split()[-3:] == ["solves", "setup", "(s)"]
+    assert [int(line.split()[5]) for line in lines[1:-1]] == [
+        replan.attempts for replan in simulation.replans]
     assert "replans per second" in lines[-1]
     path = record_simulation(simulation, tmp_path / "sim.rrd", agents=5)
     chunks: dict[str, list] = {}
