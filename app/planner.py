@@ -266,13 +266,13 @@ class Planner:
         compiles or pays a derivative setup unless its obstacles change in kind."""
         current = self.current
         state = State.of_plan(current, 0.0)
+        start = Start(state.position, state.velocity, state.theta)
         try:
             scenario = replanned_scenario(self.scenario, state, 0.0, current.horizon)
-        except ScenarioError:  # e.g. a horizon too short to replan: each replan says so
+            nlp = compile_scenario(scenario, patches=self.patches, start=start,
+                                   guess=_remainder(current, 0.0), pairs=self.pairs)
+        except ScenarioError:  # each replan compiles, and says why it cannot
             return
-        start = Start(state.position, state.velocity, state.theta)
-        nlp = compile_scenario(scenario, patches=self.patches, start=start,
-                               guess=_remainder(current, 0.0), pairs=self.pairs)
         name = scenario.solver.name
         prepare(nlp, name, self.options, cache=self.cache)
         warm = WarmStart(np.zeros(nlp.variables), np.zeros(nlp.constraints))

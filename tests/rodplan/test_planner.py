@@ -97,6 +97,27 @@ def test_the_planner_compiles_and_builds_its_solvers_once_before_any_replan():
     assert [replan.attempts for replan in replans] == [1, 1, 1]
 
 
+def test_a_planner_whose_replans_cannot_be_compiled_ahead_compiles_each(monkeypatch):
+    """When the replans' NLP cannot be compiled when the planner is made (the replanned
+    scenario refused), the planner is still made, and a replan compiles its own."""
+    import rodplan.planner as planner_module
+    from rodplan.dsl.errors import Diagnostic, ScenarioError
+
+    def refused(*args, **kwargs):
+        raise ScenarioError([Diagnostic("error", "no time left", ("time",))])
+
+    scenario = load_scenario(SCENARIO)
+    with monkeypatch.context() as patch:
+        patch.setattr(planner_module, "replanned_scenario", refused)
+        planner = Planner(scenario)
+    assert planner._template is None
+    assert planner.cache.misses == 0
+    replan = planner.replan(0.3)
+    assert replan.accepted
+    assert replan.certificate.passed
+    assert replan.setup_seconds > 0  # its solver was built then
+
+
 def test_a_fast_attempt_that_does_not_solve_is_solved_again_cold(planner, monkeypatch):
     """The fast warm attempt stopped after one iteration: the replan is solved again from
     the same start, cold, certified, and is (within the solver's tolerance) the plan the
