@@ -39,7 +39,7 @@ import numpy as np
 
 from rodplan.compiler import bernstein as bz
 from rodplan.compiler.bernstein import NotDecided
-from rodplan.compiler.compile import compile_scenario
+from rodplan.compiler.compile import compile_scenario, guess_separations
 from rodplan.compiler.hull import Patches
 from rodplan.compiler.nlp import CompiledNLP
 from rodplan.compiler.table import needs_directions, obstacle_numbers
@@ -123,8 +123,8 @@ class Replan:
     """Certifying the new plan."""
     attempts: int = 1
     """Solves it took: 2 when the fast warm attempt (:data:`REPLAN_FAST`) did not solve and
-    certify and the replan was solved again with the scenario's own warm settings.
-    ``iterations`` and the seconds count both."""
+    certify and the replan was solved again, cold; 0 for a replan refused before any
+    solve.  ``iterations`` and the seconds (setup, solve, certify) count every solve."""
 
     @property
     def accepted(self) -> bool:
@@ -203,7 +203,7 @@ IPOPT from re-centring the previous plan's slack direction fields at a large bar
 walking back; near the previous optimum MUMPS's scalings of the KKT system cost more
 than they give.  The same optimum as the scenario's own warm settings, in fewer
 iterations.  (A monotone barrier from 1e-7 took half the iterations, but only because it
-stopped at the barrier's own optimum, 1e-4 above the plan's cost: within ``tol``, yet not
+stopped at the barrier's own optimum, 9e-5 above the plan's cost: within ``tol``, yet not
 the optimum a cold solve finds.)  On a disturbed state the cap can end a bound a hair
 outside (refused by the certificate) or take hundreds of iterations: hence
 :data:`FAST_ITERATIONS` and the second attempt."""
@@ -256,7 +256,8 @@ class Planner:
         self._signature: tuple | None = None  # of the scenario the last replan solved
         self.cache = SolverCache()
         """The planner's own solvers (IPOPT, cold and warm), kept whatever else runs."""
-        self._template: CompiledNLP | None = None
+        self._template: CompiledNLP | None = None  # the replans' NLP, compiled ahead
+        self._template_signature: tuple | None = None
         if self.current is not None:
             self._prepare()
 
@@ -279,7 +280,7 @@ class Planner:
         fast = _fast_options(name, replace(self.options, warm=warm))
         if fast is not None:
             prepare(nlp, name, fast, cache=self.cache)
-        self._template, self._signature = nlp, _signature(scenario)
+        self._template, self._template_signature = nlp, _signature(scenario)
 
     def state(self, at: float) -> State:
         """The current plan's state at mission time ``at``."""
@@ -309,45 +310,82 @@ class Planner:
         except ScenarioError as error:
             return self._refused(at, began, str(error))
         guess = _remainder(current, local)
-        nlp, warm = None, None
-        if self._template is not None and _signature(scenario) == self._signature:
-            # the same structure: new numbers only, from the last replan's primal-dual point
-            template, previous = self._warm or (self._template, None)
-            nlp = renumbered(template, scenario, state, guess,
-                             template.x0 if previous is None else previous.x)
-            if nlp is not None:
-                nlp = replace(nlp, x0=nlp.consistent_start(nlp.x0))
-                warm = None if previous is None else WarmStart.of(previous)
-        if nlp is None:
+        nlp, warm = self._renumbered(scenario, state, guess)
+        if nlp is None:  # obstacles of another kind than the template's
             start = Start(state.position, state.velocity, state.theta)
             nlp = compile_scenario(scenario, patches=self.patches, start=start, guess=guess,
                                    pairs=self.pairs)
         compiled = clock.perf_counter()
-        name = scenario.solver.name
-        fast = None if warm is None else _fast_options(name, replace(self.options, warm=warm))
-        iterations, solve_seconds, certify_seconds, attempts = 0, 0.0, 0.0, 0
-        for attempt in (self.options,) if fast is None else (fast, self.options):
-            if attempt is not fast and self.options.max_time is not None:  # what is left
-                attempt = replace(attempt, max_time=max(
-                    self.options.max_time - (clock.perf_counter() - compiled), 0.0))
-            raw = solve(nlp, name, attempt, cache=self.cache)
-            solved = clock.perf_counter()
-            solution, certificate = self._certified(nlp, raw, scenario, began, compiled)
-            attempts += 1
-            iterations += raw.iterations
-            solve_seconds += raw.solve_seconds
-            certify_seconds += clock.perf_counter() - solved
-            if solution.status == "solved":
-                break
+        solution, certificate, raw, spent = self._solved(nlp, scenario, warm, began, compiled)
         if solution.status == "solved":
             self.current, self.started, self._warm = solution, at, (nlp, raw)
             self._signature = _signature(scenario)
         done = clock.perf_counter()
         outcome = Replan(at, solution.status, solution, certificate, done - began,
-                         iterations, raw.setup_seconds, compiled - began, solve_seconds,
-                         certify_seconds, attempts)
+                         spent["iterations"], spent["setup"], compiled - began, spent["solve"],
+                         spent["certify"], spent["attempts"])
         self.history.append(outcome)
         return outcome
+
+    def _renumbered(self, scenario: Scenario, state: State, guess: dict[str, np.ndarray]
+                    ) -> tuple[CompiledNLP | None, WarmStart | None]:
+        """The replan's NLP without compiling, and the multipliers to start from: the last
+        replan's NLP and primal-dual point if ``scenario`` has its structure; else the
+        template's (cold, the separations guessed anew) if it has that one; else
+        ``(None, None)`` (compile)."""
+        signature = _signature(scenario)
+        if self._warm is not None and signature == self._signature:
+            template, previous = self._warm
+            nlp = renumbered(template, scenario, state, guess, previous.x)
+            if nlp is not None:
+                return replace(nlp, x0=nlp.consistent_start(nlp.x0)), WarmStart.of(previous)
+        if self._template is not None and signature == self._template_signature:
+            nlp = renumbered(self._template, scenario, state, guess, self._template.x0)
+            if nlp is not None:
+                x0 = nlp.x0
+                if self.patches is not None:  # as a compilation guesses them, for guess
+                    values = nlp.layout.unpack(x0)
+                    horizon = values.get("horizon", guess["horizon"])  # clipped to its bounds
+                    values.update(guess_separations(scenario, values["r"], self.patches,
+                                                    nlp.layout, float(horizon[0])))
+                    x0 = nlp.layout.pack(values)
+                return replace(nlp, x0=nlp.consistent_start(x0)), None
+        return None, None
+
+    def _solved(self, nlp: CompiledNLP, scenario: Scenario, warm: WarmStart | None,
+                began: float, compiled: float) -> tuple[Solution, Certificate | None, Any,
+                                                         dict[str, Any]]:
+        """Solve and certify a replan: warm, the fast attempt first and, if it does not
+        solve and certify, a cold solve from the same start (see the module docstring).
+        Returns the solution, its certificate, the last solve's raw result and what the
+        solves spent.  When both fail, the solution is the cold one's, its diagnosis
+        followed by the fast attempt's."""
+        name = scenario.solver.name
+        fast = None if warm is None else _fast_options(name, replace(self.options, warm=warm))
+        spent = {"iterations": 0, "setup": 0.0, "solve": 0.0, "certify": 0.0, "attempts": 0}
+        first = None
+        for attempt in (self.options,) if fast is None else (fast, self.options):
+            if first is not None and self.options.max_time is not None:  # what is left
+                left = self.options.max_time - (clock.perf_counter() - compiled)
+                if left <= 0.0:
+                    break
+                attempt = replace(attempt, max_time=left)
+            raw = solve(nlp, name, attempt, cache=self.cache)
+            solved = clock.perf_counter()
+            solution, certificate = self._certified(nlp, raw, scenario, began, compiled)
+            spent["attempts"] += 1
+            spent["iterations"] += raw.iterations
+            spent["setup"] += raw.setup_seconds
+            spent["solve"] += raw.solve_seconds
+            spent["certify"] += clock.perf_counter() - solved
+            if solution.status == "solved":
+                return solution, certificate, raw, spent
+            if first is not None:
+                solution = replace(solution, diagnosis=solution.diagnosis + tuple(
+                    replace(finding, constraint=f"(fast warm attempt) {finding.constraint}")
+                    for finding in first.diagnosis))
+            first = solution
+        return first, None, raw, spent
 
     def _certified(self, nlp: CompiledNLP, raw: Any, scenario: Scenario, began: float,
                    compiled: float) -> tuple[Solution, Certificate | None]:
@@ -372,7 +410,8 @@ class Planner:
     def _refused(self, at: float, began: float, reason: str) -> Replan:
         failed = replace(self.current, status="failed",
                          diagnosis=(Finding(key="replan", constraint=reason),))
-        outcome = Replan(at, "failed", failed, None, clock.perf_counter() - began, 0, 0.0)
+        outcome = Replan(at, "failed", failed, None, clock.perf_counter() - began, 0, 0.0,
+                         attempts=0)
         self.history.append(outcome)
         return outcome
 
@@ -454,4 +493,5 @@ def renumbered(template: CompiledNLP, scenario: Scenario, state: State,
                    horizon=None if free else float(scenario.time.horizon))
 
 
-__all__ = ["Planner", "Replan", "State", "renumbered", "replanned_scenario"]
+__all__ = ["FAST_ITERATIONS", "REPLAN_FAST", "Planner", "Replan", "State", "renumbered",
+           "replanned_scenario"]

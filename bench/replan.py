@@ -56,9 +56,9 @@ def case1(repeat: int) -> dict:
     from rodplan.solvers.backends import SOLVERS
 
     scenario = load_scenario(ROOT / "scenarios" / "paper_case1_ellipse.yaml")
-    planner = Planner(scenario)
-    planner.replan(0.0, obstacles=moved(scenario, 0.01))  # builds the replan's solver
-    planner.replan(0.0, obstacles=moved(scenario, -0.01))  # and its warm one
+    planner = Planner(scenario)  # compiles the replans and builds their solvers (since
+    planner.replan(0.0, obstacles=moved(scenario, 0.01))  # 2e5d223; before, these two
+    planner.replan(0.0, obstacles=moved(scenario, -0.01))  # replans did), and is warm
     warm, parts, cold, iterations, cold_iterations, statuses = [], {}, [], [], [], []
     for k in range(repeat):
         dx = 0.01 if k % 2 == 0 else -0.01

@@ -10,9 +10,9 @@ both.  Set ``OPENBLAS_NUM_THREADS=1``.
   against cold plans; every run's warm median and 95th percentile, its parts (compile,
   solve, setup, certify) and cold median; the median of each commit's run medians and
   their ratio (old / new).
-* ``disturbed``: the twelve disturbed closed loops; every run's replans, accepted ones,
-  second solves, median and largest replan time after each loop's first, most
-  iterations and wall time; the ratio of the medians of the runs' wall times.
+* ``disturbed``: the twelve disturbed closed loops; every run's wall time, replans,
+  accepted ones, second solves, median and largest replan time after each loop's
+  first and most iterations; the medians of the runs' wall times and their ratio.
 
 Writes ``bench/results/replan-change.json`` (``--out NAME``: ``NAME.json``).
 """
@@ -49,7 +49,7 @@ else:
     result = replan.disturbed()
     after = result["replan_seconds_after_the_first"]
     print(json.dumps({
-        "median": result["wall_seconds"], "replans": result["replans"],
+        "wall_seconds": result["wall_seconds"], "replans": result["replans"],
         "accepted": result["accepted"], "second_solves": result["second_solves"],
         "replan_median": after["median"], "replan_max": after["max"],
         "most_iterations": result["most_iterations"]}))
@@ -90,7 +90,8 @@ def main() -> None:
         remove_views()
         for root in roots.values():
             remove_worktree(root)
-    medians = {name: statistics.median(r["median"] for r in found) for name, found in runs.items()}
+    measure = "median" if args.case == "case1" else "wall_seconds"
+    medians = {name: statistics.median(r[measure] for r in found) for name, found in runs.items()}
     path = write_results(args.out, {
         "old_commit": commits["old"], "new_commit": commits["new"],
         "case": args.case, "rounds": args.rounds, "repeat": args.repeat,

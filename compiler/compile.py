@@ -278,7 +278,7 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
         lbx[pin.indices] = ubx[pin.indices] = x0[pin.indices] = pin.values
     pinned = layout.unpack(x0)
     guessed = float(pinned["horizon"][0]) if "horizon" in pinned else horizon_guess
-    x0 = layout.pack({**pinned, **_guess_separations(scenario, pinned["r"], patches, layout,
+    x0 = layout.pack({**pinned, **guess_separations(scenario, pinned["r"], patches, layout,
                                                      guessed)})
     p, p0 = parameters.vector(), parameters.numbers()
     auxiliaries, depth = None, 0
@@ -333,9 +333,11 @@ def _moving_frame(obstacle, scenario: Scenario, horizon: float,
     return center, matrix
 
 
-def _guess_separations(scenario: Scenario, r: np.ndarray, patches: Patches,
+def guess_separations(scenario: Scenario, r: np.ndarray, patches: Patches,
                        layout: Layout, horizon: float) -> dict[str, np.ndarray]:
-    """Initial direction fields and separating planes for a guessed r."""
+    """Initial direction fields and separating planes for a guessed r (and T =
+    ``horizon``), by block name: what a compilation starts them from (and a replan
+    renumbered from a template, ``rodplan.planner``)."""
     out = {}
     elevate = tuple(scenario.discretization.elevate)
     if STRAIN_DIRECTIONS in layout:

@@ -116,31 +116,104 @@ def test_a_planner_whose_replans_cannot_be_compiled_ahead_compiles_each(monkeypa
     assert replan.accepted
     assert replan.certificate.passed
     assert replan.setup_seconds > 0  # its solver was built then
+    again = planner.replan(0.35)  # and the next one is warm, from it
+    assert again.accepted
+    assert again.setup_seconds > 0  # the fast warm solver, built now
+    third = planner.replan(0.4)
+    assert third.accepted
+    assert third.setup_seconds < 0.05
+    assert third.attempts == 1
 
 
 def test_a_fast_attempt_that_does_not_solve_is_solved_again_cold(planner, monkeypatch):
     """The fast warm attempt stopped after one iteration: the replan is solved again from
-    the same start, cold, certified, and is (within the solver's tolerance) the plan the
-    fast attempt finds when it may run to the end."""
+    the same start, cold, with the scenario's own options, and certified.  (It need not
+    be the plan the fast attempt finds when it may run on: a cold start can end in
+    another local optimum.)"""
     import rodplan.planner as planner_module
 
+    assert planner.replan(planner.started + 0.05).accepted  # so the next one is warm
     at = planner.started + 0.05
     state = planner.state(at)
     warm, previous = planner._warm, (planner.current, planner.started)
     monkeypatch.setattr(planner_module, "FAST_ITERATIONS", 1)
+    given = []
+    solve = planner_module.solve
+
+    def spy(nlp, name, options, cache=None):
+        given.append((nlp, options))
+        return solve(nlp, name, options, cache=cache)
+
+    monkeypatch.setattr(planner_module, "solve", spy)
     again = planner.replan(at, state=state)
+    (nlp, fast), (same, cold) = given
+    assert same is nlp
+    assert fast.warm is not None
+    assert fast.max_iter == 1
+    assert {k: fast.options[k] for k in planner_module.REPLAN_FAST} == planner_module.REPLAN_FAST
+    # the second solve is the scenario's own, cold: no multipliers, its own options
+    assert cold.warm is None
+    assert cold.options == planner.options.options
+    assert cold.max_iter == planner.options.max_iter
     assert again.accepted
     assert again.certificate.passed
     assert again.attempts == 2
     assert again.iterations > 1
+    # and it is that solve: the same start, cold, as a solver of its own finds it
+    alone = backend_named("ipopt").solve(nlp, planner.options, cache=SolverCache())
+    assert alone.status == "solved"
+    assert again.solution.objective == pytest.approx(alone.objective, rel=1e-9)
+    np.testing.assert_allclose(again.solution.fields["r"], nlp.field_values(alone.x)["r"],
+                               atol=1e-9)
     monkeypatch.setattr(planner_module, "FAST_ITERATIONS", 25)
     planner._warm, (planner.current, planner.started) = warm, previous
-    fast = planner.replan(at, state=state)
-    assert fast.attempts == 1
-    assert again.solution.objective == pytest.approx(fast.solution.objective, rel=1e-4)
-    # the cost is flat near this optimum: the cold solve ends within 1 mm of the fast one
-    np.testing.assert_allclose(again.solution.fields["r"], fast.solution.fields["r"],
-                               atol=1e-3)
+    quick = planner.replan(at, state=state)
+    assert quick.attempts == 1
+    assert quick.certificate.passed
+
+
+def test_when_both_solves_fail_the_replan_says_what_each_found(planner, monkeypatch):
+    """Two iterations for each solve: the replan fails, the plan stays, and its diagnosis
+    holds the cold solve's findings, then the fast attempt's."""
+    from dataclasses import replace
+
+    assert planner.replan(planner.started + 0.05).accepted  # so the next one is warm
+    current = planner.current
+    monkeypatch.setattr(planner, "options", replace(planner.options, max_iter=2))
+    outcome = planner.replan(planner.started + 0.05)
+    assert not outcome.accepted
+    assert outcome.attempts == 2
+    assert planner.current is current
+    fast = [finding.constraint.startswith("(fast warm attempt) ")
+            for finding in outcome.solution.diagnosis]
+    assert any(fast)
+    assert fast == sorted(fast)  # the cold solve's findings first
+
+
+def test_obstacles_of_another_kind_and_back_compile_once(planner, monkeypatch):
+    """A box instead of the ball compiles (another structure); the ball again renumbers
+    the planner's template, cold, and builds nothing."""
+    import rodplan.planner as planner_module
+
+    compiled = []
+    compile_scenario = planner_module.compile_scenario
+
+    def counting(*args, **kwargs):
+        compiled.append(args)
+        return compile_scenario(*args, **kwargs)
+
+    monkeypatch.setattr(planner_module, "compile_scenario", counting)
+    ball = planner.scenario.model_dump(mode="json")["obstacles"]
+    box = [{"box": {"center": [0.5, 0.5, 0.5], "size": [0.05, 0.05, 0.05]}}]
+    assert planner.replan(planner.started + 0.02, obstacles=box).accepted
+    assert len(compiled) == 1
+    built = planner.cache.misses
+    again = planner.replan(planner.started + 0.02, obstacles=ball)
+    assert again.accepted
+    assert again.certificate.passed
+    assert len(compiled) == 1
+    assert planner.cache.misses == built
+    assert again.attempts == 1
 
 
 def test_the_fast_attempt_keeps_the_scenarios_own_options():
@@ -154,6 +227,7 @@ def test_the_fast_attempt_keeps_the_scenarios_own_options():
     assert {k: fast.options[k] for k in REPLAN_FAST if k != "mu_max"} == {
         k: v for k, v in REPLAN_FAST.items() if k != "mu_max"}
     assert _fast_options("blocksqp", given) is None
+    assert _fast_options("ipopt", SolveOptions(max_iter=3000)).max_iter == 25
 
 
 def test_a_state_of_another_degree_is_a_refused_replan(planner):
