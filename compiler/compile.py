@@ -279,7 +279,7 @@ def compile_scenario(scenario: Scenario, *, lift: bool = True,
     pinned = layout.unpack(x0)
     guessed = float(pinned["horizon"][0]) if "horizon" in pinned else horizon_guess
     x0 = layout.pack({**pinned, **guess_separations(scenario, pinned["r"], patches, layout,
-                                                     guessed)})
+                                                    guessed)})
     p, p0 = parameters.vector(), parameters.numbers()
     auxiliaries, depth = None, 0
     if lifting is not None and lifting.size:
@@ -334,7 +334,7 @@ def _moving_frame(obstacle, scenario: Scenario, horizon: float,
 
 
 def guess_separations(scenario: Scenario, r: np.ndarray, patches: Patches,
-                       layout: Layout, horizon: float) -> dict[str, np.ndarray]:
+                      layout: Layout, horizon: float) -> dict[str, np.ndarray]:
     """Initial direction fields and separating planes for a guessed r (and T =
     ``horizon``), by block name: what a compilation starts them from (and a replan
     renumbered from a template, ``rodplan.planner``)."""
