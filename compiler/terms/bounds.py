@@ -197,8 +197,8 @@ def _fit_field(matrix: np.ndarray, start: np.ndarray, iterations: int) -> np.nda
 
 def _unit_balls(u: np.ndarray) -> np.ndarray:
     """Each consecutive triple of ``u`` projected onto the unit ball."""
-    triples = u.reshape(-1, 3)
-    norms = np.maximum(np.linalg.norm(triples, axis=1, keepdims=True), 1.0)
+    triples = u.reshape(-1, 3)  # the norms as np.linalg.norm has them, without its overhead
+    norms = np.maximum(np.sqrt(np.add.reduce(triples * triples, axis=1, keepdims=True)), 1.0)
     return (triples / norms).reshape(-1)
 
 
