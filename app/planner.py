@@ -33,6 +33,7 @@ from __future__ import annotations
 import copy
 import time as clock
 from dataclasses import dataclass, replace
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -188,10 +189,11 @@ def _advance(body: dict[str, Any], place: str, at: float) -> None:
     if velocity.shape != (3,) or acceleration.shape != (3,) or where.shape[-1:] != (3,) or \
             not all(np.isfinite(array).all() for array in (velocity, acceleration, where)):
         return
+    motion = SimpleNamespace(velocity=velocity, acceleration=acceleration)
     with np.errstate(all="ignore"):  # an overflow is validation's to report, at its key
-        body[place] = (where + at * velocity + 0.5 * at**2 * acceleration).tolist()
+        body[place] = (where + geometry.obstacle_offset(motion, at)).tolist()
         if given["acceleration"] is not None:  # the velocity at the new t = 0
-            body["velocity"] = (velocity + at * acceleration).tolist()
+            body["velocity"] = geometry.obstacle_rate(motion, at).tolist()
 
 
 REPLAN_FAST: dict[str, Any] = {"mu_max": 1e-7, "mumps_scaling": 0,

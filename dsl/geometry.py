@@ -446,6 +446,13 @@ def obstacle_offset(shape: Any, times: ArrayLike) -> FloatArray:
     return obstacle_velocity(shape) * t + 0.5 * obstacle_acceleration(shape) * t**2
 
 
+def obstacle_rate(shape: Any, times: ArrayLike) -> FloatArray:
+    """An obstacle's velocity at ``times`` (s), the derivative of :func:`obstacle_offset`:
+    ``velocity + acceleration t``, shape ``(*times.shape, 3)``."""
+    t = np.asarray(times, dtype=float)[..., None]
+    return obstacle_velocity(shape) + obstacle_acceleration(shape) * t
+
+
 def extreme_times(shape: Any, latest: float) -> FloatArray:
     """The times in [0, ``latest``] where a coordinate of an obstacle's offset can be
     extreme: both ends and, for each accelerating axis, its vertex ``-v_k / a_k``."""

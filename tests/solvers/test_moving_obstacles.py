@@ -170,6 +170,13 @@ def test_the_offset_coefficients_are_the_parabola_in_unit_time():
         geometry.offset_coefficients(ball, horizon, 1)
     assert geometry.is_moving(Sphere(center=(0, 0, 0), radius=0.1, acceleration=(0, 0, -1)))
     assert not geometry.is_accelerating(ball.model_copy(update={"acceleration": None}))
+    # its velocity is the offset's derivative (central differences of the parabola: exact)
+    times, step = np.array([0.0, 0.4, 1.3]), 1e-3
+    np.testing.assert_allclose(
+        geometry.obstacle_rate(ball, times),
+        (geometry.obstacle_offset(ball, times + step)
+         - geometry.obstacle_offset(ball, times - step)) / (2 * step), atol=1e-9)
+    np.testing.assert_allclose(geometry.obstacle_rate(ball, 0.0), ball.velocity)
 
 
 def test_the_surface_seen_from_an_accelerating_obstacle_is_r_less_its_parabola(case1_solved):
