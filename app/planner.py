@@ -278,8 +278,8 @@ class Planner:
             return
         name = scenario.solver.name
         prepare(nlp, name, self.options, cache=self.cache)
-        warm = WarmStart(np.zeros(nlp.variables), np.zeros(nlp.constraints))
-        fast = _fast_options(name, replace(self.options, warm=warm))
+        warm = WarmStart(np.zeros(nlp.variables), np.zeros(nlp.constraints))  # sizes only:
+        fast = _fast_options(name, replace(self.options, warm=warm))  # they pick the warm one
         if fast is not None:
             prepare(nlp, name, fast, cache=self.cache)
         self._template, self._template_signature = nlp, _signature(scenario)
@@ -312,7 +312,8 @@ class Planner:
         except ScenarioError as error:
             return self._refused(at, began, str(error))
         guess = _remainder(current, local)
-        nlp, warm = self._renumbered(scenario, state, guess)
+        signature = _signature(scenario)
+        nlp, warm = self._renumbered(scenario, signature, state, guess)
         if nlp is None:  # obstacles of another kind than the template's
             start = Start(state.position, state.velocity, state.theta)
             nlp = compile_scenario(scenario, patches=self.patches, start=start, guess=guess,
@@ -321,7 +322,7 @@ class Planner:
         solution, certificate, raw, spent = self._solved(nlp, scenario, warm, began, compiled)
         if solution.status == "solved":
             self.current, self.started, self._warm = solution, at, (nlp, raw)
-            self._signature = _signature(scenario)
+            self._signature = signature
         done = clock.perf_counter()
         outcome = Replan(at, solution.status, solution, certificate, done - began,
                          spent["iterations"], spent["setup"], compiled - began, spent["solve"],
@@ -329,13 +330,12 @@ class Planner:
         self.history.append(outcome)
         return outcome
 
-    def _renumbered(self, scenario: Scenario, state: State, guess: dict[str, np.ndarray]
-                    ) -> tuple[CompiledNLP | None, WarmStart | None]:
+    def _renumbered(self, scenario: Scenario, signature: tuple, state: State,
+                    guess: dict[str, np.ndarray]) -> tuple[CompiledNLP | None, WarmStart | None]:
         """The replan's NLP without compiling, and the multipliers to start from: the last
-        replan's NLP and primal-dual point if ``scenario`` has its structure; else the
-        template's (cold, the separations guessed anew) if it has that one; else
-        ``(None, None)`` (compile)."""
-        signature = _signature(scenario)
+        replan's NLP and primal-dual point if ``scenario`` (of :func:`_signature`
+        ``signature``) has its structure; else the template's (cold, the separations
+        guessed anew) if it has that one; else ``(None, None)`` (compile)."""
         if self._warm is not None and signature == self._signature:
             template, previous = self._warm
             nlp = renumbered(template, scenario, state, guess, previous.x)
