@@ -190,10 +190,14 @@ def test_a_surface_touching_each_shape_has_clearance_zero(kind):
     assert result.lower <= SLACK, result
     assert -SLACK <= result.upper <= TOL, result
     assert result.converged
-    # at an exact touch, rounding may put the point just inside (an ellipsoid's depth is
-    # exact to about 1e-10 of its largest axis, gjk.ellipsoid_closest): ``penetrates`` may
-    # then hold, by no more than SLACK (seen at -8.5e-11 on one machine, 0 on another)
-    assert not result.penetrates or result.upper >= -SLACK
+    if kind == "ellipsoid":
+        # at an exact touch an ellipsoid's depth is exact to about 1e-10 of its largest
+        # axis (gjk.ellipsoid_closest): rounding may put the point that far inside, so
+        # ``penetrates`` may hold by no more than twice that (seen: -8.5e-11 on one
+        # machine, 0 on another)
+        assert not result.penetrates or result.upper >= -2e-10 * max(shape.semi_axes)
+    else:
+        assert not result.penetrates
     assert abs(result.s_unit - 0.5) <= 2e-3
     assert abs(result.t_unit - 0.5) <= 2e-3
     check_clearance(result, bowl(), shape)
