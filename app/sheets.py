@@ -283,6 +283,7 @@ def record_sheet(solution: SheetSolution, scenario: SheetScenario, path: Path) -
         TIMELINE,
         colour_map,
         grid_triangles,
+        log_translation,
         obstacle_archetype,
         write_recording,
     )
@@ -304,6 +305,7 @@ def record_sheet(solution: SheetSolution, scenario: SheetScenario, path: Path) -
         for index, obstacle in enumerate(scenario.obstacles):
             rec.log(f"world/obstacles/{index}",
                     obstacle_archetype(obstacle.shape, centre, extent), static=True)
+            log_translation(rec, f"world/obstacles/{index}", obstacle.shape, times)
         for k, t in enumerate(times):
             rec.set_time(TIMELINE, duration=float(t))
             rec.log("world/sheet", rr.Mesh3D(
@@ -312,10 +314,6 @@ def record_sheet(solution: SheetSolution, scenario: SheetScenario, path: Path) -
             rec.log("world/agents", rr.Points3D(agents[:, k], radii=0.01))
             rec.log("world/agents/d3", rr.Arrows3D(origins=agents[:, k],
                                                    vectors=ARROW * extent * facing[:, k]))
-            for index, obstacle in enumerate(scenario.obstacles):
-                if geometry.is_moving(obstacle.shape):  # by v t + a t^2 / 2
-                    rec.log(f"world/obstacles/{index}", rr.Transform3D(
-                        translation=geometry.obstacle_offset(obstacle.shape, float(t))))
             for name, values in series.items():
                 worst = float(values[:, :, k].max())
                 rec.log(f"bounds/{name}", rr.Scalars(worst if np.isfinite(worst) else 1e3))
