@@ -58,7 +58,7 @@ from rodplan.compiler import volume as vol
 from rodplan.compiler.nlp import NLP
 from rodplan.compiler.table import obstacle_vertices
 from rodplan.compiler.terms.bounds import rate_gain
-from rodplan.compiler.terms.obstacles import drifted_components, ellipsoid_scale
+from rodplan.compiler.terms.obstacles import drifted_components, ellipsoid_scale, seen_from
 from rodplan.dsl import geometry
 from rodplan.dsl.models import EulerAttitude
 from rodplan.dsl.sheet import SheetScenario
@@ -581,7 +581,7 @@ def _obstacle_rows(b: _Builder, scenario: SheetScenario, index: int, obstacle, c
                         if geometry.is_accelerating(shape) else None)
         comps = drifted_components(comps, geometry.obstacle_velocity(shape).tolist(),
                                    acceleration, T)
-        guess = guess - geometry.offset_coefficients(shape, horizon, n)[None, None, :, :]
+        guess = seen_from(guess, shape, horizon)
     points = greville(vol.product_degrees(FIELD_DEGREE, degrees))
     for cell_index, box in enumerate(boxes):
         cell = [vol.restrict_volume(c, box, degrees) for c in comps]

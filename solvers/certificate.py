@@ -270,8 +270,9 @@ def bound_entries(solution: Solution, scenario: Scenario, tol: float,
 
 
 def relative_surface(solution: Solution, shape: Any) -> np.ndarray:
-    """r as seen from an obstacle that moves, ``r(s, t) - v t`` (control points: column j
-    less ``v T j / n``; ``compiler.terms.obstacles.seen_from``); r itself for one at rest.
+    """r as seen from an obstacle that moves, ``r(s, t) - (v t + a t^2 / 2)`` (control
+    points: column j less its offset's coefficients, ``dsl.geometry.offset_coefficients``;
+    ``compiler.terms.obstacles.seen_from``); r itself for one at rest.
     Its clearance from the obstacle at t = 0 is the clearance of r from the obstacle at
     every t."""
     return seen_from(solution.fields["r"], shape, solution.horizon)

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rodplan.compiler import volume as vol
-from rodplan.compiler.terms.obstacles import ellipsoid_scale
+from rodplan.compiler.terms.obstacles import ellipsoid_scale, seen_from
 from rodplan.dsl import geometry
 from rodplan.dsl.sheet import SheetScenario
 from rodplan.solvers import gjk
@@ -160,12 +160,6 @@ def _minimum(volume: np.ndarray, scale: float, budget: Budget) -> vol.VolumeBoun
 def _maximum(volume: np.ndarray, scale: float, budget: Budget) -> vol.VolumeBound:
     """A proven bound of the maximum: the returned ``lower`` is ``-(max upper bound)``."""
     return _minimum(-volume, scale, budget)
-
-
-def drifted(r: np.ndarray, shape, horizon: float) -> np.ndarray:
-    """Control points of r less the obstacle's offset ``v t + a t^2 / 2`` (t = T tau;
-    :func:`dsl.geometry.offset_coefficients`)."""
-    return r - geometry.offset_coefficients(shape, horizon, r.shape[2] - 1)[None, None]
 
 
 def _cell_bound(volumes: list[np.ndarray], bound, limit: float,
@@ -320,7 +314,7 @@ def _clearance(scenario: SheetScenario, index: int, obstacle, r: np.ndarray, T: 
     shape, key = obstacle.shape, f"obstacles[{index}]"
     margin = scenario.obstacle_margin(obstacle)
     size = scenario.size
-    seen = drifted(r, shape, T) if geometry.is_moving(shape) else r
+    seen = seen_from(r, shape, T)
     label = f"clearance of {obstacle.name or shape.kind}"
     if shape.kind in ("sphere", "ellipsoid"):
         center = np.asarray(shape.center, dtype=float)

@@ -19,12 +19,13 @@ from rodplan.dsl import geometry
 
 
 def seen_from(r: np.ndarray, shape, horizon: float) -> np.ndarray:
-    """Numeric control points ``(m+1, n+1, 3)`` of r as seen from ``shape``: r less its
-    offset ``v t + a t^2 / 2`` for one that moves (:func:`drifted`'s surfaces in numbers),
-    r itself for one at rest."""
+    """Numeric control points of r as seen from ``shape``: r less its offset
+    ``v t + a t^2 / 2`` for one that moves (:func:`drifted`'s surfaces in numbers), r
+    itself for one at rest.  ``r`` is ``(..., n+1, 3)``, time the axis before the last:
+    a rod's ``(m+1, n+1, 3)``, a sheet's ``(m1+1, m2+1, n+1, 3)``."""
     if not geometry.is_moving(shape):
         return r
-    return r - geometry.offset_coefficients(shape, horizon, r.shape[1] - 1)[None, :, :]
+    return r - geometry.offset_coefficients(shape, horizon, r.shape[-2] - 1)
 
 
 def drifted(surfaces: Surfaces, velocity, acceleration=None) -> Surfaces:
@@ -47,6 +48,9 @@ def drifted_components(components: list, velocity, acceleration, horizon) -> lis
     rest.  ``velocity`` and ``acceleration``: numbers or parameters.
     """
     rows, columns = components[0].shape
+    if acceleration is not None and columns < 3:  # as offset_coefficients refuses it
+        raise ValueError(f"an accelerating obstacle needs degree n >= 2 in t, got "
+                         f"{columns - 1}")
     linear, square = geometry.time_powers(columns - 1)
     offset = [velocity[k] * (ca.DM(linear).T * horizon) for k in range(3)]
     if acceleration is not None:

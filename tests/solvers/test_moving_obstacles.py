@@ -218,3 +218,11 @@ def test_the_acceleration_is_a_parameter_and_the_drifted_surfaces_are_the_parabo
     out = np.stack([np.array(part) for part in function(*[values[..., k] for k in range(3)],
                                                           1.4)], axis=-1)
     np.testing.assert_allclose(out, obstacles.seen_from(values, shape, 1.4), atol=1e-12)
+    # a sheet's volume (time the axis before the last) loses the same offset per column
+    volume = np.random.default_rng(4).normal(size=(3, 4, 7, 3))
+    np.testing.assert_allclose(obstacles.seen_from(volume, shape, 1.4)[1, 2],
+                               obstacles.seen_from(volume[1], shape, 1.4)[2], atol=1e-15)
+    # the symbolic drift refuses an acceleration at degree 1, as the numbers do
+    line = [ca.SX.sym(f"q{k}", 7, 2) for k in range(3)]
+    with pytest.raises(ValueError, match="n >= 2"):
+        obstacles.drifted_components(line, shape.velocity, shape.acceleration, horizon)
