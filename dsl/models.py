@@ -1186,11 +1186,13 @@ class Document(Model):
         """
         return self._source.position(path, key=key) if self._source is not None else None
 
-    def check_moving_obstacles(self, n: int) -> None:
-        """The rules of obstacles that move (a subclass's validator calls it with its degree
-        ``n`` in t): an accelerating one needs ``n >= 2``, and each stays within
-        :data:`~dsl.limits.MAX_COORDINATE` up to the latest horizon (fixed, or the free
-        one's upper bound), as every point must."""
+    @model_validator(mode="after")
+    def _obstacles_within_reach(self) -> Document:
+        """The rules of obstacles that move, for rods and sheets alike (their degree in t is
+        the last of ``discretization.degree``): an accelerating one needs ``n >= 2``, and
+        each stays within :data:`~dsl.limits.MAX_COORDINATE` up to the latest horizon
+        (fixed, or the free one's upper bound), as every point must."""
+        n = self.discretization.degree[-1]  # type: ignore[attr-defined]
         timing = self.time  # type: ignore[attr-defined]
         latest = float(timing.bounds[1] if timing.is_free else timing.horizon)
         for index, obstacle in enumerate(self.obstacles):  # type: ignore[attr-defined]
@@ -1215,6 +1217,7 @@ class Document(Model):
                     path=path, found=f"{reached.max():.3g} m at t = {at:g} s",
                     expected=f"coordinates of at most {MAX_COORDINATE:g} m in magnitude up to "
                              f"the horizon (a smaller {key} or horizon)")
+        return self
 
     def obstacle_margin(self, obstacle: Obstacle) -> float:
         """The margin of an obstacle: its own, else the global ``margin``."""
@@ -1260,11 +1263,6 @@ class Scenario(Document):
     """Bernstein surface orders, degree elevation, splitting and formulation."""
     solver: Solver = Solver()
     """The NLP backend and its options (default `{name: ipopt}`)."""
-
-    @model_validator(mode="after")
-    def _obstacles_within_reach(self) -> Scenario:
-        self.check_moving_obstacles(self.discretization.degree[1])
-        return self
 
     @model_validator(mode="after")
     def _within_limits(self) -> Scenario:

@@ -566,11 +566,6 @@ class SheetScenario(Document):
     kind: ClassVar[str] = "sheet"
 
     @model_validator(mode="after")
-    def _obstacles_within_reach(self) -> SheetScenario:
-        self.check_moving_obstacles(self.discretization.degree[2])
-        return self
-
-    @model_validator(mode="after")
     def _usable_edges(self) -> SheetScenario:
         """Every edge fits the sheet: a cap's sphere takes its half diagonal, a grid holds
         one point per agent (each problem reported, not only the first)."""
