@@ -187,6 +187,26 @@ def test_a_sheets_obstacle_that_moves_beyond_the_limit_is_refused(motion, horizo
     assert f"obstacles[0].sphere.{key}" in str(caught.value)
 
 
+@pytest.mark.parametrize(("acceleration", "message"), [
+    ("[0, 0, .nan]", "the number is not finite or too large"),
+    ("[0, .inf, 0]", "the number is not finite or too large"),
+    ("[1, 2]", "wrong number of items"),
+    ("down", "not a list"),
+    ("{z: -1}", "not a list"),
+])
+def test_a_sheets_bad_acceleration_is_one_error_at_its_key(acceleration, message):
+    text = BASE.format(initial="plane: {center: [0, 0, 0]}",
+                       final="plane: {center: [0, 0, 1]}")
+    text += (f"obstacles:\n  - sphere: {{center: [5, 5, 5], radius: 0.1, "
+             f"acceleration: {acceleration}}}\n")
+    with pytest.raises(ScenarioError) as caught:
+        loads_scenario(text, "s.yaml")
+    (line,) = str(caught.value).splitlines()
+    assert line.startswith("s.yaml:")
+    assert "obstacles[0].sphere.acceleration" in line
+    assert message in line
+
+
 def test_a_problem_too_large_is_refused_before_anything_is_built():
     text = BASE.format(initial="plane: {center: [0, 0, 0]}", final="plane: {center: [0, 0, 1]}")
     spheres = "".join(f"  - sphere: {{center: [{5 + i}, 5, 5], radius: 0.1}}\n" for i in range(40))

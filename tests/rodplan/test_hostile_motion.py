@@ -36,7 +36,9 @@ MOTIONS = [  # (key, its value in the shipped file, text, a bad value, the messa
     *[("acceleration", "[0, 0, -1]", THROWN, value, message) for value, message in (
         ("[1, 2]", "wrong number of items"),
         ("[0, 0, .inf]", "the number is not finite or too large"),
+        ("[.nan, 0, 0]", "the number is not finite or too large"),
         ("down", "not a list"),
+        ("{z: -1}", "not a list"),
         ("[1e9, 0, 0]", "a coordinate beyond the limit"),
         # 1 m/s^2 for 100 s is 5 km: within the limit; 300 m/s^2 is 1.5e6 m away at 100 s
         ("[0, 0, -300]", "the obstacle moves beyond the coordinate limit within the horizon"),
@@ -66,6 +68,24 @@ def test_a_thrown_obstacle_is_refused_where_its_peak_passes_the_limit():
     assert "the obstacle moves beyond the coordinate limit within the horizon" in \
         str(caught.value)
     assert "at t = 50 s" in str(caught.value)
+
+
+def test_a_thrown_polytope_is_refused_where_a_vertex_passes_the_limit():
+    """The reach rule on every vertex of a polytope (its place is its vertices): thrown up
+    at 2.4 km/s against 48 m/s^2, back where it started at t = 100 s; the near vertices
+    stay within the limit all along, the one at 950 km passes it near the peak."""
+    polytope = ("  - polytope: {vertices: [[0.1, 0.1, 0.1], [0.2, 0.1, 0.1], [0.1, 0.2, 0.1], "
+                "[0.1, 0.1, 950000]], velocity: [0, 0, 2400], acceleration: [0, 0, -48]}\n")
+    text = THROWN[:THROWN.index("obstacles:\n") + len("obstacles:\n")] + polytope + \
+        THROWN[THROWN.index("bounds:"):]
+    with pytest.raises(rodplan.ScenarioError) as caught:
+        loads_scenario(text, "t.yaml")
+    (line,) = str(caught.value).splitlines()
+    assert "obstacles[0].polytope.acceleration" in line
+    assert "the obstacle moves beyond the coordinate limit within the horizon" in line
+    assert "at t = 50 s" in line
+    near = text.replace("950000", "0.3")  # the same throw, every vertex near: loads
+    assert loads_scenario(near, "t.yaml").obstacles[0].shape.kind == "polytope"
 
 
 def test_an_accelerating_obstacle_needs_degree_two_in_t():
