@@ -46,13 +46,19 @@ MOTIONS = [  # (key, its value in the shipped file, text, a bad value, the messa
 ]
 
 
+def refused(text: str, name: str = "t.yaml") -> str:
+    """The one line a scenario's text is refused with."""
+    with pytest.raises(rodplan.ScenarioError) as caught:
+        loads_scenario(text, name)
+    (line,) = str(caught.value).splitlines()
+    return line
+
+
 @pytest.mark.parametrize(("key", "shipped", "text", "value", "message"), MOTIONS,
                          ids=[f"{key}={value}" for key, _, _, value, _ in MOTIONS])
 def test_a_bad_velocity_or_acceleration_is_one_error_at_its_key(key, shipped, text, value,
                                                                 message):
-    with pytest.raises(rodplan.ScenarioError) as caught:
-        loads_scenario(text.replace(f"{key}: {shipped}", f"{key}: {value}"), "c.yaml")
-    (line,) = str(caught.value).splitlines()
+    line = refused(text.replace(f"{key}: {shipped}", f"{key}: {value}"), "c.yaml")
     assert line.startswith("c.yaml:")
     assert f"obstacles[0].sphere.{key}" in line
     assert message in line
@@ -63,11 +69,9 @@ def test_a_thrown_obstacle_is_refused_where_its_peak_passes_the_limit():
     horizon's upper bound), within the limit at both ends, but 1.5e6 m up at its peak."""
     text = THROWN.replace("velocity: [0, -0.2, 0]", "velocity: [0, 0, 60000]").replace(
         "acceleration: [0, 0, -1]", "acceleration: [0, 0, -1200]")
-    with pytest.raises(rodplan.ScenarioError) as caught:
-        loads_scenario(text, "t.yaml")
-    assert "the obstacle moves beyond the coordinate limit within the horizon" in \
-        str(caught.value)
-    assert "at t = 50 s" in str(caught.value)
+    line = refused(text)
+    assert "the obstacle moves beyond the coordinate limit within the horizon" in line
+    assert "at t = 50 s" in line
 
 
 def test_a_thrown_polytope_is_refused_where_a_vertex_passes_the_limit():
@@ -78,9 +82,7 @@ def test_a_thrown_polytope_is_refused_where_a_vertex_passes_the_limit():
                 "[0.1, 0.1, 950000]], velocity: [0, 0, 2400], acceleration: [0, 0, -48]}\n")
     text = THROWN[:THROWN.index("obstacles:\n") + len("obstacles:\n")] + polytope + \
         THROWN[THROWN.index("bounds:"):]
-    with pytest.raises(rodplan.ScenarioError) as caught:
-        loads_scenario(text, "t.yaml")
-    (line,) = str(caught.value).splitlines()
+    line = refused(text)
     assert "obstacles[0].polytope.acceleration" in line
     assert "the obstacle moves beyond the coordinate limit within the horizon" in line
     assert "at t = 50 s" in line
@@ -89,10 +91,7 @@ def test_a_thrown_polytope_is_refused_where_a_vertex_passes_the_limit():
 
 
 def test_an_accelerating_obstacle_needs_degree_two_in_t():
-    text = THROWN.replace("degree: [6, 6]", "degree: [6, 1]")
-    with pytest.raises(rodplan.ScenarioError) as caught:
-        loads_scenario(text, "t.yaml")
-    (line,) = str(caught.value).splitlines()
+    line = refused(THROWN.replace("degree: [6, 6]", "degree: [6, 1]"))
     assert "obstacles[0].sphere.acceleration" in line
     assert "degree in t to be at least 2" in line
     assert "found discretization.degree n = 1" in line
