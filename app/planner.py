@@ -197,14 +197,17 @@ def _advance(body: dict[str, Any], place: str, at: float) -> None:
 
 
 REPLAN_FAST: dict[str, Any] = {"mu_max": 1e-7, "mumps_scaling": 0,
-                                "mumps_permuting_scaling": 0}
+                                "mumps_permuting_scaling": 0, "fast_step_computation": "yes"}
 """IPOPT options of a warm replan's fast attempt (under ``solver.options``, which override
 them), chosen by measurement (``bench/replan.py``; warm replans side by side in one
 process, see the README, *Replanning*).  Capping the adaptive barrier parameter keeps
 IPOPT from re-centring the previous plan's slack direction fields at a large barrier and
 walking back; near the previous optimum MUMPS's scalings of the KKT system cost more
 than they give.  The same optimum as the scenario's own warm settings, in fewer
-iterations.  (A monotone barrier from 1e-7 took half the iterations, but only because it
+iterations.  IPOPT's fast step computation (no residual check of the search direction,
+so no iterative refinement) cut the fast attempt's IPOPT time by a tenth in the same
+iterations: its directions are taken on trust, and the certificate and the second attempt
+judge where they lead.  (A monotone barrier from 1e-7 took half the iterations, but only because it
 stopped at the barrier's own optimum, 9e-5 above the plan's cost: within ``tol``, yet not
 the optimum a cold solve finds.)  On a disturbed state the cap can end a bound a hair
 outside (refused by the certificate) or take hundreds of iterations: hence
