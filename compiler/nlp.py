@@ -92,6 +92,13 @@ class NLP:
     def constraints(self) -> int:
         return self.g.numel()
 
+    def row_families(self) -> tuple[np.ndarray, ...]:
+        """The rows of ``g`` in families that a backend may derive one at a time
+        (``solvers.derivatives``): sorted row indices, every row in exactly one.  Here
+        one family of all rows; a compiled scenario's are its labels (one bound, one
+        obstacle)."""
+        return (np.arange(self.constraints),)
+
 
 @dataclass(frozen=True)
 class CompiledNLP(NLP):
@@ -154,12 +161,25 @@ class CompiledNLP(NLP):
             counts[pin.key] = counts.get(pin.key, 0) + pin.indices.size
         return counts
 
+    def row_families(self) -> tuple[np.ndarray, ...]:
+        """The rows of each family label (see :meth:`NLP.row_families`)."""
+        return families_of((block.origin.label, block.start, block.stop) for block in self.blocks)
+
     def rows_by_family(self) -> dict[str, int]:
         """Number of constraint rows per family label."""
         counts: dict[str, int] = {}
         for block in self.blocks:
             counts[block.origin.label] = counts.get(block.origin.label, 0) + block.count
         return counts
+
+
+def families_of(blocks) -> tuple[np.ndarray, ...]:
+    """The rows of ``(label, start, stop)`` blocks, gathered by label in order of first
+    appearance."""
+    rows: dict[str, list[np.ndarray]] = {}
+    for label, start, stop in blocks:
+        rows.setdefault(label, []).append(np.arange(start, stop))
+    return tuple(np.concatenate(parts) for parts in rows.values())
 
 
 def assemble(layout: Layout, constraints: Sequence[Rows], costs: Sequence[CostTerm],

@@ -55,7 +55,7 @@ import numpy as np
 
 from rodplan.compiler import bernstein as bz
 from rodplan.compiler import volume as vol
-from rodplan.compiler.nlp import NLP
+from rodplan.compiler.nlp import NLP, families_of
 from rodplan.compiler.table import obstacle_vertices
 from rodplan.compiler.terms.bounds import rate_gain
 from rodplan.compiler.terms.obstacles import drifted_components, ellipsoid_scale, seen_from
@@ -145,6 +145,10 @@ class SheetNLP(NLP):
         for block in self.blocks:
             counts[block.key] = counts.get(block.key, 0) + block.count
         return counts
+
+    def row_families(self) -> tuple[np.ndarray, ...]:
+        """The rows of each family label (see :meth:`NLP.row_families`)."""
+        return families_of((block.label, block.start, block.stop) for block in self.blocks)
 
     def block_of(self, row: int) -> SheetBlock:
         """The block holding constraint row ``row``."""

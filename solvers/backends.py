@@ -27,6 +27,7 @@ import numpy as np
 
 from rodplan.compiler.nlp import NLP
 from rodplan.dsl.solver_options import validate_options
+from rodplan.solvers.derivatives import familywise
 
 Status = Literal["solved", "infeasible", "not_converged", "failed"]
 STATUSES: tuple[Status, ...] = ("solved", "infeasible", "not_converged", "failed")
@@ -322,7 +323,8 @@ scaling were each slower or no better."""
 
 
 class Ipopt:
-    """IPOPT (interior point) through CasADi, exact derivatives, MUMPS.
+    """IPOPT (interior point) through CasADi, exact derivatives (built family by family:
+    :mod:`solvers.derivatives`), MUMPS.
 
     Solvers are kept in a :class:`SolverCache` by problem structure and
     options, so a problem that differs from an earlier one only in numbers
@@ -374,6 +376,8 @@ class Ipopt:
             monitor = _Monitor(nlp.variables, nlp.constraints)
             settings: dict[str, Any] = {"ipopt": ipopt, "print_time": False,
                                         "iteration_callback": monitor}
+            exact = ipopt.get("hessian_approximation", "exact") == "exact"
+            settings.update(familywise(nlp, hessian=exact))
             return ca.nlpsol("rodplan", "ipopt", _nlp_dict(nlp), settings), monitor
 
         return (cache if cache is not None else SOLVERS).get(key, build)[0]

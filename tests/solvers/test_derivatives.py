@@ -1,0 +1,115 @@
+"""The family-by-family derivatives equal CasADi's own, and IPOPT takes the same path."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from rodplan.compiler.compile import compile_scenario
+from rodplan.compiler.nlp import NLP
+from rodplan.compiler.sheet import compile_sheet
+from rodplan.dsl import load_scenario
+from rodplan.solvers import backends
+from rodplan.solvers.backends import SolveOptions, SolverCache, solve
+from rodplan.solvers.derivatives import familywise
+from tests.conftest import SCENARIOS
+
+
+def reference(nlp: NLP) -> tuple[ca.Function, ca.Function]:
+    """The Jacobian and the Lagrangian's Hessian (upper triangle) of the whole problem,
+    derived at once, as CasADi does for ``nlpsol`` when it is given none."""
+    x, p, f, g = nlp.x, nlp.p, nlp.f, nlp.g
+    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.numel())
+    jac = ca.Function("whole_jac_g", [x, p], [g, ca.jacobian(g, x)])
+    hess = ca.Function("whole_hess_l", [x, p, lam_f, lam_g],
+                       [ca.triu(ca.hessian(lam_f * f + ca.dot(lam_g, g), x)[0])])
+    return jac, hess
+
+
+def problems():
+    """Rods of several families (bounds, a sphere, boxes, a moving ball, a free horizon)
+    and a sheet."""
+    yield "case 1 (4, 4)", compile_scenario(_at(load_scenario(
+        SCENARIOS / "paper_case1_ellipse.yaml"), degree=(4, 4)))
+    yield "gate between boxes", compile_scenario(load_scenario(
+        SCENARIOS / "gate_between_boxes.yaml"))
+    yield "crossing ball", compile_scenario(load_scenario(SCENARIOS / "crossing_ball.yaml"))
+    yield "sheet dome", compile_sheet(load_scenario(SCENARIOS / "sheet_dome.yaml"))
+
+
+def _at(scenario, **discretization):
+    return scenario.model_copy(update={
+        "discretization": scenario.discretization.model_copy(update=discretization)})
+
+
+PROBLEMS = dict(problems())
+
+
+@pytest.mark.parametrize("name", list(PROBLEMS))
+def test_every_row_is_in_exactly_one_family(name):
+    nlp = PROBLEMS[name]
+    families = nlp.row_families()
+    assert len(families) > 1
+    rows = np.concatenate(families)
+    assert np.array_equal(np.sort(rows), np.arange(nlp.constraints))
+    assert all(np.all(np.diff(family) > 0) for family in families)
+
+
+@pytest.mark.parametrize("name", list(PROBLEMS))
+def test_the_derivatives_equal_those_of_the_whole_problem(name):
+    nlp = PROBLEMS[name]
+    ours = familywise(nlp)
+    jac, hess = reference(nlp)
+    assert ours["jac_g"].sparsity_out(1) == jac.sparsity_out(1)
+    assert ours["hess_lag"].sparsity_out(0) == hess.sparsity_out(0)
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        x = nlp.x0 + rng.normal(scale=0.3, size=nlp.variables)
+        lam_f, lam_g = rng.uniform(0.5, 2.0), rng.normal(size=nlp.constraints)
+        g_ours, j_ours = (np.array(a) for a in ours["jac_g"](x, nlp.p0))
+        g_theirs, j_theirs = (np.array(a) for a in jac(x, nlp.p0))
+        np.testing.assert_allclose(g_ours, g_theirs, rtol=0, atol=0)
+        np.testing.assert_allclose(j_ours, j_theirs, rtol=1e-12, atol=1e-12)
+        h_ours = np.array(ours["hess_lag"](x, nlp.p0, lam_f, lam_g))
+        h_theirs = np.array(hess(x, nlp.p0, lam_f, lam_g))
+        scale = max(1.0, np.abs(h_theirs).max())
+        np.testing.assert_allclose(h_ours, h_theirs, rtol=0, atol=1e-12 * scale)
+
+
+def test_without_the_hessian_only_the_jacobian_is_built():
+    assert set(familywise(PROBLEMS["case 1 (4, 4)"], hessian=False)) == {"jac_g"}
+
+
+def test_a_problem_of_one_family_leaves_the_derivatives_to_casadi():
+    x = ca.SX.sym("x", 2)
+    nlp = NLP(x=x, f=ca.sumsqr(x), g=x[0] * x[1], lbx=-np.ones(2), ubx=np.ones(2),
+              lbg=np.zeros(1), ubg=np.ones(1), x0=np.zeros(2), p=ca.SX(0, 1),
+              p0=np.zeros(0))
+    assert familywise(nlp) == {}
+
+
+@pytest.mark.parametrize("name", ["case 1 (4, 4)", "gate between boxes"])
+def test_ipopt_takes_the_same_path_as_with_casadis_own_derivatives(name, monkeypatch):
+    nlp = PROBLEMS[name]
+    ours = solve(nlp, "ipopt", SolveOptions(max_iter=300), cache=SolverCache())
+    monkeypatch.setattr(backends, "familywise", lambda nlp, hessian=True: {})
+    theirs = solve(nlp, "ipopt", SolveOptions(max_iter=300), cache=SolverCache())
+    assert (ours.status, ours.iterations) == (theirs.status, theirs.iterations)
+    assert ours.objective == pytest.approx(theirs.objective, rel=1e-9)
+    np.testing.assert_allclose(ours.x, theirs.x, atol=1e-7)
+
+
+def test_a_limited_memory_hessian_is_not_derived(monkeypatch):
+    asked = []
+
+    def spy(nlp, hessian=True):
+        asked.append(hessian)
+        return familywise(nlp, hessian=hessian)
+
+    monkeypatch.setattr(backends, "familywise", spy)
+    raw = solve(PROBLEMS["case 1 (4, 4)"], "ipopt",
+                SolveOptions(max_iter=5, options={"hessian_approximation": "limited-memory"}),
+                cache=SolverCache())
+    assert asked == [False]
+    assert raw.status in ("solved", "not_converged")
