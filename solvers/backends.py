@@ -322,6 +322,16 @@ probing and LOQO barrier oracles, MUMPS pivot orders and scalings, SPRAL, and no
 scaling were each slower or no better."""
 
 
+NLPSOL_LEAN: dict[str, Any] = {"no_nlp_grad": True, "calc_lam_p": False}
+"""``nlpsol`` options that spare CasADi a function nothing reads: by default its
+base class builds, for every solver, the gradient of the Lagrangian in ``x`` and
+``p`` (a reverse sweep over the whole problem), only to compute ``lam_p``, the
+parameters' multipliers, after the solve.  rodplan reads ``x``, ``f``, ``g``,
+``lam_x`` and ``lam_g``, which IPOPT itself returns (bit for bit the same without
+it: ``tests/solvers/test_backends.py``); Case 1 at (6, 6) builds its solver
+0.03 s sooner."""
+
+
 class Ipopt:
     """IPOPT (interior point) through CasADi, exact derivatives (built family by family:
     :mod:`solvers.derivatives`), MUMPS.
@@ -375,7 +385,7 @@ class Ipopt:
             options.tell("deriving (CasADi builds the derivatives)")
             monitor = _Monitor(nlp.variables, nlp.constraints)
             settings: dict[str, Any] = {"ipopt": ipopt, "print_time": False,
-                                        "iteration_callback": monitor}
+                                        "iteration_callback": monitor, **NLPSOL_LEAN}
             exact = ipopt.get("hessian_approximation", "exact") == "exact"
             settings.update(familywise(nlp, hessian=exact))
             return ca.nlpsol("rodplan", "ipopt", _nlp_dict(nlp), settings), monitor

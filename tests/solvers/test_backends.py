@@ -157,3 +157,23 @@ def test_a_stop_request_ends_the_solve_at_the_next_iteration(load_case):
         STOP.clear()
     assert raw.return_status == "User_Requested_Stop"
     assert raw.iterations <= 1
+
+
+def test_the_lean_solver_builds_no_lagrangian_gradient_and_returns_the_same(load_case,
+                                                                            monkeypatch):
+    """Without CasADi's ``nlp_grad`` (``NLPSOL_LEAN``) a solve returns what it returned with
+    it, bit for bit: rodplan reads nothing that function computes."""
+    import rodplan.solvers.backends as backends
+
+    nlp = compile_scenario(load_case("paper_case1_ellipse", degree=(4, 4)))
+    lean_solver, _ = Ipopt().prepare(nlp, SolveOptions(), SolverCache())
+    assert not lean_solver.has_function("nlp_grad")
+    lean = Ipopt().solve(nlp, SolveOptions(), SolverCache())
+    monkeypatch.setattr(backends, "NLPSOL_LEAN", {})
+    full_solver, _ = Ipopt().prepare(nlp, SolveOptions(), SolverCache())
+    assert full_solver.has_function("nlp_grad")
+    full = Ipopt().solve(nlp, SolveOptions(), SolverCache())
+    assert (lean.status, lean.iterations, lean.objective) == (
+        full.status, full.iterations, full.objective)
+    for name in ("x", "lam_x", "lam_g"):
+        np.testing.assert_array_equal(getattr(lean, name), getattr(full, name))
