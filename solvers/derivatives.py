@@ -10,8 +10,12 @@ Deriving each family on just the variables it touches, and scattering the
 pieces into place, gives the same two matrices (the same sparsity, the same
 values to rounding: ``tests/solvers/test_derivatives.py``) in less time: the
 colourings are of small matrices, and the Hessian of a family's rows is a
-dense block on few variables (Case 1 at (6, 6): 0.15 s of derivative setup
-before, 0.11 s with this; ``bench/solve.py``, README *Speed*).
+dense block on few variables.  Measured side by side (``bench/solve.py``,
+``bench/results/solve-familywise.json``, README *Speed*): the derivative setup
+1.1 to 1.7 times faster on the shipped cases (Case 1 at (6, 6) 0.157 to 0.140 s,
+split 2 x 2 0.92 to 0.71 s, the obstacle course 2.3 to 1.5 s), the same iterations.
+Smaller pieces (a block of rows each, or single rows) were slower: most of the
+work is in the rows' own expressions, which a family's rows share.
 """
 
 from __future__ import annotations
