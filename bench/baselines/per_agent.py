@@ -46,7 +46,7 @@ import numpy as np
 
 from rodplan.compiler import bernstein as bz
 from rodplan.compiler.hull import refinement_matrix
-from rodplan.compiler.nlp import NLP
+from rodplan.compiler.nlp import NLP, families_of
 from rodplan.dsl import geometry
 from rodplan.dsl.models import Scenario
 from rodplan.solvers.backends import RawResult
@@ -76,6 +76,11 @@ class PerAgentNLP(NLP):
 
     def rows_by_family(self) -> dict[str, int]:
         return {name: stop - start for name, start, stop in self.families}
+
+    def row_families(self) -> tuple[np.ndarray, ...]:
+        """Its rows by family, so the backend derives them family by family, as rodplan's
+        (``solvers.derivatives``)."""
+        return families_of(self.families)
 
     def curves(self, x: np.ndarray) -> np.ndarray:
         """Every vehicle's control points at a numeric ``x``: ``(N, n+1, 3)``."""
