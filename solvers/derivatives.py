@@ -33,7 +33,7 @@ def familywise(nlp: NLP, *, hessian: bool = True) -> dict[str, ca.Function]:
     the upper triangle of the Hessian of ``lam_f f(x, p) + lam_g . g(x, p)`` in ``x``:
     the functions CasADi would generate (:func:`casadi.nlpsol`, options ``jac_g`` and
     ``hess_lag``), built family by family.  Empty for a problem of one family (CasADi's
-    own are then the same).
+    own are then the same) or whose families do not hold every row once.
     """
     families = nlp.row_families()
     x, p, g, f = nlp.x, nlp.p, nlp.g, nlp.f
@@ -44,20 +44,22 @@ def familywise(nlp: NLP, *, hessian: bool = True) -> dict[str, ca.Function]:
     # one pass for all rows: which columns each family touches
     row_of, col_of = (np.asarray(k, dtype=int) for k in ca.jacobian_sparsity(g, x).get_triplet())
     family_of = np.empty(m, dtype=int)
-    for k, rows in enumerate(families):
-        family_of[rows] = k
+    for family, rows in enumerate(families):
+        family_of[rows] = family
     jacobian = [[], [], []]  # global rows, columns and the values of the nonzeros
     lagrangian = lam_f * ca.triu(ca.hessian(f, x)[0]) if hessian else None
-    for k, rows in enumerate(families):
+    for family, rows in enumerate(families):
         rows = [int(row) for row in rows]
-        cols = np.unique(col_of[family_of[row_of] == k]).tolist()
+        touched = np.zeros(n, dtype=bool)  # (np.unique would import numpy.ma: 10 ms)
+        touched[col_of[family_of[row_of] == family]] = True
+        cols = np.flatnonzero(touched).tolist()
         if not cols:
             continue  # rows of numbers only: no derivative
         gb, xb = g[rows], x[cols]
         block = ca.jacobian(gb, xb)
         r, c = block.sparsity().get_triplet()
-        jacobian[0] += [rows[k] for k in r]
-        jacobian[1] += [cols[k] for k in c]
+        jacobian[0] += [rows[i] for i in r]
+        jacobian[1] += [cols[j] for j in c]
         jacobian[2].append(ca.vec(block.nz[:]))
         if hessian:
             part = ca.triu(ca.hessian(ca.dot(lam_g[rows], gb), xb)[0])
@@ -65,7 +67,7 @@ def familywise(nlp: NLP, *, hessian: bool = True) -> dict[str, ca.Function]:
             if r:
                 # each family's block in place; where two share a variable pair, summed
                 lagrangian = lagrangian + ca.SX.triplet(
-                    [cols[k] for k in r], [cols[k] for k in c], ca.vec(part.nz[:]), n, n)
+                    [cols[i] for i in r], [cols[j] for j in c], ca.vec(part.nz[:]), n, n)
     values = ca.vertcat(*jacobian[2]) if jacobian[2] else ca.SX(0, 1)
     jac = ca.SX.triplet(jacobian[0], jacobian[1], values, m, n)
     options = {"jac_g": ca.Function("nlp_jac_g", [x, p], [g, jac], ["x", "p"],

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -27,28 +29,30 @@ def reference(nlp: NLP) -> tuple[ca.Function, ca.Function]:
     return jac, hess
 
 
-def problems():
-    """Rods of several families (bounds, a sphere, boxes, a moving ball, a free horizon)
-    and a sheet."""
-    yield "case 1 (4, 4)", compile_scenario(_at(load_scenario(
-        SCENARIOS / "paper_case1_ellipse.yaml"), degree=(4, 4)))
-    yield "gate between boxes", compile_scenario(load_scenario(
-        SCENARIOS / "gate_between_boxes.yaml"))
-    yield "crossing ball", compile_scenario(load_scenario(SCENARIOS / "crossing_ball.yaml"))
-    yield "sheet dome", compile_sheet(load_scenario(SCENARIOS / "sheet_dome.yaml"))
+PROBLEMS = {
+    # rods of several families (bounds, a sphere, boxes, a moving ball, a free horizon)
+    "case 1 (4, 4)": ("paper_case1_ellipse.yaml", {"degree": (4, 4)}),
+    "gate between boxes": ("gate_between_boxes.yaml", {}),
+    "crossing ball": ("crossing_ball.yaml", {}),
+    # and a sheet
+    "sheet dome": ("sheet_dome.yaml", None),
+}
 
 
-def _at(scenario, **discretization):
-    return scenario.model_copy(update={
-        "discretization": scenario.discretization.model_copy(update=discretization)})
-
-
-PROBLEMS = dict(problems())
+@functools.cache
+def problem(name: str) -> NLP:
+    """The problem ``name`` of :data:`PROBLEMS`, compiled once for the module's tests."""
+    path, discretization = PROBLEMS[name]
+    scenario = load_scenario(SCENARIOS / path)
+    if discretization is None:
+        return compile_sheet(scenario)
+    return compile_scenario(scenario.model_copy(update={
+        "discretization": scenario.discretization.model_copy(update=discretization)}))
 
 
 @pytest.mark.parametrize("name", list(PROBLEMS))
 def test_every_row_is_in_exactly_one_family(name):
-    nlp = PROBLEMS[name]
+    nlp = problem(name)
     families = nlp.row_families()
     assert len(families) > 1
     rows = np.concatenate(families)
@@ -58,7 +62,7 @@ def test_every_row_is_in_exactly_one_family(name):
 
 @pytest.mark.parametrize("name", list(PROBLEMS))
 def test_the_derivatives_equal_those_of_the_whole_problem(name):
-    nlp = PROBLEMS[name]
+    nlp = problem(name)
     ours = familywise(nlp)
     jac, hess = reference(nlp)
     assert ours["jac_g"].sparsity_out(1) == jac.sparsity_out(1)
@@ -78,7 +82,7 @@ def test_the_derivatives_equal_those_of_the_whole_problem(name):
 
 
 def test_without_the_hessian_only_the_jacobian_is_built():
-    assert set(familywise(PROBLEMS["case 1 (4, 4)"], hessian=False)) == {"jac_g"}
+    assert set(familywise(problem("case 1 (4, 4)"), hessian=False)) == {"jac_g"}
 
 
 def test_a_problem_of_one_family_leaves_the_derivatives_to_casadi():
@@ -91,7 +95,7 @@ def test_a_problem_of_one_family_leaves_the_derivatives_to_casadi():
 
 @pytest.mark.parametrize("name", ["case 1 (4, 4)", "gate between boxes"])
 def test_ipopt_takes_the_same_path_as_with_casadis_own_derivatives(name, monkeypatch):
-    nlp = PROBLEMS[name]
+    nlp = problem(name)
     ours = solve(nlp, "ipopt", SolveOptions(max_iter=300), cache=SolverCache())
     monkeypatch.setattr(backends, "familywise", lambda nlp, hessian=True: {})
     theirs = solve(nlp, "ipopt", SolveOptions(max_iter=300), cache=SolverCache())
@@ -108,7 +112,7 @@ def test_a_limited_memory_hessian_is_not_derived(monkeypatch):
         return familywise(nlp, hessian=hessian)
 
     monkeypatch.setattr(backends, "familywise", spy)
-    raw = solve(PROBLEMS["case 1 (4, 4)"], "ipopt",
+    raw = solve(problem("case 1 (4, 4)"), "ipopt",
                 SolveOptions(max_iter=5, options={"hessian_approximation": "limited-memory"}),
                 cache=SolverCache())
     assert asked == [False]
