@@ -197,7 +197,8 @@ def _advance(body: dict[str, Any], place: str, at: float) -> None:
 
 
 REPLAN_FAST: dict[str, Any] = {"mu_max": 1e-7, "mumps_scaling": 0,
-                                "mumps_permuting_scaling": 0, "fast_step_computation": "yes"}
+                                "mumps_permuting_scaling": 0, "fast_step_computation": "yes",
+                                "constr_viol_tol": 1e-8}
 """IPOPT options of a warm replan's fast attempt (under ``solver.options``, which override
 them), chosen by measurement (``bench/replan.py``; warm replans side by side in one
 process, see the README, *Replanning*).  Capping the adaptive barrier parameter keeps
@@ -211,7 +212,14 @@ judge where they lead.  (A monotone barrier from 1e-7 took half the iterations, 
 stopped at the barrier's own optimum, 9e-5 above the plan's cost: within ``tol``, yet not
 the optimum a cold solve finds.)  On a disturbed state the cap can end a bound a hair
 outside (refused by the certificate) or take hundreds of iterations: hence
-:data:`FAST_ITERATIONS` and the second attempt."""
+:data:`FAST_ITERATIONS` and the second attempt.  IPOPT's own test of the constraints
+(``constr_viol_tol``, 1e-4 by default, unscaled) let a converged attempt end at about the
+certificate's tolerance (bounds within 1e-6 of their value): a thrown ball's disturbed
+loop (``tests/rodplan/test_simulate.py``, seed 5) had a replan 4.9e-7 m/s above its
+0.35 m/s speed bound in both attempts, refused; with 1e-8 every replan of the four
+disturbed loops measured is accepted at the first attempt, in 15 and 21 iterations where
+the two attempts took 43 and 112 (the loops 1.99 and 1.61 s against 1.26 and 0.93 s),
+and elsewhere in at most one more iteration."""
 
 FAST_ITERATIONS = 25
 """Iterations the fast attempt may take (it takes 8 to 14 near the previous optimum)
