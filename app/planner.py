@@ -19,10 +19,11 @@ makes a new plan whose own t = 0 is the mission time ``at``:
   built then: a replan only renumbers it (the new numbers are parameters and pins,
   ``solvers.backends.SolverCache``), unless its obstacles change in kind;
 * a warm replan first tries IPOPT's fast warm settings (:data:`REPLAN_FAST`) within
-  :data:`FAST_ITERATIONS`; if that attempt does not solve and certify (a disturbed
-  state can take it hundreds of iterations, or end a bound a hair outside), the
-  replan is solved again from the same start, cold (the scenario's own settings,
-  no multipliers), as the first replan is;
+  :data:`FAST_ITERATIONS`; one that converges but that the certificate refuses by a hair
+  is polished (:data:`POLISH`: solved on, from its own primal-dual point, to a tighter
+  constraint tolerance); if the attempt still does not solve and certify (a disturbed
+  state can take it hundreds of iterations), the replan is solved again from the same
+  start, cold (the scenario's own settings, no multipliers), as the first replan is;
 * it is certified like any plan (every judged entry; the kinematic residuals,
   which a certificate only reports, are left out).  A replan that does not solve or certify is a
   status: the current plan stays the plan (:attr:`Planner.current`).
@@ -123,9 +124,13 @@ class Replan:
     certify_seconds: float = 0.0
     """Certifying the new plan."""
     attempts: int = 1
-    """Solves it took: 2 when the fast warm attempt (:data:`REPLAN_FAST`) did not solve and
-    certify and the replan was solved again, cold; 0 for a replan refused before any
-    solve.  ``iterations`` and the seconds (setup, solve, certify) count every solve."""
+    """Solves it took: 1 for one that solved and certified at once; one more for a fast
+    warm attempt (:data:`REPLAN_FAST`) refused by a hair and polished (:data:`POLISH`),
+    one more when the replan was solved again, cold (so 2 or 3); 0 for a replan refused
+    before any solve.  ``iterations`` and the seconds (setup, solve, certify) count every
+    solve."""
+    polished: bool = False
+    """Whether the fast attempt was polished (:data:`POLISH`)."""
 
     @property
     def accepted(self) -> bool:
@@ -197,8 +202,7 @@ def _advance(body: dict[str, Any], place: str, at: float) -> None:
 
 
 REPLAN_FAST: dict[str, Any] = {"mu_max": 1e-7, "mumps_scaling": 0,
-                                "mumps_permuting_scaling": 0, "fast_step_computation": "yes",
-                                "constr_viol_tol": 1e-8}
+                                "mumps_permuting_scaling": 0, "fast_step_computation": "yes"}
 """IPOPT options of a warm replan's fast attempt (under ``solver.options``, which override
 them), chosen by measurement (``bench/replan.py``; warm replans side by side in one
 process, see the README, *Replanning*).  Capping the adaptive barrier parameter keeps
@@ -212,18 +216,51 @@ judge where they lead.  (A monotone barrier from 1e-7 took half the iterations, 
 stopped at the barrier's own optimum, 9e-5 above the plan's cost: within ``tol``, yet not
 the optimum a cold solve finds.)  On a disturbed state the cap can end a bound a hair
 outside (refused by the certificate) or take hundreds of iterations: hence
-:data:`FAST_ITERATIONS` and the second attempt.  IPOPT's own test of the constraints
-(``constr_viol_tol``, 1e-4 by default, unscaled) let a converged attempt end at about the
-certificate's tolerance (bounds within 1e-6 of their value): a thrown ball's disturbed
-loop (``tests/rodplan/test_simulate.py``, seed 5) had a replan 4.9e-7 m/s above its
-0.35 m/s speed bound in both attempts, refused; with 1e-8 every replan of the four
-disturbed loops measured is accepted at the first attempt, in 15 and 21 iterations where
-the two attempts took 43 and 112 (the loops 1.99 and 1.61 s against 1.26 and 0.93 s),
-and elsewhere in at most one more iteration."""
+:data:`FAST_ITERATIONS` and the second attempt."""
 
 FAST_ITERATIONS = 25
 """Iterations the fast attempt may take (it takes 8 to 14 near the previous optimum)
 before the replan is solved again, cold."""
+
+
+POLISH: dict[str, Any] = {"constr_viol_tol": 1e-8}
+"""IPOPT options that a polish adds to the fast attempt's (over ``solver.options``).
+
+IPOPT's own test of the constraints (``constr_viol_tol``, 1e-4 by default, unscaled)
+lets a converged solve end at about the certificate's tolerance (a bound within 1e-6 of
+its value), so now and then the certificate refuses a replan by a hair: a thrown ball's
+disturbed loop (``tests/rodplan/test_simulate.py``, seed 5) had a replan 4.9e-7 m/s
+above its 0.35 m/s speed bound after both attempts.  Asking every fast attempt for
+1e-8 took one more iteration in every undisturbed replan (9 to 10, 2.5 ms of 25);
+instead, a fast attempt refused by a hair (:data:`HAIRLINE`) is polished: solved on from
+its own primal-dual point with this tolerance, for at most :data:`POLISH_ITERATIONS`,
+and certified again, before any cold solve (``bench/replan.py``, README
+*Replanning*)."""
+
+POLISH_ITERATIONS = 10
+"""Iterations a polish may take (from a converged point, it takes a few)."""
+
+HAIRLINE = 1e-5
+"""The largest violation, relative to its bound (or absolute where the bound is below 1),
+of a certificate's failed entry that a polish may mend: ten times the certificate's own
+tolerance (``solvers.certificate.TOL``)."""
+
+
+def _polish_options(backend: str, fast: SolveOptions) -> SolveOptions:
+    """The polish's options: the fast attempt's with :data:`POLISH` over them (in either
+    spelling) and at most :data:`POLISH_ITERATIONS`."""
+    kept = {name: value for name, value in fast.options.items()
+            if canonical(backend, name) not in POLISH}
+    return replace(fast, options={**kept, **POLISH}, max_iter=POLISH_ITERATIONS)
+
+
+def _by_a_hair(raw: Any, certificate: Certificate | None) -> bool:
+    """Whether a converged solve's certificate failed only by a hair (:data:`HAIRLINE`)."""
+    if raw.status != "solved" or certificate is None or certificate.passed:
+        return False
+    return all(entry.margin is not None
+               and -entry.margin <= HAIRLINE * max(1.0, abs(entry.bound))
+               for entry in certificate.failures)
 
 
 def _fast_options(backend: str, options: SolveOptions) -> SolveOptions | None:
@@ -276,7 +313,7 @@ class Planner:
 
     def _prepare(self) -> None:
         """Compile the replans' structure once (a replan at t = 0 from the plan's own
-        state) and build its solvers, cold and fast warm, so that no replan in flight
+        state) and build its solvers, cold, fast warm and polish, so that no replan in flight
         compiles or pays a derivative setup unless its obstacles change in kind."""
         current = self.current
         state = State.of_plan(current, 0.0)
@@ -293,6 +330,7 @@ class Planner:
         fast = _fast_options(name, replace(self.options, warm=warm))  # they pick the warm one
         if fast is not None:
             prepare(nlp, name, fast, cache=self.cache)
+            prepare(nlp, name, _polish_options(name, fast), cache=self.cache)
         self._template, self._template_signature = nlp, _signature(scenario)
 
     def state(self, at: float) -> State:
@@ -337,7 +375,7 @@ class Planner:
         done = clock.perf_counter()
         outcome = Replan(at, solution.status, solution, certificate, done - began,
                          spent["iterations"], spent["setup"], compiled - began, spent["solve"],
-                         spent["certify"], spent["attempts"])
+                         spent["certify"], spent["attempts"], spent["polished"])
         self.history.append(outcome)
         return outcome
 
@@ -368,14 +406,16 @@ class Planner:
     def _solved(self, nlp: CompiledNLP, scenario: Scenario, warm: WarmStart | None,
                 began: float, compiled: float) -> tuple[Solution, Certificate | None, Any,
                                                          dict[str, Any]]:
-        """Solve and certify a replan: warm, the fast attempt first and, if it does not
-        solve and certify, a cold solve from the same start (see the module docstring).
+        """Solve and certify a replan: warm, the fast attempt first (polished if its
+        certificate refused it by a hair, :data:`POLISH`) and, if it does not solve and
+        certify, a cold solve from the same start (see the module docstring).
         Returns the solution, its certificate, the last solve's raw result and what the
         solves spent.  When both fail, the solution is the cold one's, its diagnosis
         followed by the fast attempt's."""
         name = scenario.solver.name
         fast = None if warm is None else _fast_options(name, replace(self.options, warm=warm))
-        spent = {"iterations": 0, "setup": 0.0, "solve": 0.0, "certify": 0.0, "attempts": 0}
+        spent = {"iterations": 0, "setup": 0.0, "solve": 0.0, "certify": 0.0, "attempts": 0,
+                 "polished": False}
         first = None
         for attempt in (self.options,) if fast is None else (fast, self.options):
             if first is not None and self.options.max_time is not None:  # what is left
@@ -383,14 +423,13 @@ class Planner:
                 if left <= 0.0:
                     break
                 attempt = replace(attempt, max_time=left)
-            raw = solve(nlp, name, attempt, cache=self.cache)
-            solved = clock.perf_counter()
-            solution, certificate = self._certified(nlp, raw, scenario, began, compiled)
-            spent["attempts"] += 1
-            spent["iterations"] += raw.iterations
-            spent["setup"] += raw.setup_seconds
-            spent["solve"] += raw.solve_seconds
-            spent["certify"] += clock.perf_counter() - solved
+            raw, solution, certificate = self._attempt(nlp, name, attempt, scenario, began,
+                                                       compiled, spent)
+            if attempt is fast and _by_a_hair(raw, certificate):  # polish it (POLISH)
+                polish = replace(_polish_options(name, fast), warm=WarmStart.of(raw))
+                spent["polished"] = True
+                raw, solution, certificate = self._attempt(
+                    replace(nlp, x0=raw.x), name, polish, scenario, began, compiled, spent)
             if solution.status == "solved":
                 return solution, certificate, raw, spent
             if first is not None:
@@ -399,6 +438,20 @@ class Planner:
                     for finding in first.diagnosis))
             first = solution
         return first, None, raw, spent
+
+    def _attempt(self, nlp: CompiledNLP, name: str, options: SolveOptions,
+                 scenario: Scenario, began: float, compiled: float,
+                 spent: dict[str, Any]) -> tuple[Any, Solution, Certificate | None]:
+        """One solve of a replan and its certificate, its costs added to ``spent``."""
+        raw = solve(nlp, name, options, cache=self.cache)
+        solved = clock.perf_counter()
+        solution, certificate = self._certified(nlp, raw, scenario, began, compiled)
+        spent["attempts"] += 1
+        spent["iterations"] += raw.iterations
+        spent["setup"] += raw.setup_seconds
+        spent["solve"] += raw.solve_seconds
+        spent["certify"] += clock.perf_counter() - solved
+        return raw, solution, certificate
 
     def _certified(self, nlp: CompiledNLP, raw: Any, scenario: Scenario, began: float,
                    compiled: float) -> tuple[Solution, Certificate | None]:
@@ -506,5 +559,5 @@ def renumbered(template: CompiledNLP, scenario: Scenario, state: State,
                    horizon=None if free else float(scenario.time.horizon))
 
 
-__all__ = ["FAST_ITERATIONS", "REPLAN_FAST", "Planner", "Replan", "State", "renumbered",
-           "replanned_scenario"]
+__all__ = ["FAST_ITERATIONS", "HAIRLINE", "POLISH", "POLISH_ITERATIONS", "REPLAN_FAST",
+           "Planner", "Replan", "State", "renumbered", "replanned_scenario"]

@@ -157,8 +157,9 @@ def _with_clearance(simulation: Simulation, samples: int = 801) -> Simulation:
 
 
 def replan_table(simulation: Simulation) -> list[str]:
-    """The replans as lines: time, status, wall seconds, iterations, solves (2 when the
-    fast warm attempt gave way to a cold solve, ``rodplan.planner``), setup."""
+    """The replans as lines: time, status, wall seconds, iterations, solves (2 or 3 when
+    the fast warm attempt was polished or gave way to a cold solve, ``rodplan.planner``),
+    setup."""
     lines = [f"{'#':>3} {'at (s)':>8} {'status':<14} {'seconds':>8} {'iterations':>10} "
              f"{'solves':>6} {'setup (s)':>9}"]
     for k, replan in enumerate(simulation.replans):

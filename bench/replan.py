@@ -17,7 +17,8 @@
 3. Disturbed closed loops: ``crossing_ball`` and ``thrown_ball``, six seeds each, the
    balls' true velocities off by 2 cm/s per axis (``simulate(..., disturb=0.02)``),
    replanning every 0.25 s: how many replans were accepted, how many took a second
-   solve (``Replan.attempts``), their times after each loop's first replan, the most
+   solve (``Replan.attempts``, less a polish) and how many a polish
+   (``Replan.polished``), their times after each loop's first replan, the most
    iterations, and the loops' wall time.
 
 Writes ``bench/results/replan.json``.
@@ -126,7 +127,11 @@ def disturbed(seeds: int = 6, every: float = 0.25, sigma: float = 0.02) -> dict:
             loops.append({
                 "scenario": name, "seed": seed, "replans": len(replans),
                 "accepted": sum(replan.accepted for replan in replans),
-                "second_solves": sum(getattr(replan, "attempts", 1) > 1 for replan in replans),
+                # a polish (rodplan.planner.POLISH) is not a second solve
+                "second_solves": sum(getattr(replan, "attempts", 1)
+                                     - getattr(replan, "polished", False) > 1
+                                     for replan in replans),
+                "polished": sum(getattr(replan, "polished", False) for replan in replans),
                 "iterations": [replan.iterations for replan in replans],
                 "seconds": [replan.seconds for replan in replans],
             })
@@ -136,6 +141,7 @@ def disturbed(seeds: int = 6, every: float = 0.25, sigma: float = 0.02) -> dict:
         "replans": sum(loop["replans"] for loop in loops),
         "accepted": sum(loop["accepted"] for loop in loops),
         "second_solves": sum(loop["second_solves"] for loop in loops),
+        "polished": sum(loop["polished"] for loop in loops),
         "replan_seconds_after_the_first": summary(seconds),
         "most_iterations": max(max(loop["iterations"]) for loop in loops),
         "wall_seconds": time.perf_counter() - began,

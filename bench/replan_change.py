@@ -51,6 +51,7 @@ else:
     print(json.dumps({
         "wall_seconds": result["wall_seconds"], "replans": result["replans"],
         "accepted": result["accepted"], "second_solves": result["second_solves"],
+        "polished": result["polished"],
         "replan_median": after["median"], "replan_max": after["max"],
         "most_iterations": result["most_iterations"]}))
 """

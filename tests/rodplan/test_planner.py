@@ -85,11 +85,11 @@ def test_a_second_replan_reuses_the_solver_and_the_primal_dual_point(planner):
 
 
 def test_the_planner_compiles_and_builds_its_solvers_once_before_any_replan():
-    """``Planner(...)`` compiles the replans' NLP and builds its cold and fast warm solvers:
-    in flight, no replan compiles or derives (the cache only hits)."""
+    """``Planner(...)`` compiles the replans' NLP and builds its cold, fast warm and polish
+    solvers: in flight, no replan compiles or derives (the cache only hits)."""
     planner = Planner(load_scenario(SCENARIO))
     built = planner.cache.misses
-    assert built == 2  # cold, fast warm
+    assert built == 3  # cold, fast warm, polish
     replans = [planner.replan(planner.started + 0.05) for _ in range(3)]
     assert all(replan.accepted for replan in replans)
     assert planner.cache.misses == built
@@ -170,6 +170,81 @@ def test_a_fast_attempt_that_does_not_solve_is_solved_again_cold(planner, monkey
     quick = planner.replan(at, state=state)
     assert quick.attempts == 1
     assert quick.certificate.passed
+
+
+def _refusing_once(planner_module, monkeypatch, by: float) -> list:
+    """Make the next certificate fail its first bounded maximum by ``by`` (relative), as a
+    converged solve a hair outside a bound would; later ones are the true ones.  Returns the
+    list of the options of every solve that follows."""
+    from dataclasses import replace
+
+    certify, solve, given = planner_module.certify, planner_module.solve, []
+
+    def refusing(solution, scenario, **kwargs):
+        found = certify(solution, scenario, **kwargs)
+        if len(given) == 1:  # the fast attempt's
+            k, entry = next((k, e) for k, e in enumerate(found.entries)
+                            if e.kind == "max" and e.bound and e.passed)
+            worse = replace(entry, upper=entry.bound * (1 + by), passed=False)
+            found = replace(found, entries=(*found.entries[:k], worse, *found.entries[k + 1:]))
+        return found
+
+    def spy(nlp, name, options, cache=None):
+        raw = solve(nlp, name, options, cache=cache)
+        given.append((nlp, options, raw))
+        return raw
+
+    monkeypatch.setattr(planner_module, "certify", refusing)
+    monkeypatch.setattr(planner_module, "solve", spy)
+    return given
+
+
+def test_a_fast_attempt_refused_by_a_hair_is_polished_not_solved_cold(planner, monkeypatch):
+    """The certificate refuses the fast attempt's plan by 2e-6 of a bound: the replan is
+    solved on from that attempt's own primal-dual point with the polish's tighter constraint
+    tolerance, few iterations, certified, and no cold solve follows."""
+    import rodplan.planner as planner_module
+
+    assert planner.replan(planner.started + 0.05).accepted  # so the next one is warm
+    given = _refusing_once(planner_module, monkeypatch, by=2e-6)
+    outcome = planner.replan(planner.started + 0.05)
+    assert outcome.accepted
+    assert outcome.certificate.passed
+    assert outcome.attempts == 2
+    assert outcome.polished
+    (_, fast, first), (nlp, polish, _) = given
+    assert {k: polish.options[k] for k in planner_module.POLISH} == planner_module.POLISH
+    assert polish.max_iter == planner_module.POLISH_ITERATIONS
+    assert polish.warm is not None
+    np.testing.assert_array_equal(polish.warm.lam_g, first.lam_g)
+    np.testing.assert_array_equal(nlp.x0, first.x)
+    assert {k: v for k, v in polish.options.items() if k not in planner_module.POLISH} == {
+        k: v for k, v in fast.options.items() if k not in planner_module.POLISH}
+    assert planner.current is outcome.solution
+
+
+def test_a_fast_attempt_refused_by_more_than_a_hair_is_solved_cold(planner, monkeypatch):
+    import rodplan.planner as planner_module
+
+    assert planner.replan(planner.started + 0.05).accepted
+    given = _refusing_once(planner_module, monkeypatch, by=10 * planner_module.HAIRLINE)
+    outcome = planner.replan(planner.started + 0.05)
+    assert outcome.accepted
+    assert outcome.attempts == 2
+    assert not outcome.polished
+    (_, fast, _), (_, cold, _) = given
+    assert fast.warm is not None
+    assert cold.warm is None
+    assert cold.options == planner.options.options
+
+
+def test_the_polish_overrides_the_tolerance_in_either_spelling():
+    from rodplan.planner import POLISH, POLISH_ITERATIONS, _polish_options
+
+    fast = SolveOptions(max_iter=25, options={"ipopt.constr_viol_tol": 1e-3, "mu_max": 1e-7})
+    polish = _polish_options("ipopt", fast)
+    assert polish.options == {"mu_max": 1e-7, **POLISH}
+    assert polish.max_iter == POLISH_ITERATIONS
 
 
 def test_when_both_solves_fail_the_replan_says_what_each_found(planner, monkeypatch):
