@@ -427,6 +427,9 @@ class Planner:
                                                        compiled, spent)
             if attempt is fast and _by_a_hair(raw, certificate):  # polish it (POLISH)
                 polish = replace(_polish_options(name, fast), warm=WarmStart.of(raw))
+                if self.options.max_time is not None:  # within what is left
+                    polish = replace(polish, max_time=max(
+                        self.options.max_time - (clock.perf_counter() - compiled), 1e-3))
                 spent["polished"] = True
                 raw, solution, certificate = self._attempt(
                     replace(nlp, x0=raw.x), name, polish, scenario, began, compiled, spent)

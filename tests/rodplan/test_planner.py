@@ -223,6 +223,20 @@ def test_a_fast_attempt_refused_by_a_hair_is_polished_not_solved_cold(planner, m
     assert planner.current is outcome.solution
 
 
+def test_a_polish_gets_only_the_time_left(planner, monkeypatch):
+    from dataclasses import replace
+
+    import rodplan.planner as planner_module
+
+    assert planner.replan(planner.started + 0.05).accepted
+    monkeypatch.setattr(planner, "options", replace(planner.options, max_time=50.0))
+    given = _refusing_once(planner_module, monkeypatch, by=2e-6)
+    assert planner.replan(planner.started + 0.05).polished
+    (_, fast, _), (_, polish, _) = given
+    assert fast.max_time == 50.0
+    assert 0.0 < polish.max_time < 50.0
+
+
 def test_a_fast_attempt_refused_by_more_than_a_hair_is_solved_cold(planner, monkeypatch):
     import rodplan.planner as planner_module
 
