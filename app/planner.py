@@ -418,18 +418,17 @@ class Planner:
                  "polished": False}
         first = None
         for attempt in (self.options,) if fast is None else (fast, self.options):
-            if first is not None and self.options.max_time is not None:  # what is left
-                left = self.options.max_time - (clock.perf_counter() - compiled)
-                if left <= 0.0:
+            if first is not None:
+                attempt = self._within_time_left(attempt, compiled)
+                if attempt is None:
                     break
-                attempt = replace(attempt, max_time=left)
             raw, solution, certificate = self._attempt(nlp, name, attempt, scenario, began,
                                                        compiled, spent)
+            polish = None
             if attempt is fast and _by_a_hair(raw, certificate):  # polish it (POLISH)
-                polish = replace(_polish_options(name, fast), warm=WarmStart.of(raw))
-                if self.options.max_time is not None:  # within what is left
-                    polish = replace(polish, max_time=max(
-                        self.options.max_time - (clock.perf_counter() - compiled), 1e-3))
+                polish = self._within_time_left(
+                    replace(_polish_options(name, fast), warm=WarmStart.of(raw)), compiled)
+            if polish is not None:
                 spent["polished"] = True
                 raw, solution, certificate = self._attempt(
                     replace(nlp, x0=raw.x), name, polish, scenario, began, compiled, spent)
@@ -441,6 +440,14 @@ class Planner:
                     for finding in first.diagnosis))
             first = solution
         return first, None, raw, spent
+
+    def _within_time_left(self, options: SolveOptions, compiled: float) -> SolveOptions | None:
+        """``options`` limited to the time the replan has left of ``solver.max_time``
+        (counted from ``compiled``); ``None`` when none is left."""
+        if self.options.max_time is None:
+            return options
+        left = self.options.max_time - (clock.perf_counter() - compiled)
+        return replace(options, max_time=left) if left > 0.0 else None
 
     def _attempt(self, nlp: CompiledNLP, name: str, options: SolveOptions,
                  scenario: Scenario, began: float, compiled: float,

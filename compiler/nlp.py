@@ -161,25 +161,26 @@ class CompiledNLP(NLP):
             counts[pin.key] = counts.get(pin.key, 0) + pin.indices.size
         return counts
 
+    def families(self) -> dict[str, np.ndarray]:
+        """The rows of ``g`` by family label, in order of first appearance."""
+        return families_of((block.origin.label, block.start, block.stop) for block in self.blocks)
+
     def row_families(self) -> tuple[np.ndarray, ...]:
         """The rows of each family label (see :meth:`NLP.row_families`)."""
-        return families_of((block.origin.label, block.start, block.stop) for block in self.blocks)
+        return tuple(self.families().values())
 
     def rows_by_family(self) -> dict[str, int]:
         """Number of constraint rows per family label."""
-        counts: dict[str, int] = {}
-        for block in self.blocks:
-            counts[block.origin.label] = counts.get(block.origin.label, 0) + block.count
-        return counts
+        return {label: rows.size for label, rows in self.families().items()}
 
 
-def families_of(blocks) -> tuple[np.ndarray, ...]:
+def families_of(blocks) -> dict[str, np.ndarray]:
     """The rows of ``(label, start, stop)`` blocks, gathered by label in order of first
     appearance."""
     rows: dict[str, list[np.ndarray]] = {}
     for label, start, stop in blocks:
         rows.setdefault(label, []).append(np.arange(start, stop))
-    return tuple(np.concatenate(parts) for parts in rows.values())
+    return {label: np.concatenate(parts) for label, parts in rows.items()}
 
 
 def assemble(layout: Layout, constraints: Sequence[Rows], costs: Sequence[CostTerm],

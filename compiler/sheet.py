@@ -148,7 +148,8 @@ class SheetNLP(NLP):
 
     def row_families(self) -> tuple[np.ndarray, ...]:
         """The rows of each family label (see :meth:`NLP.row_families`)."""
-        return families_of((block.label, block.start, block.stop) for block in self.blocks)
+        return tuple(families_of((block.label, block.start, block.stop)
+                                 for block in self.blocks).values())
 
     def block_of(self, row: int) -> SheetBlock:
         """The block holding constraint row ``row``."""

@@ -75,12 +75,12 @@ class PerAgentNLP(NLP):
     families: tuple[tuple[str, int, int], ...]
 
     def rows_by_family(self) -> dict[str, int]:
-        return {name: stop - start for name, start, stop in self.families}
+        return {name: rows.size for name, rows in families_of(self.families).items()}
 
     def row_families(self) -> tuple[np.ndarray, ...]:
         """Its rows by family, so the backend derives them family by family, as rodplan's
         (``solvers.derivatives``)."""
-        return families_of(self.families)
+        return tuple(families_of(self.families).values())
 
     def curves(self, x: np.ndarray) -> np.ndarray:
         """Every vehicle's control points at a numeric ``x``: ``(N, n+1, 3)``."""

@@ -237,6 +237,16 @@ def test_a_polish_gets_only_the_time_left(planner, monkeypatch):
     assert 0.0 < polish.max_time < 50.0
 
 
+def test_with_no_time_left_there_is_no_further_solve(planner, monkeypatch):
+    import time
+    from dataclasses import replace
+
+    monkeypatch.setattr(planner, "options", replace(planner.options, max_time=1e-9))
+    assert planner._within_time_left(planner.options, time.perf_counter()) is None
+    monkeypatch.setattr(planner, "options", replace(planner.options, max_time=None))
+    assert planner._within_time_left(planner.options, 0.0) is planner.options
+
+
 def test_a_fast_attempt_refused_by_more_than_a_hair_is_solved_cold(planner, monkeypatch):
     import rodplan.planner as planner_module
 
