@@ -322,6 +322,17 @@ probing and LOQO barrier oracles, MUMPS pivot orders and scalings, SPRAL, and no
 scaling were each slower or no better."""
 
 
+IPOPT_MEMORY: dict[str, Any] = {"mumps_mem_percent": 100}
+"""The workspace MUMPS allocates for a factorization beyond its own estimate, in percent:
+rodplan's setting, which a scenario cannot change (``dsl.solver_options.REFUSED``).
+IPOPT's default, 1000, has MUMPS allocate and touch eleven times the memory it
+estimated, afresh for every factorization, so the kernel spends its time zeroing pages
+(system time was a fifth of IPOPT's on Case 1 split 2 x 2).  With 100 the factorizations
+are the same (the same iterations and optimum): IPOPT's solve of split 2 x 2 took 1.04 s
+instead of 1.30 s, and of Case 1 at (6, 6) 0.097 s instead of 0.106 s (README, *Speed*).
+Should MUMPS still run short, IPOPT doubles the percentage and factorizes again."""
+
+
 NLPSOL_LEAN: dict[str, Any] = {"no_nlp_grad": True, "calc_lam_p": False}
 """``nlpsol`` options that spare CasADi a function nothing reads: by default its
 base class builds, for every solver, the gradient of the Lagrangian in ``x`` and
@@ -379,6 +390,7 @@ class Ipopt:
         if self._warm(nlp, options) is not None:
             ipopt.update(IPOPT_WARM)
         ipopt.update(allowed)
+        ipopt.update(IPOPT_MEMORY)
         key = (self.name, structure_key(nlp), json.dumps(ipopt, sort_keys=True, default=str))
 
         def build():

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from rodplan.compiler.compile import compile_scenario
+from rodplan.dsl.solver_options import InvalidOptions
 from rodplan.solvers.backends import (
     BACKENDS,
     Ipopt,
@@ -157,6 +158,31 @@ def test_a_stop_request_ends_the_solve_at_the_next_iteration(load_case):
         STOP.clear()
     assert raw.return_status == "User_Requested_Stop"
     assert raw.iterations <= 1
+
+
+def test_mumps_gets_rodplans_workspace_and_factorizes_as_with_ipopts_default(load_case,
+                                                                            monkeypatch):
+    """Every IPOPT solver is built with ``IPOPT_MEMORY`` (MUMPS's workspace, 100 % over
+    its estimate instead of IPOPT's 1000 %), which a scenario cannot override, and the
+    solve is the one IPOPT's default gives: the same iterations, bit for bit the same
+    point (more workspace changes only where MUMPS keeps its factors)."""
+    import json
+
+    import rodplan.solvers.backends as backends
+
+    nlp = compile_scenario(load_case("paper_case1_ellipse", degree=(4, 4)))
+    cache = SolverCache()
+    lean = Ipopt().solve(nlp, SolveOptions(), cache)
+    (key,) = cache.entries
+    assert json.loads(key[-1])["mumps_mem_percent"] == 100
+    with pytest.raises(InvalidOptions, match="how much memory MUMPS may take"):
+        Ipopt().solve(nlp, SolveOptions(options={"mumps_mem_percent": 1000}), SolverCache())
+    monkeypatch.setattr(backends, "IPOPT_MEMORY", {})
+    roomy = Ipopt().solve(nlp, SolveOptions(), SolverCache())
+    assert (lean.status, lean.iterations, lean.objective) == (
+        roomy.status, roomy.iterations, roomy.objective)
+    for name in ("x", "lam_x", "lam_g"):
+        np.testing.assert_array_equal(getattr(lean, name), getattr(roomy, name))
 
 
 def test_the_lean_solver_builds_no_lagrangian_gradient_and_returns_the_same(load_case,
