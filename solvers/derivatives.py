@@ -61,7 +61,7 @@ def familywise(nlp: NLP, *, hessian: bool = True) -> dict[str, ca.Function]:
         jacobian[0] += [rows[i] for i in r]
         jacobian[1] += [cols[j] for j in c]
         jacobian[2].append(ca.vec(block.nz[:]))
-        if hessian and any(ca.which_depends(gb, xb, 2, True)):  # linear rows: none
+        if hessian:
             part = ca.triu(ca.hessian(ca.dot(lam_g[rows], gb), xb)[0])
             r, c = part.sparsity().get_triplet()
             if r:
