@@ -325,12 +325,16 @@ scaling were each slower or no better."""
 IPOPT_MEMORY: dict[str, Any] = {"mumps_mem_percent": 100}
 """The workspace MUMPS allocates for a factorization beyond its own estimate, in percent:
 rodplan's setting, which a scenario cannot change (``dsl.solver_options.REFUSED``).
-IPOPT's default, 1000, has MUMPS allocate and touch eleven times the memory it
-estimated, afresh for every factorization, so the kernel spends its time zeroing pages
-(system time was a fifth of IPOPT's on Case 1 split 2 x 2).  With 100 the factorizations
-are the same (the same iterations and optimum): IPOPT's solve of split 2 x 2 took 1.04 s
-instead of 1.30 s, and of Case 1 at (6, 6) 0.097 s instead of 0.106 s (README, *Speed*).
-Should MUMPS still run short, IPOPT doubles the percentage and factorizes again."""
+IPOPT's default, 1000, has MUMPS allocate eleven times what it estimated, afresh for
+every factorization; above glibc's mmap threshold (at most 32 MB) such a block comes
+from the kernel, which zeroes its pages each time (system time was a fifth of IPOPT's on
+Case 1 split 2 x 2).  The factorizations are the same (the same iterations and point, bit
+for bit: ``tests/solvers/test_backends.py``).  Measured side by side (``bench/solve.py
+--out solve-memory``, README *Speed*): split 2 x 2 1.86 to 1.63 s, the obstacle course,
+the gate, the baton turn and the tight curl 1.15 to 1.23 times faster, the small cases
+within the noise.  500 was as quick on split 2 x 2 but not on the gate, whose workspace
+crossed the threshold again.  Should MUMPS run short, IPOPT doubles the percentage and
+factorizes again (Case 1 at (10, 10): twice in 64 iterations)."""
 
 
 NLPSOL_LEAN: dict[str, Any] = {"no_nlp_grad": True, "calc_lam_p": False}
