@@ -77,11 +77,20 @@ TIMES = ("build", "setup", "solve", "total")
 # --------------------------------------------------------------------------- one run (subprocess)
 
 
+FLAT = False
+"""Whether the tree this worker measures predates issue 15 (top-level ``dsl``, ``compiler``,
+``solvers``): set by :func:`worker`.  Its modules are imported by their top-level names
+first, since an editable install of this checkout answers for ``rodplan.*`` before
+``PYTHONPATH`` is searched."""
+
+
 def pipeline(name: str):
     """The module ``name`` of the tree this interpreter imports: ``rodplan.<name>`` where the
     tree installs everything under rodplan (since issue 15), else the top-level ``<name>``."""
     import importlib
 
+    if FLAT:
+        return importlib.import_module(name)
     try:
         return importlib.import_module(f"rodplan.{name}")
     except ModuleNotFoundError as error:
@@ -230,7 +239,9 @@ def measure_resolve(root: Path, repeat: int) -> dict[str, Any]:
 
 def worker(spec: str, out: str) -> None:
     """``--worker SPEC OUT``: measure the run SPEC (JSON) and write the result to OUT."""
+    global FLAT
     request = json.loads(spec)
+    FLAT = not (Path(request["root"]) / "app" / "__init__.py").is_file()
     if request.get("resolve"):
         Path(out).write_text(json.dumps(measure_resolve(Path(request["root"]),
                                                         request["resolve"])))
