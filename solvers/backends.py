@@ -309,8 +309,6 @@ IPOPT_DEFAULTS: dict[str, Any] = {
     "mu_strategy": "adaptive",
     "perturb_inc_fact_first": 10.0,
     "perturb_inc_fact": 4.0,
-    "mumps_scaling": 0,
-    "mumps_permuting_scaling": 0,
 }
 """IPOPT options rodplan sets unless ``solver.options`` says otherwise, chosen by
 measurement (``bench/solve.py``: iterations from the default start, the certified
