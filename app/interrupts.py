@@ -1,7 +1,7 @@
 """SIGINT and SIGTERM during a solve: one mechanism for ``rodplan solve``, the API and sweeps.
 
-CasADi catches the ``KeyboardInterrupt`` a handler raises inside IPOPT's
-iteration callback and returns a failed result, so the handler also records
+CasADi catches the :class:`Interrupt` (a ``KeyboardInterrupt``) a handler raises inside
+IPOPT's iteration callback and returns a failed result, so the handler also records
 the interrupt (the caller tells it from a solver failure) and sets
 :data:`solvers.backends.STOP`, which the iteration monitor obeys at the next
 iteration.  A second interrupt (one iteration may be long) ends the process at
@@ -24,6 +24,20 @@ INTERRUPT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
 """Exit status after an interrupt: 128 + the signal's number, as a shell reports it."""
 
 
+class Interrupt(KeyboardInterrupt):
+    """What the handler raises: a ``KeyboardInterrupt`` to every ``except``, but not that
+    exact type.
+
+    CPython 3.11 marks an interrupt unhandled when code run by ``exec`` of a string ends
+    with an exception of exactly that type, and a signal can land there during a
+    solve (the dataclasses and named tuples that a lazily imported module builds are
+    made that way).  The mark stays even once the interrupt is handled, so
+    ``python -m rodplan solve``, having written its one line and chosen 143, then killed
+    itself with SIGINT (``tests/rodplan/test_solve_faults.py``: about 1 run in 20 with
+    SIGTERM after 1.1 s on a loaded machine).  A subclass is not marked.
+    """
+
+
 @contextmanager
 def interrupt_flag() -> Iterator[dict[str, Any]]:
     """``{"interrupted": bool, "signal": number}`` for the block, SIGINT and SIGTERM handled.
@@ -43,7 +57,7 @@ def interrupt_flag() -> Iterator[dict[str, Any]]:
         flag["interrupted"] = True
         flag["signal"] = number
         STOP.set()
-        raise KeyboardInterrupt
+        raise Interrupt
 
     STOP.clear()
     previous = {number: signal.signal(number, handler) for number in INTERRUPT_CODES}
@@ -55,4 +69,4 @@ def interrupt_flag() -> Iterator[dict[str, Any]]:
         STOP.clear()
 
 
-__all__ = ["INTERRUPT_CODES", "interrupt_flag"]
+__all__ = ["INTERRUPT_CODES", "Interrupt", "interrupt_flag"]
