@@ -172,17 +172,17 @@ def test_mumps_gets_rodplans_workspace_and_factorizes_as_with_ipopts_default(loa
 
     nlp = compile_scenario(load_case("paper_case1_ellipse", degree=(4, 4)))
     cache = SolverCache()
-    lean = Ipopt().solve(nlp, SolveOptions(), cache)
+    ours = Ipopt().solve(nlp, SolveOptions(), cache)
     (key,) = cache.entries
     assert json.loads(key[-1])["mumps_mem_percent"] == 100
     with pytest.raises(InvalidOptions, match="how much memory MUMPS may take"):
         Ipopt().solve(nlp, SolveOptions(options={"mumps_mem_percent": 1000}), SolverCache())
     monkeypatch.setattr(backends, "IPOPT_MEMORY", {})
     roomy = Ipopt().solve(nlp, SolveOptions(), SolverCache())
-    assert (lean.status, lean.iterations, lean.objective) == (
+    assert (ours.status, ours.iterations, ours.objective) == (
         roomy.status, roomy.iterations, roomy.objective)
     for name in ("x", "lam_x", "lam_g"):
-        np.testing.assert_array_equal(getattr(lean, name), getattr(roomy, name))
+        np.testing.assert_array_equal(getattr(ours, name), getattr(roomy, name))
 
 
 def test_the_lean_solver_builds_no_lagrangian_gradient_and_returns_the_same(load_case,
