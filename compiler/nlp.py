@@ -92,12 +92,20 @@ class NLP:
     def constraints(self) -> int:
         return self.g.numel()
 
+    def family_rows(self) -> dict[str, np.ndarray]:
+        """The rows of ``g`` by family label, in order of first appearance: the families a
+        backend may derive one at a time (``solvers.derivatives``), every row in exactly
+        one.  Here one family of all rows; a compiled scenario's are its labels (one
+        bound, one obstacle), and subclasses say theirs here only."""
+        return {"": np.arange(self.constraints)}
+
     def row_families(self) -> tuple[np.ndarray, ...]:
-        """The rows of ``g`` in families that a backend may derive one at a time
-        (``solvers.derivatives``): sorted row indices, every row in exactly one.  Here
-        one family of all rows; a compiled scenario's are its labels (one bound, one
-        obstacle)."""
-        return (np.arange(self.constraints),)
+        """The rows of each family (:meth:`family_rows`)."""
+        return tuple(self.family_rows().values())
+
+    def rows_by_family(self) -> dict[str, int]:
+        """Number of constraint rows per family label."""
+        return {label: rows.size for label, rows in self.family_rows().items()}
 
 
 @dataclass(frozen=True)
@@ -161,17 +169,9 @@ class CompiledNLP(NLP):
             counts[pin.key] = counts.get(pin.key, 0) + pin.indices.size
         return counts
 
-    def families(self) -> dict[str, np.ndarray]:
-        """The rows of ``g`` by family label, in order of first appearance."""
+    def family_rows(self) -> dict[str, np.ndarray]:
+        """The rows of ``g`` by block label (see :meth:`NLP.family_rows`)."""
         return families_of((block.origin.label, block.start, block.stop) for block in self.blocks)
-
-    def row_families(self) -> tuple[np.ndarray, ...]:
-        """The rows of each family label (see :meth:`NLP.row_families`)."""
-        return tuple(self.families().values())
-
-    def rows_by_family(self) -> dict[str, int]:
-        """Number of constraint rows per family label."""
-        return {label: rows.size for label, rows in self.families().items()}
 
 
 def families_of(blocks) -> dict[str, np.ndarray]:

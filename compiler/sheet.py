@@ -146,10 +146,9 @@ class SheetNLP(NLP):
             counts[block.key] = counts.get(block.key, 0) + block.count
         return counts
 
-    def row_families(self) -> tuple[np.ndarray, ...]:
-        """The rows of each family label (see :meth:`NLP.row_families`)."""
-        return tuple(families_of((block.label, block.start, block.stop)
-                                 for block in self.blocks).values())
+    def family_rows(self) -> dict[str, np.ndarray]:
+        """The rows of ``g`` by block label (see :meth:`NLP.family_rows`)."""
+        return families_of((block.label, block.start, block.stop) for block in self.blocks)
 
     def block_of(self, row: int) -> SheetBlock:
         """The block holding constraint row ``row``."""

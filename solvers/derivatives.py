@@ -38,8 +38,9 @@ def familywise(nlp: NLP, *, hessian: bool = True) -> dict[str, ca.Function]:
     families = nlp.row_families()
     x, p, g, f = nlp.x, nlp.p, nlp.g, nlp.f
     n, m = x.numel(), g.numel()
-    if len(families) < 2 or sum(len(rows) for rows in families) != m:
-        return {}
+    if len(families) < 2 or not np.array_equal(np.sort(np.concatenate(families)),
+                                               np.arange(m)):
+        return {}  # one family, or not every row exactly once: CasADi's own derivatives
     lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", m)
     # one pass for all rows: which columns each family touches
     row_of, col_of = (np.asarray(k, dtype=int) for k in ca.jacobian_sparsity(g, x).get_triplet())

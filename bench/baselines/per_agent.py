@@ -74,13 +74,10 @@ class PerAgentNLP(NLP):
     control_points: ca.SX
     families: tuple[tuple[str, int, int], ...]
 
-    def rows_by_family(self) -> dict[str, int]:
-        return {name: rows.size for name, rows in families_of(self.families).items()}
-
-    def row_families(self) -> tuple[np.ndarray, ...]:
+    def family_rows(self) -> dict[str, np.ndarray]:
         """Its rows by family, so the backend derives them family by family, as rodplan's
         (``solvers.derivatives``)."""
-        return tuple(families_of(self.families).values())
+        return families_of(self.families)
 
     def curves(self, x: np.ndarray) -> np.ndarray:
         """Every vehicle's control points at a numeric ``x``: ``(N, n+1, 3)``."""

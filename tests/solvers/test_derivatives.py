@@ -93,6 +93,21 @@ def test_a_problem_of_one_family_leaves_the_derivatives_to_casadi():
     assert familywise(nlp) == {}
 
 
+def test_families_that_miss_a_row_leave_the_derivatives_to_casadi():
+    """Families holding one row twice and another not at all (the same count of rows) are
+    not a partition: no derivatives are built from them."""
+
+    class Overlapping(NLP):
+        def family_rows(self):
+            return {"a": np.array([0, 1]), "b": np.array([1])}
+
+    x = ca.SX.sym("x", 2)
+    nlp = Overlapping(x=x, f=ca.sumsqr(x), g=ca.vertcat(x[0] * x[1], x[0], x[1] ** 2),
+                      lbx=-np.ones(2), ubx=np.ones(2), lbg=np.zeros(3), ubg=np.ones(3),
+                      x0=np.zeros(2), p=ca.SX(0, 1), p0=np.zeros(0))
+    assert familywise(nlp) == {}
+
+
 @pytest.mark.parametrize("name", ["case 1 (4, 4)", "gate between boxes"])
 def test_ipopt_takes_the_same_path_as_with_casadis_own_derivatives(name, monkeypatch):
     nlp = problem(name)
