@@ -61,6 +61,7 @@ __all__ = [
     "product_curve",
     "product_matrices",
     "product_surface",
+    "product_terms",
     "project_curve",
     "reduction_matrix",
     "restriction_matrix",
@@ -309,6 +310,37 @@ def product_surface(a: Any, b: Any) -> Any:
     multiplied element-wise (broadcast).
     """
     return combine_products(pairwise_products(a, b), _surface_degrees(a), _surface_degrees(b))
+
+
+@cache
+def product_terms(degrees_a: tuple[int, int], degrees_b: tuple[int, int]) -> tuple[
+        np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The product of two surfaces (:func:`product_surface`) term by term.
+
+    With ``a`` and ``b`` flattened row-major (``a[q, r]`` at ``q (na+1) + r``), returns
+    ``(first, second, rows, weights)``, one entry per pair of control points: the
+    product's control point ``rows[k]`` (row-major in its ``(ma+mb+1, na+nb+1)``)
+    receives ``weights[k] a[first[k]] b[second[k]]``, with the weight
+    ``C(ma, q) C(mb, x) / C(ma+mb, q+x)`` times the same in t.  Each pair lands in
+    exactly one control point, so the product's derivatives are read off these
+    arrays: ``d(ab)_e / da_i`` is the weight times ``b_j`` and the second derivative
+    in ``(a_i, b_j)`` the weight alone (``solvers.derivatives``).
+    """
+    (ma, na), (mb, nb) = degrees_a, degrees_b
+    if min(ma, na, mb, nb) < 0:
+        raise ValueError(f"degrees must be >= 0, got {degrees_a} and {degrees_b}")
+    q, r, x, y = (axis.reshape(-1) for axis in np.meshgrid(
+        np.arange(ma + 1), np.arange(na + 1), np.arange(mb + 1), np.arange(nb + 1),
+        indexing="ij"))
+
+    def binomials(n: int) -> np.ndarray:
+        return np.array([comb(n, k) for k in range(n + 1)], dtype=float)
+
+    weights = (binomials(ma)[q] * binomials(mb)[x] / binomials(ma + mb)[q + x]
+               * binomials(na)[r] * binomials(nb)[y] / binomials(na + nb)[r + y])
+    first, second = q * (na + 1) + r, x * (nb + 1) + y
+    rows = (q + x) * (na + nb + 1) + (r + y)
+    return (_read_only(first), _read_only(second), _read_only(rows), _frozen(weights))
 
 
 @cache

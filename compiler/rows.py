@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -25,6 +26,31 @@ class Origin:
 
 
 @dataclass(frozen=True)
+class Products:
+    """How a block of rows was written, when it is a sum of Bernstein products.
+
+    Rows ``vertcat_k vec(sum_c product_surface(first[k][c], second[k][c])) * scale``:
+    for each patch ``k`` in order, the column-major control points of a sum over
+    components ``c`` of products of two scalar CasADi surfaces, each affine in the
+    variables (the directed lower bounds: a direction field's components and the
+    bounded surface's, ``compiler.terms.bounds.directed_lower_bound``); ``scale`` a
+    number or an expression of the parameters.  A backend may derive such rows from
+    :func:`~compiler.bernstein.product_terms` instead of symbolically
+    (``solvers.derivatives``); the rows' ``expr`` stays what is evaluated.
+    """
+
+    first: tuple[tuple[ca.SX, ...], ...]
+    second: tuple[tuple[ca.SX, ...], ...]
+    scale: Any = 1.0
+
+    @property
+    def count(self) -> int:
+        """The number of rows: the control points of every patch's product."""
+        return sum((a[0].size1() + b[0].size1() - 1) * (a[0].size2() + b[0].size2() - 1)
+                   for a, b in zip(self.first, self.second, strict=True))
+
+
+@dataclass(frozen=True)
 class Rows:
     """``lower <= expr <= upper``, one row per entry, with where each row applies.
 
@@ -41,6 +67,8 @@ class Rows:
     origin: Origin
     points: np.ndarray = field(repr=False)
     patches: np.ndarray = field(repr=False, default=None)
+    products: Products | None = field(repr=False, default=None)
+    """How the rows were written, when they are Bernstein products (:class:`Products`)."""
 
     def __post_init__(self) -> None:
         count = self.expr.numel()
@@ -66,15 +94,17 @@ class CostTerm:
     origin: Origin
 
 
-def rows(expr, lower, upper, origin: Origin, points, patches=-1) -> Rows:
-    """A :class:`Rows` from an expression and scalar or per-row bounds (and patches)."""
+def rows(expr, lower, upper, origin: Origin, points, patches=-1,
+         products: Products | None = None) -> Rows:
+    """A :class:`Rows` from an expression and scalar or per-row bounds (and patches, and
+    how the rows were written: :class:`Products`)."""
     expr = ca.vec(ca.SX(expr)) if not isinstance(expr, ca.SX) else ca.vec(expr)
     count = expr.numel()
     lower = np.broadcast_to(np.asarray(lower, dtype=float), (count,)).copy()
     upper = np.broadcast_to(np.asarray(upper, dtype=float), (count,)).copy()
     points = np.asarray(points, dtype=float).reshape(count, 2)
     patches = np.broadcast_to(np.asarray(patches, dtype=int), (count,)).copy()
-    return Rows(expr, lower, upper, origin, points, patches)
+    return Rows(expr, lower, upper, origin, points, patches, products)
 
 
 def grid_points(s: np.ndarray, t: np.ndarray) -> np.ndarray:

@@ -16,14 +16,26 @@ dense block on few variables.  Measured side by side (``bench/solve.py``,
 split 2 x 2 0.92 to 0.71 s, the obstacle course 2.3 to 1.5 s), the same iterations.
 Smaller pieces (a block of rows each, or single rows) were slower: most of the
 work is in the rows' own expressions, which a family's rows share.
+
+Rows the compiler wrote as Bernstein products (the directed lower bounds: the
+lower strain bound, spheres and ellipsoids, the separation's chords;
+:meth:`~compiler.nlp.NLP.product_rows`) are not derived symbolically at all: their
+Jacobian and Hessian are read off the products' terms (:func:`by_terms`), every
+entry one product of a weight and a control point (or a multiplier).  On Case 1 at
+(6, 6) the lower strain and sphere families took 18 and 26 ms of CasADi's sweeps
+and take 4 and 5 ms so (README, *Speed*).
 """
 
 from __future__ import annotations
 
+import functools
+
 import casadi as ca
 import numpy as np
 
+from rodplan.compiler import bernstein as bz
 from rodplan.compiler.nlp import NLP
+from rodplan.compiler.rows import Products
 
 
 def familywise(nlp: NLP, *, hessian: bool = True) -> dict[str, ca.Function]:
@@ -49,6 +61,7 @@ def familywise(nlp: NLP, *, hessian: bool = True) -> dict[str, ca.Function]:
         family_of[rows] = family
     jacobian = [[], [], []]  # global rows, columns and the values of the nonzeros
     lagrangian = lam_f * ca.triu(ca.hessian(f, x)[0]) if hessian else None
+    products = dict(nlp.product_rows())
     for family, rows in enumerate(families):
         rows = [int(row) for row in rows]
         touched = np.zeros(n, dtype=bool)  # (np.unique would import numpy.ma: 10 ms)
@@ -57,13 +70,18 @@ def familywise(nlp: NLP, *, hessian: bool = True) -> dict[str, ca.Function]:
         if not cols:
             continue  # rows of numbers only: no derivative
         gb, xb = g[rows], x[cols]
-        block = ca.jacobian(gb, xb)
+        written = products.get(rows[0])
+        derived = (by_terms(written, xb, lam_g[rows], hessian)
+                   if written is not None and rows == list(range(rows[0], rows[0] + len(rows)))
+                   else None)
+        block, part = derived if derived is not None else (ca.jacobian(gb, xb), None)
         r, c = block.sparsity().get_triplet()
         jacobian[0] += [rows[i] for i in r]
         jacobian[1] += [cols[j] for j in c]
         jacobian[2].append(ca.vec(block.nz[:]))
         if hessian:
-            part = ca.triu(ca.hessian(ca.dot(lam_g[rows], gb), xb)[0])
+            if part is None:
+                part = ca.triu(ca.hessian(ca.dot(lam_g[rows], gb), xb)[0])
             r, c = part.sparsity().get_triplet()
             if r:
                 # each family's block in place; where two share a variable pair, summed
@@ -78,3 +96,66 @@ def familywise(nlp: NLP, *, hessian: bool = True) -> dict[str, ca.Function]:
             "nlp_hess_l", [x, p, lam_f, lam_g], [lagrangian],
             ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
     return options
+
+
+def by_terms(products: Products, x: ca.SX, lam: ca.SX,
+             hessian: bool = True) -> tuple[ca.SX, ca.SX | None] | None:
+    """The Jacobian in ``x`` of rows written as Bernstein products, and the upper triangle
+    of the Hessian of ``lam . rows``, read off the products' terms; ``None`` where they
+    cannot be (the rows are not ``lam``'s count, a factor is not affine in ``x``, or the
+    scale depends on it), for the caller to derive symbolically.
+
+    Each product term ``w a_i b_j`` (:func:`~compiler.bernstein.product_terms`) adds
+    ``w b_j`` to the row's derivative in ``a_i``, ``w a_i`` to that in ``b_j`` and
+    ``lam_e w`` to the Hessian in ``(a_i, b_j)``; factors affine in ``x`` (``a = A x + a0``)
+    carry these to ``x`` by the chain rule with their constant Jacobians: ``J = dJ_a A +
+    dJ_b B`` and ``H = A^T H_ab B`` plus its transpose.  The same values as CasADi's
+    symbolic derivatives (``tests/solvers/test_derivatives.py``), at a fraction of their
+    cost: every entry is one product, where the symbolic sweeps revisit the rows'
+    expressions once per colour (measured: README, *Speed*).
+    """
+    if products.count != lam.numel() or ca.depends_on(ca.SX(products.scale), x):
+        return None
+    firsts, seconds, terms = [], [], [[], [], [], []]  # rows, a, b (stacked), weights
+    rows = size_a = size_b = 0
+    for first, second in zip(products.first, products.second, strict=True):
+        for a, b in zip(first, second, strict=True):
+            (ma, na), (mb, nb) = (a.size1() - 1, a.size2() - 1), (b.size1() - 1, b.size2() - 1)
+            out, left, right, weights = _column_major(ma, na, mb, nb)
+            terms[0].append(out + rows)
+            terms[1].append(left + size_a)
+            terms[2].append(right + size_b)
+            terms[3].append(weights)
+            firsts.append(ca.vec(a))
+            seconds.append(ca.vec(b))
+            size_a, size_b = size_a + a.numel(), size_b + b.numel()
+        rows += (ma + mb + 1) * (na + nb + 1)
+    out, left, right = (np.concatenate(part).tolist() for part in terms[:3])
+    a, b = ca.vertcat(*firsts), ca.vertcat(*seconds)
+    da, db = ca.jacobian(a, x), ca.jacobian(b, x)
+    if ca.depends_on(da, x) or ca.depends_on(db, x):
+        return None  # a factor not affine in x: its own curvature would be missing
+    weight = ca.DM(np.concatenate(terms[3])) * products.scale
+    by_a = ca.SX.triplet(out, left, b[right] * weight, rows, size_a)
+    by_b = ca.SX.triplet(out, right, a[left] * weight, rows, size_b)
+    jacobian = ca.mtimes(by_a, da) + ca.mtimes(by_b, db)
+    if not hessian:
+        return jacobian, None
+    pairs = ca.SX.triplet(left, right, lam[out] * weight, size_a, size_b)
+    cross = ca.mtimes(ca.mtimes(da.T, pairs), db)
+    return jacobian, ca.triu(cross + cross.T)
+
+
+@functools.cache
+def _column_major(ma: int, na: int, mb: int, nb: int) -> tuple[np.ndarray, ...]:
+    """:func:`~compiler.bernstein.product_terms` of degrees ``(ma, na)`` and ``(mb, nb)``,
+    ``(rows, first, second, weights)`` with every index column-major, as ``casadi.vec``
+    flattens."""
+    first, second, rows, weights = bz.product_terms((ma, na), (mb, nb))
+
+    def column_major(index: np.ndarray, height: int, width: int) -> np.ndarray:
+        i, j = np.divmod(index, width)
+        return j * height + i
+
+    return (column_major(rows, ma + mb + 1, na + nb + 1), column_major(first, ma + 1, na + 1),
+            column_major(second, mb + 1, nb + 1), weights)

@@ -26,7 +26,7 @@ import numpy as np
 
 from rodplan.compiler import bernstein as bz
 from rodplan.compiler.hull import Refinement, greville, refine, refine_components, stacked
-from rodplan.compiler.rows import Origin, Rows, grid_points, rows
+from rodplan.compiler.rows import Origin, Products, Rows, grid_points, rows
 from rodplan.compiler.surfaces import Surfaces
 
 
@@ -94,9 +94,11 @@ def directed_lower_bound(components: list[ca.SX], directions: ca.SX, bound: floa
     for :func:`refined_ball`.
     """
     refined = refined or refine_components(components, refinement)
-    products, points, patches = [], [], []
+    products, points, patches, first, second = [], [], [], [], []
     for k in range(len(refinement.patches)):
         u = direction_components(directions, k)
+        first.append(tuple(u))
+        second.append(tuple(refined[c][k].block for c in range(3)))
         product = sum(bz.product_surface(u[c], refined[c][k].block) for c in range(3))
         s0, s1, t0, t1 = refined[0][k].rectangle
         rows_, cols_ = product.shape
@@ -107,7 +109,8 @@ def directed_lower_bound(components: list[ca.SX], directions: ca.SX, bound: floa
     centers = np.repeat(refinement.patches.centers(), unit.size2(), axis=0)
     return [
         rows(ca.vertcat(*products) / bound, 1.0, np.inf,
-             origin, np.concatenate(points), np.concatenate(patches)),
+             origin, np.concatenate(points), np.concatenate(patches),
+             Products(tuple(first), tuple(second), 1.0 / bound)),
         rows(ca.vec(unit.T), -np.inf, 1.0,
              Origin(origin.key, f"{origin.label}: unit directions", origin.position), centers,
              np.repeat(np.arange(len(refinement.patches)), unit.size2())),

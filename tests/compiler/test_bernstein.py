@@ -562,6 +562,27 @@ def test_self_product_operators_give_the_square_with_each_pair_once(degrees, rng
     assert close(square.reshape(2 * m + 1, 2 * n + 1), bz.product_surface(c, c), rtol=1e-13)
 
 
+@pytest.mark.parametrize(("degrees_a", "degrees_b"), [((0, 0), (2, 3)), ((1, 1), (6, 6)),
+                                                    ((3, 2), (1, 4)), ((2, 2), (0, 5))])
+def test_product_terms_give_the_product_one_pair_at_a_time(degrees_a, degrees_b, rng):
+    """Every pair of control points once, each into one control point of the product,
+    which they sum to; and the product evaluates as the product of the two surfaces."""
+    a, b = (rng.normal(size=(m + 1, n + 1)) for m, n in (degrees_a, degrees_b))
+    first, second, rows, weights = bz.product_terms(degrees_a, degrees_b)
+    assert sorted(zip(first.tolist(), second.tolist(), strict=True)) == [
+        (i, j) for i in range(a.size) for j in range(b.size)]
+    shape = (degrees_a[0] + degrees_b[0] + 1, degrees_a[1] + degrees_b[1] + 1)
+    product = np.zeros(shape[0] * shape[1])
+    np.add.at(product, rows, weights * a.reshape(-1)[first] * b.reshape(-1)[second])
+    product = product.reshape(shape)
+    assert close(product, bz.product_surface(a, b), rtol=1e-13)
+    s, t = np.linspace(0, 1, 5), np.linspace(0, 1, 4)
+    assert close(bz.evaluate_surface(product, s, t),
+                 bz.evaluate_surface(a, s, t) * bz.evaluate_surface(b, s, t), rtol=1e-12)
+    with pytest.raises(ValueError, match="degrees"):
+        bz.product_terms((-1, 0), degrees_b)
+
+
 @pytest.mark.parametrize("n", [0, 1, 3, 7, 10])
 def test_the_power_basis_evaluates_as_the_bernstein_form(n, rng):
     c = rng.normal(size=(n + 1, 3))
