@@ -377,26 +377,32 @@ def kinematic_entries(solution: Solution) -> list[Entry]:
         return bz.evaluate_surface(coefficients, unit, unit)
 
     theta = grid(fields["theta"])
-    rotation = geometry.euler_to_matrix(theta)
-    rate = rotations.rate_entries(theta[..., 0], theta[..., 1])
+    angles = [theta[..., k] for k in range(3)]
+    # R and J entry by entry (no (..., 3, 3) stacks: a 201 x 201 grid is 40 000 matrices)
+    rotation = rotations.rotation_entries(*angles)
+    rate = rotations.rate_entries(angles[0], angles[1])
     entries = []
-    for name, field, axis, scale in (("r_s - R l", "l", 0, solution.length),
-                                     ("r_t - R v", "v", 1, solution.horizon)):
-        derivative = grid(bz.derivative_surface(fields["r"], axis)) / scale
-        residual = derivative - np.einsum("...ij,...j->...i", rotation, grid(fields[field]))
-        entries.append(_sampled_residual(solution, unit, f"norm({name})", residual))
-    for name, field, axis, scale in (("h - J theta_s", "h", 0, solution.length),
-                                     ("w - J theta_t", "w", 1, solution.horizon)):
-        derivative = grid(bz.derivative_surface(fields["theta"], axis)) / scale
-        motion = np.stack(rotations.apply(rate, [derivative[..., k] for k in range(3)]), -1)
-        entries.append(_sampled_residual(solution, unit, f"norm({name})",
-                                         grid(fields[field]) - motion))
+    for name, field, axis, scale, matrix, derived in (
+            ("r_s - R l", "l", 0, solution.length, rotation, "r"),
+            ("r_t - R v", "v", 1, solution.horizon, rotation, "r"),
+            ("h - J theta_s", "h", 0, solution.length, rate, "theta"),
+            ("w - J theta_t", "w", 1, solution.horizon, rate, "theta")):
+        derivative = grid(bz.derivative_surface(fields[derived], axis)) / scale
+        values = grid(fields[field])
+        if derived == "r":  # r_s = R l: the derivative against the rotated field
+            moved = rotations.apply(matrix, [values[..., k] for k in range(3)])
+            parts = [derivative[..., k] - moved[k] for k in range(3)]
+        else:  # h = J theta_s: the field against the mapped derivative
+            moved = rotations.apply(matrix, [derivative[..., k] for k in range(3)])
+            parts = [values[..., k] - moved[k] for k in range(3)]
+        entries.append(_sampled_residual(solution, unit, f"norm({name})", parts))
     return entries
 
 
 def _sampled_residual(solution: Solution, unit: np.ndarray, quantity: str,
-                      residual: np.ndarray) -> Entry:
-    norm = np.linalg.norm(residual, axis=-1)
+                      residual: list[np.ndarray]) -> Entry:
+    """The largest norm of a residual given by its three component grids."""
+    norm = np.sqrt(residual[0] ** 2 + residual[1] ** 2 + residual[2] ** 2)
     i, j = np.unravel_index(int(norm.argmax()), norm.shape)
     worst = float(norm[i, j])
     return Entry(KINEMATICS_KEY, quantity, "max", None, worst, worst,
