@@ -78,7 +78,10 @@ class Refinement:
 
     elevate: tuple[int, int] = (0, 0)
     patches: Patches = Patches()
-    lift: Callable[[Any], Any] | None = None
+    lift: Callable[..., Any] | None = None
+    """``lift(expr, linear=None)``: auxiliary variables for a stage ``expr``, told
+    ``linear = (surface, S, T)`` when ``expr`` is ``S surface T^T``
+    (:meth:`compiler.lifting.Lifting.lift`)."""
 
     @property
     def identity(self) -> bool:
@@ -137,7 +140,7 @@ def refine(surface: Any, refinement: Refinement) -> list[Piece]:
     """
     m, n = surface.shape[0] - 1, surface.shape[1] - 1
     ks, kt = refinement.elevate
-    lift = refinement.lift if refinement.lift is not None else (lambda expr: expr)
+    lift = refinement.lift if refinement.lift is not None else (lambda expr, linear=None: expr)
     raise_s, raise_t = bz.elevation_matrix(m, ks), bz.elevation_matrix(n, kt)
     by_t: dict[tuple[float, float], Any] = {}
     out = []
@@ -149,12 +152,14 @@ def refine(surface: Any, refinement: Refinement) -> list[Piece]:
             else:
                 t_matrix = bz.restriction_matrix(n + kt, t0, t1) @ raise_t
                 restricted = bz.transform_surface(surface, None, t_matrix)
-                by_t[(t0, t1)] = restricted if (t0, t1) == (0.0, 1.0) else lift(restricted)
+                by_t[(t0, t1)] = (restricted if (t0, t1) == (0.0, 1.0)
+                                  else lift(restricted, linear=(surface, None, t_matrix)))
         block = by_t[(t0, t1)]
         if (s0, s1, ks) != (0.0, 1.0, 0):
             s_matrix = bz.restriction_matrix(m + ks, s0, s1) @ raise_s
-            block = bz.transform_surface(block, s_matrix, None)
-            block = block if (s0, s1) == (0.0, 1.0) else lift(block)
+            restricted = bz.transform_surface(block, s_matrix, None)
+            block = (restricted if (s0, s1) == (0.0, 1.0)
+                     else lift(restricted, linear=(block, s_matrix, None)))
         out.append(Piece(block, rectangle, _vec_points(greville(m + ks, s0, s1),
                                                        greville(n + kt, t0, t1))))
     return out

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from rodplan.compiler.rows import Origin, Rows, rows
+from rodplan.compiler.rows import Linear, Origin, Rows, rows
 
 
 @dataclass
@@ -25,14 +25,20 @@ class Lifting:
     symbols: list[ca.SX] = field(default_factory=list)
     definitions: list[ca.SX] = field(default_factory=list)
     origins: list[Origin] = field(default_factory=list)
+    linear: list[tuple | None] = field(default_factory=list)
 
-    def lift(self, expr: ca.SX, origin: Origin) -> ca.SX:
-        """New variables of the shape of ``expr``, defined equal to it."""
+    def lift(self, expr: ca.SX, origin: Origin, linear: tuple | None = None) -> ca.SX:
+        """New variables of the shape of ``expr``, defined equal to it.
+
+        ``linear`` ``(surface, S, T)`` when ``expr`` is ``S surface T^T`` (numeric
+        operators, either ``None``; the rows then say so: :class:`~compiler.rows.Linear`).
+        """
         expr = ca.SX(expr)
         symbol = ca.SX.sym(f"aux{len(self.symbols)}", expr.size1(), expr.size2())
         self.symbols.append(symbol)
         self.definitions.append(expr)
         self.origins.append(origin)
+        self.linear.append(linear)
         return symbol
 
     @property
@@ -45,9 +51,12 @@ class Lifting:
     def rows(self) -> list[Rows]:
         """The defining rows ``z - expr = 0``, one block per lifted expression."""
         out = []
-        for symbol, expr, origin in zip(self.symbols, self.definitions, self.origins, strict=True):
+        for symbol, expr, origin, linear in zip(self.symbols, self.definitions, self.origins,
+                                                self.linear, strict=True):
             count = symbol.numel()
-            out.append(rows(ca.vec(symbol - expr), 0.0, 0.0, origin, np.full((count, 2), np.nan)))
+            written = None if linear is None else Linear(symbol, *linear)
+            out.append(rows(ca.vec(symbol - expr), 0.0, 0.0, origin, np.full((count, 2), np.nan),
+                            written=written))
         return out
 
     def definitions_function(self, x: ca.SX, p: ca.SX) -> ca.Function:

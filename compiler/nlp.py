@@ -23,7 +23,7 @@ import numpy as np
 from rodplan.compiler.layout import Layout
 from rodplan.compiler.lifting import consistent_values
 from rodplan.compiler.parameters import Parameter
-from rodplan.compiler.rows import CostTerm, Origin, Products, Rows
+from rodplan.compiler.rows import CostTerm, Linear, Origin, Products, Rows
 from rodplan.compiler.surfaces import FIELDS as FIELD_ORDER
 from rodplan.compiler.terms.edges import Pin
 
@@ -37,8 +37,8 @@ class RowBlock:
     stop: int
     points: np.ndarray = field(repr=False)
     patches: np.ndarray = field(repr=False, default=None)
-    products: Products | None = field(repr=False, default=None)
-    """How the rows were written, when they are Bernstein products."""
+    written: Products | Linear | None = field(repr=False, default=None)
+    """How the rows were written, when a backend can derive them from that."""
 
     @property
     def count(self) -> int:
@@ -101,10 +101,11 @@ class NLP:
         bound, one obstacle), and subclasses say theirs here only."""
         return {"": np.arange(self.constraints)}
 
-    def product_rows(self) -> tuple[tuple[int, Products], ...]:
-        """``(start, products)`` for each block of rows ``start:`` of ``g`` written as
-        Bernstein products (:class:`~compiler.rows.Products`), which a backend may derive
-        from their terms.  None here; a compiled scenario's directed lower bounds."""
+    def written_rows(self) -> tuple[tuple[int, Products | Linear], ...]:
+        """``(start, written)`` for each block of rows ``start:`` of ``g`` whose making a
+        backend may derive them from (:class:`~compiler.rows.Products`,
+        :class:`~compiler.rows.Linear`).  None here; a compiled scenario's directed lower
+        bounds and refinement stages."""
         return ()
 
     def row_families(self) -> tuple[np.ndarray, ...]:
@@ -177,10 +178,10 @@ class CompiledNLP(NLP):
             counts[pin.key] = counts.get(pin.key, 0) + pin.indices.size
         return counts
 
-    def product_rows(self) -> tuple[tuple[int, Products], ...]:
-        """The blocks written as Bernstein products (see :meth:`NLP.product_rows`)."""
-        return tuple((block.start, block.products) for block in self.blocks
-                     if block.products is not None)
+    def written_rows(self) -> tuple[tuple[int, Products | Linear], ...]:
+        """The blocks that say how they were written (see :meth:`NLP.written_rows`)."""
+        return tuple((block.start, block.written) for block in self.blocks
+                     if block.written is not None)
 
     def family_rows(self) -> dict[str, np.ndarray]:
         """The rows of ``g`` by block label (see :meth:`NLP.family_rows`)."""
@@ -206,7 +207,7 @@ def assemble(layout: Layout, constraints: Sequence[Rows], costs: Sequence[CostTe
     blocks, start = [], 0
     for part in constraints:
         blocks.append(RowBlock(part.origin, start, start + part.count, part.points,
-                               part.patches, part.products))
+                               part.patches, part.written))
         start += part.count
     g = ca.vertcat(*[part.expr for part in constraints]) if constraints else ca.SX(0, 1)
     f = sum((term.expr for term in costs), ca.SX(0.0))

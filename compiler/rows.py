@@ -51,6 +51,35 @@ class Products:
 
 
 @dataclass(frozen=True)
+class Linear:
+    """How a block of rows was written, when it defines auxiliary variables linearly.
+
+    Rows ``vec(symbol - S surface T^T)``: the auxiliary variables ``symbol`` defined as a
+    linear map of a CasADi surface affine in the variables (a stage of de Casteljau
+    refinement, ``compiler.hull.refine``); ``S`` and ``T`` numeric operators along s and
+    t (``None``: the identity).  Their Jacobian is ``I - (T kron S) d vec(surface)/dx``
+    and their Hessian zero, which a backend may use instead of deriving them
+    (``solvers.derivatives``).
+    """
+
+    symbol: ca.SX
+    surface: ca.SX
+    s_operator: np.ndarray | None = None
+    t_operator: np.ndarray | None = None
+
+    @property
+    def count(self) -> int:
+        return self.symbol.numel()
+
+    def operator(self) -> np.ndarray:
+        """``T kron S``: the map of ``vec(surface)`` to ``vec(S surface T^T)``."""
+        rows, cols = self.surface.shape
+        s = np.eye(rows) if self.s_operator is None else np.asarray(self.s_operator)
+        t = np.eye(cols) if self.t_operator is None else np.asarray(self.t_operator)
+        return np.kron(t, s)
+
+
+@dataclass(frozen=True)
 class Rows:
     """``lower <= expr <= upper``, one row per entry, with where each row applies.
 
@@ -67,8 +96,9 @@ class Rows:
     origin: Origin
     points: np.ndarray = field(repr=False)
     patches: np.ndarray = field(repr=False, default=None)
-    products: Products | None = field(repr=False, default=None)
-    """How the rows were written, when they are Bernstein products (:class:`Products`)."""
+    written: Products | Linear | None = field(repr=False, default=None)
+    """How the rows were written, when a backend can derive them from that
+    (:class:`Products`, :class:`Linear`)."""
 
     def __post_init__(self) -> None:
         count = self.expr.numel()
@@ -95,16 +125,16 @@ class CostTerm:
 
 
 def rows(expr, lower, upper, origin: Origin, points, patches=-1,
-         products: Products | None = None) -> Rows:
+         written: Products | Linear | None = None) -> Rows:
     """A :class:`Rows` from an expression and scalar or per-row bounds (and patches, and
-    how the rows were written: :class:`Products`)."""
+    how the rows were written: :class:`Products`, :class:`Linear`)."""
     expr = ca.vec(ca.SX(expr)) if not isinstance(expr, ca.SX) else ca.vec(expr)
     count = expr.numel()
     lower = np.broadcast_to(np.asarray(lower, dtype=float), (count,)).copy()
     upper = np.broadcast_to(np.asarray(upper, dtype=float), (count,)).copy()
     points = np.asarray(points, dtype=float).reshape(count, 2)
     patches = np.broadcast_to(np.asarray(patches, dtype=int), (count,)).copy()
-    return Rows(expr, lower, upper, origin, points, patches, products)
+    return Rows(expr, lower, upper, origin, points, patches, written)
 
 
 def grid_points(s: np.ndarray, t: np.ndarray) -> np.ndarray:

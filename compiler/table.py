@@ -59,7 +59,7 @@ class Context:
             return Refinement(self.elevate, self.patches)
         stage = Origin(origin.key, f"{origin.label} (refined control points)", origin.position)
         return Refinement(self.elevate, self.patches,
-                          lambda expr: self.lifting.lift(expr, stage))
+                          lambda expr, linear=None: self.lifting.lift(expr, stage, linear))
 
     def directions(self, block: str):
         """A direction-field block of the decision vector (``bounds.direction_shape``)."""

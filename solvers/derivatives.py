@@ -17,13 +17,16 @@ split 2 x 2 0.92 to 0.71 s, the obstacle course 2.3 to 1.5 s), the same iteratio
 Smaller pieces (a block of rows each, or single rows) were slower: most of the
 work is in the rows' own expressions, which a family's rows share.
 
-Rows the compiler wrote as Bernstein products (the directed lower bounds: the
-lower strain bound, spheres and ellipsoids, the separation's chords;
-:meth:`~compiler.nlp.NLP.product_rows`) are not derived symbolically at all: their
-Jacobian and Hessian are read off the products' terms (:func:`by_terms`), every
-entry one product of a weight and a control point (or a multiplier).  On Case 1 at
-(6, 6) the lower strain and sphere families took 18 and 26 ms of CasADi's sweeps
-and take 4 and 5 ms so (README, *Speed*).
+Rows whose making the compiler records (:meth:`~compiler.nlp.NLP.written_rows`) are
+not derived symbolically at all.  Those written as Bernstein products (the directed
+lower bounds: the lower strain bound, spheres and ellipsoids, the separation's
+chords) have their Jacobian and Hessian read off the products' terms
+(:func:`by_terms`), every entry one product of a weight and a control point (or a
+multiplier); the rows that define a refinement stage's auxiliary variables, linear,
+have a numeric operator for Jacobian and no Hessian (:func:`linear_rows`).  On Case 1
+at (6, 6) the lower strain and sphere families took 18 and 26 ms of CasADi's sweeps
+and take 4 and 5 ms so; split 2 x 2's derivatives 0.28 s instead of 0.44 s (README,
+*Speed*).
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ import numpy as np
 
 from rodplan.compiler import bernstein as bz
 from rodplan.compiler.nlp import NLP
-from rodplan.compiler.rows import Products
+from rodplan.compiler.rows import Linear, Products
 
 
 def familywise(nlp: NLP, *, hessian: bool = True) -> dict[str, ca.Function]:
@@ -61,7 +64,7 @@ def familywise(nlp: NLP, *, hessian: bool = True) -> dict[str, ca.Function]:
         family_of[rows] = family
     jacobian = [[], [], []]  # global rows, columns and the values of the nonzeros
     lagrangian = lam_f * ca.triu(ca.hessian(f, x)[0]) if hessian else None
-    products = dict(nlp.product_rows())
+    written = dict(nlp.written_rows())
     for family, rows in enumerate(families):
         rows = [int(row) for row in rows]
         touched = np.zeros(n, dtype=bool)  # (np.unique would import numpy.ma: 10 ms)
@@ -70,10 +73,7 @@ def familywise(nlp: NLP, *, hessian: bool = True) -> dict[str, ca.Function]:
         if not cols:
             continue  # rows of numbers only: no derivative
         gb, xb = g[rows], x[cols]
-        written = products.get(rows[0])
-        derived = (by_terms(written, xb, lam_g[rows], hessian)
-                   if written is not None and rows == list(range(rows[0], rows[0] + len(rows)))
-                   else None)
+        derived = as_written(rows, written, xb, lam_g, hessian)
         block, part = derived if derived is not None else (ca.jacobian(gb, xb), None)
         r, c = block.sparsity().get_triplet()
         jacobian[0] += [rows[i] for i in r]
@@ -96,6 +96,59 @@ def familywise(nlp: NLP, *, hessian: bool = True) -> dict[str, ca.Function]:
             "nlp_hess_l", [x, p, lam_f, lam_g], [lagrangian],
             ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
     return options
+
+
+def as_written(rows: list[int], written: dict[int, Products | Linear], x: ca.SX, lam: ca.SX,
+               hessian: bool = True) -> tuple[ca.SX, ca.SX | None] | None:
+    """The Jacobian in ``x`` of the rows ``rows`` (of ``g``, in order) and the upper triangle
+    of the Hessian of ``lam[rows] . g[rows]``, from how the rows were written: ``written``
+    maps the first row of each such block to its making (:meth:`NLP.written_rows`).
+    ``None`` unless blocks that can all be derived so cover ``rows`` exactly."""
+    blocks, at = [], 0
+    while at < len(rows):
+        making = written.get(rows[at])
+        if making is None or rows[at:at + making.count] != list(
+                range(rows[at], rows[at] + making.count)):
+            return None
+        blocks.append((making, rows[at:at + making.count]))
+        at += making.count
+    if all(isinstance(making, Linear) for making, _ in blocks):  # one batch: a stage's rows
+        return linear_rows([making for making, _ in blocks], x, hessian)
+    jacobians, lagrangian = [], ca.SX(x.numel(), x.numel())
+    for making, block in blocks:
+        derived = (by_terms(making, x, lam[block], hessian) if isinstance(making, Products)
+                   else linear_rows([making], x, hessian))
+        if derived is None:
+            return None
+        jacobians.append(derived[0])
+        if hessian and derived[1].nnz():
+            lagrangian = lagrangian + derived[1]
+    return ca.vertcat(*jacobians), lagrangian if hessian else None
+
+
+def linear_rows(linear: list[Linear], x: ca.SX,
+                hessian: bool = True) -> tuple[ca.SX, ca.SX | None] | None:
+    """The Jacobian in ``x`` of blocks of rows ``vec(z - S B T^T)``
+    (:class:`~compiler.rows.Linear`), stacked: ``dz/dx - (T kron S) dB/dx`` with the
+    operators numeric and every ``B`` affine in ``x`` (derived once for all blocks); and
+    their Hessian, zero.  ``None`` where a ``B`` is not affine."""
+    symbols = ca.vertcat(*[ca.vec(block.symbol) for block in linear])
+    surfaces = ca.vertcat(*[ca.vec(block.surface) for block in linear])
+    surface = ca.jacobian(surfaces, x)
+    if ca.depends_on(surface, x):
+        return None
+    entries, row, col = [[], [], []], 0, 0  # the block-diagonal operator, by triplets
+    for block in linear:
+        operator = block.operator()
+        r, c = np.nonzero(operator)
+        entries[0].append(r + row)
+        entries[1].append(c + col)
+        entries[2].append(operator[r, c])
+        row, col = row + operator.shape[0], col + operator.shape[1]
+    operator = ca.DM.triplet(*(np.concatenate(part).tolist() for part in entries[:2]),
+                             ca.DM(np.concatenate(entries[2])), row, col)
+    jacobian = ca.jacobian(symbols, x) - ca.mtimes(operator, surface)
+    return jacobian, ca.SX(x.numel(), x.numel()) if hessian else None
 
 
 def by_terms(products: Products, x: ca.SX, lam: ca.SX,

@@ -110,7 +110,7 @@ def directed_lower_bound(components: list[ca.SX], directions: ca.SX, bound: floa
     return [
         rows(ca.vertcat(*products) / bound, 1.0, np.inf,
              origin, np.concatenate(points), np.concatenate(patches),
-             Products(tuple(first), tuple(second), 1.0 / bound)),
+             written=Products(tuple(first), tuple(second), 1.0 / bound)),
         rows(ca.vec(unit.T), -np.inf, 1.0,
              Origin(origin.key, f"{origin.label}: unit directions", origin.position), centers,
              np.repeat(np.arange(len(refinement.patches)), unit.size2())),

@@ -59,8 +59,13 @@ def test_refined_patches_are_the_surface_on_each_rectangle(lift):
     symbol = ca.SX.sym("c", 5, 4)
     lifted: list = []
 
-    def lifting(expr):
+    def lifting(expr, linear=None):
         lifted.append(expr)
+        # each stage says how it was made: S surface T^T, the surface an earlier stage's
+        source, s_operator, t_operator = linear
+        made = ca.Function("made", [symbol], [expr - bz.transform_surface(source, s_operator,
+                                                                          t_operator)])
+        assert np.abs(np.array(made(surface))).max() == 0.0
         return expr
 
     pieces = refine(symbol, Refinement((1, 2), patches, lifting if lift else None))

@@ -8,15 +8,16 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from rodplan.compiler import bernstein as bz
 from rodplan.compiler.compile import compile_scenario
 from rodplan.compiler.nlp import NLP
-from rodplan.compiler.rows import Products
+from rodplan.compiler.rows import Linear, Products
 from rodplan.compiler.sheet import compile_sheet
 from rodplan.dsl import load_scenario
 from rodplan.dsl.loader import validate_data
 from rodplan.solvers import backends
 from rodplan.solvers.backends import SolveOptions, SolverCache, solve
-from rodplan.solvers.derivatives import by_terms, familywise
+from rodplan.solvers.derivatives import by_terms, familywise, linear_rows
 from tests.conftest import SCENARIOS
 
 
@@ -110,7 +111,9 @@ def test_rows_written_as_products_are_derived_from_their_terms(name, read_off):
     nlp = problem(name)
     lam = ca.SX.sym("lam", nlp.constraints)
     derived = 0
-    for start, products in nlp.product_rows():
+    for start, products in nlp.written_rows():
+        if not isinstance(products, Products):
+            continue
         rows = list(range(start, start + products.count))
         ours = by_terms(products, nlp.x, lam[rows])
         if ours is None:
@@ -131,10 +134,27 @@ def test_rows_written_as_products_are_derived_from_their_terms(name, read_off):
 
 def test_terms_that_do_not_fit_the_rows_are_left_to_casadi():
     nlp = problem("case 1 (4, 4)")
-    start, products = nlp.product_rows()[0]
+    start, products = nlp.written_rows()[0]
     assert by_terms(products, nlp.x, ca.SX.sym("lam", 3)) is None  # fewer rows than terms
     scaled = Products(products.first, products.second, nlp.x[0])  # a scale of a variable
     assert by_terms(scaled, nlp.x, ca.SX.sym("lam", nlp.constraints - start)) is None
+
+
+def test_a_refinement_stage_is_derived_from_its_operator():
+    """z - S B T^T: the Jacobian CasADi finds, and no Hessian; a B not affine is left to
+    CasADi."""
+    x = ca.SX.sym("x", 12 + 6)
+    surface, z = ca.reshape(x[:12], 3, 4), ca.reshape(x[12:], 2, 3)
+    rng = np.random.default_rng(5)
+    s_operator, t_operator = rng.normal(size=(2, 3)), rng.normal(size=(3, 4))
+    stage = Linear(z, surface, s_operator, t_operator)
+    rows = ca.vec(z - bz.transform_surface(surface, s_operator, t_operator))
+    jacobian, hessian = linear_rows([stage, Linear(z, surface[:2, :3])], x)
+    expected = ca.vertcat(ca.jacobian(rows, x), ca.jacobian(ca.vec(z - surface[:2, :3]), x))
+    assert np.allclose(np.array(ca.evalf(jacobian)), np.array(ca.evalf(expected)),
+                       rtol=0, atol=1e-14)
+    assert hessian.nnz() == 0
+    assert linear_rows([Linear(z, surface**2, s_operator, t_operator)], x) is None
 
 
 def test_without_the_hessian_only_the_jacobian_is_built():
