@@ -129,37 +129,32 @@ def _vec_points(s: np.ndarray, t: np.ndarray) -> np.ndarray:
 def refine(surface: Any, refinement: Refinement) -> list[Piece]:
     """Every patch's control points of a scalar surface after elevation.
 
-    Works on numpy arrays and CasADi matrices.  Lifting (when given) follows
-    the stages: the t-restrictions (one per distinct t-interval), then each
-    patch's s-restriction, so every defining row is one short linear
-    combination.  A stage that only elevates is not lifted: its rows combine
-    at most ``k + 1`` neighbours, and lifting them (counted on
-    ``obstacle_course.yaml``, elevate 1, when this was chosen; see the git log
-    of these lines) made thousands of auxiliary variables for rows that are
+    Works on numpy arrays and CasADi matrices.  Lifting (when given) makes each
+    patch's control points, ``S C T^T`` at once, auxiliary variables: one stage per
+    patch.  (Two stages, the t-restriction of each t-interval shared by its patches
+    and then each patch's s-restriction, make every defining row shorter but more
+    variables and a KKT system that factorizes slower: measured with MUMPS's AMD
+    ordering, split 2 x 2 took 1.26 s against 1.02 s, the gate between boxes 2.12 s
+    against 1.32 s; README, *Speed*.)  A patch that only elevates (the whole square)
+    is not lifted: its rows combine at most ``k + 1`` neighbours, and lifting them
+    (counted on ``obstacle_course.yaml``, elevate 1, when this was chosen; see the
+    git log of these lines) made thousands of auxiliary variables for rows that are
     short anyway.
     """
     m, n = surface.shape[0] - 1, surface.shape[1] - 1
     ks, kt = refinement.elevate
     lift = refinement.lift if refinement.lift is not None else (lambda expr, linear=None: expr)
     raise_s, raise_t = bz.elevation_matrix(m, ks), bz.elevation_matrix(n, kt)
-    by_t: dict[tuple[float, float], Any] = {}
     out = []
     for rectangle in refinement.patches.rectangles:
         s0, s1, t0, t1 = rectangle
-        if (t0, t1) not in by_t:
-            if (t0, t1, kt) == (0.0, 1.0, 0):
-                by_t[(t0, t1)] = surface
-            else:
-                t_matrix = bz.restriction_matrix(n + kt, t0, t1) @ raise_t
-                restricted = bz.transform_surface(surface, None, t_matrix)
-                by_t[(t0, t1)] = (restricted if (t0, t1) == (0.0, 1.0)
-                                  else lift(restricted, linear=(surface, None, t_matrix)))
-        block = by_t[(t0, t1)]
-        if (s0, s1, ks) != (0.0, 1.0, 0):
-            s_matrix = bz.restriction_matrix(m + ks, s0, s1) @ raise_s
-            restricted = bz.transform_surface(block, s_matrix, None)
-            block = (restricted if (s0, s1) == (0.0, 1.0)
-                     else lift(restricted, linear=(block, s_matrix, None)))
+        s_matrix = (None if (s0, s1, ks) == (0.0, 1.0, 0)
+                    else bz.restriction_matrix(m + ks, s0, s1) @ raise_s)
+        t_matrix = (None if (t0, t1, kt) == (0.0, 1.0, 0)
+                    else bz.restriction_matrix(n + kt, t0, t1) @ raise_t)
+        block = bz.transform_surface(surface, s_matrix, t_matrix)
+        if rectangle != (0.0, 1.0, 0.0, 1.0):
+            block = lift(block, linear=(surface, s_matrix, t_matrix))
         out.append(Piece(block, rectangle, _vec_points(greville(m + ks, s0, s1),
                                                        greville(n + kt, t0, t1))))
     return out

@@ -61,7 +61,7 @@ def test_refined_patches_are_the_surface_on_each_rectangle(lift):
 
     def lifting(expr, linear=None):
         lifted.append(expr)
-        # each stage says how it was made: S surface T^T, the surface an earlier stage's
+        # each patch says how it was made: S surface T^T
         source, s_operator, t_operator = linear
         made = ca.Function("made", [symbol], [expr - bz.transform_surface(source, s_operator,
                                                                           t_operator)])
@@ -78,9 +78,8 @@ def test_refined_patches_are_the_surface_on_each_rectangle(lift):
         assert np.allclose(bz.evaluate_surface(block, x, x),
                            bz.evaluate_surface(surface, s0 + (s1 - s0) * x, t0 + (t1 - t0) * x))
         assert piece.points.shape == (36, 2)
-    # elevation alone is never lifted; every restriction is: two t-intervals besides the
-    # whole (elevated only), and the s-interval of each of the five patches
-    assert len(lifted) == (2 + 5 if lift else 0)
+    # elevation alone is never lifted; every patch that restricts is, in one stage
+    assert len(lifted) == (5 if lift else 0)
 
 
 def test_the_directed_product_is_the_dot_product_of_the_two_fields():
