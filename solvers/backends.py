@@ -344,6 +344,7 @@ IPOPT_DEFAULTS: dict[str, Any] = {
     "mu_strategy": "adaptive",
     "perturb_inc_fact_first": 10.0,
     "perturb_inc_fact": 4.0,
+    "mumps_pivot_order": 0,
 }
 """IPOPT options rodplan sets unless ``solver.options`` says otherwise, chosen by
 measurement (``bench/solve.py``: iterations from the default start, the certified
@@ -352,9 +353,12 @@ transcription, when these were chosen; see the git log of these lines and the RE
 direction-field rows make the Hessian indefinite, and raising the Hessian
 perturbation more gently after the first failed inertia test (factors 10 and 4
 instead of IPOPT's 100 and 8) cut them again, on Case 1, the 10x helix and
-``obstacle_course.yaml`` (which had not converged within its time limit).  The
-probing and LOQO barrier oracles, MUMPS pivot orders and scalings, SPRAL, and no NLP
-scaling were each slower or no better."""
+``obstacle_course.yaml`` (which had not converged within its time limit).  MUMPS's
+approximate minimum degree ordering (``mumps_pivot_order`` 0, where IPOPT lets MUMPS
+choose) factorizes the refined problems faster, with the patches lifted in one stage
+(``compiler.hull.refine``): measured side by side, README *Speed*.  The probing and
+LOQO barrier oracles, MUMPS's other orders and its scalings, SPRAL, and no NLP scaling
+were each slower or no better."""
 
 
 IPOPT_MEMORY: dict[str, Any] = {"mumps_mem_percent": 100}
