@@ -33,7 +33,7 @@ import heapq
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 from math import comb
 from typing import Any
 
@@ -88,8 +88,24 @@ def _frozen(matrix: np.ndarray) -> np.ndarray:
     return matrix
 
 
+_CONSTANTS: dict[int, tuple[np.ndarray, ca.DM]] = {}
+"""CasADi copies of the cached operators (read-only arrays), by id, each kept with its
+array so that the id stays its own; at most ``_KEPT_CONSTANTS``, then started afresh."""
+_KEPT_CONSTANTS = 4096
+
+
 def _as_casadi_constant(matrix: np.ndarray) -> ca.DM:
-    """A numpy operator as a CasADi constant, structural zeros dropped."""
+    """A numpy operator as a CasADi constant, structural zeros dropped (converted once for
+    the cached, read-only operators: a refined compilation converts hundreds)."""
+    if isinstance(matrix, np.ndarray) and not matrix.flags.writeable:
+        known = _CONSTANTS.get(id(matrix))
+        if known is not None and known[0] is matrix:
+            return known[1]
+        converted = ca.sparsify(ca.DM(np.asarray(matrix, dtype=float)))
+        if len(_CONSTANTS) >= _KEPT_CONSTANTS:
+            _CONSTANTS.clear()
+        _CONSTANTS[id(matrix)] = (matrix, converted)
+        return converted
     return ca.sparsify(ca.DM(np.asarray(matrix, dtype=float)))
 
 
@@ -436,6 +452,7 @@ def split_matrices(n: int, tau: float) -> tuple[np.ndarray, np.ndarray]:
     return left, right
 
 
+@lru_cache(maxsize=4096)  # bounded: a replanning loop restricts at ever new times
 def restriction_matrix(n: int, start: float, stop: float) -> np.ndarray:
     """Control points of ``c`` restricted to [start, stop], reparameterized to [0, 1].
 
@@ -446,7 +463,7 @@ def restriction_matrix(n: int, start: float, stop: float) -> np.ndarray:
         raise ValueError(f"need 0 <= start < stop <= 1, got [{start}, {stop}]")
     _, right = split_matrices(n, start)
     left, _ = split_matrices(n, (stop - start) / (1.0 - start))
-    return left @ right
+    return _frozen(left @ right)
 
 
 @cache

@@ -144,20 +144,27 @@ def refine(surface: Any, refinement: Refinement) -> list[Piece]:
     m, n = surface.shape[0] - 1, surface.shape[1] - 1
     ks, kt = refinement.elevate
     lift = refinement.lift if refinement.lift is not None else (lambda expr, linear=None: expr)
-    raise_s, raise_t = bz.elevation_matrix(m, ks), bz.elevation_matrix(n, kt)
     out = []
     for rectangle in refinement.patches.rectangles:
         s0, s1, t0, t1 = rectangle
-        s_matrix = (None if (s0, s1, ks) == (0.0, 1.0, 0)
-                    else bz.restriction_matrix(m + ks, s0, s1) @ raise_s)
-        t_matrix = (None if (t0, t1, kt) == (0.0, 1.0, 0)
-                    else bz.restriction_matrix(n + kt, t0, t1) @ raise_t)
+        s_matrix = _restricted(m, ks, s0, s1)
+        t_matrix = _restricted(n, kt, t0, t1)
         block = bz.transform_surface(surface, s_matrix, t_matrix)
         if rectangle != (0.0, 1.0, 0.0, 1.0):
             block = lift(block, linear=(surface, s_matrix, t_matrix))
         out.append(Piece(block, rectangle, _vec_points(greville(m + ks, s0, s1),
                                                        greville(n + kt, t0, t1))))
     return out
+
+
+def _restricted(n: int, k: int, start: float, stop: float) -> np.ndarray | None:
+    """The operator of degree-``n`` coefficients elevated by ``k`` and restricted to
+    ``[start, stop]``; ``None`` for the identity (the cached matrix itself without
+    elevation, so that its CasADi copy is made once)."""
+    if (start, stop, k) == (0.0, 1.0, 0):
+        return None
+    restriction = bz.restriction_matrix(n + k, start, stop)
+    return restriction if k == 0 else restriction @ bz.elevation_matrix(n, k)
 
 
 def refine_components(components: list[Any], refinement: Refinement) -> list[list[Piece]]:

@@ -137,6 +137,8 @@ def linear_rows(linear: list[Linear], x: ca.SX,
     surface = ca.jacobian(surfaces, x)
     if ca.depends_on(surface, x):
         return None
+    if surface.is_constant():  # no parameter in it: the product in numbers, not symbols
+        surface = ca.evalf(surface)
     entries, row, col = [[], [], []], 0, 0  # the block-diagonal operator, by triplets
     for block in linear:
         operator = block.operator()
@@ -147,7 +149,11 @@ def linear_rows(linear: list[Linear], x: ca.SX,
         row, col = row + operator.shape[0], col + operator.shape[1]
     operator = ca.DM.triplet(*(np.concatenate(part).tolist() for part in entries[:2]),
                              ca.DM(np.concatenate(entries[2])), row, col)
-    jacobian = ca.jacobian(symbols, x) - ca.mtimes(operator, surface)
+    defined = ca.jacobian(symbols, x)
+    if isinstance(surface, ca.DM) and defined.is_constant():  # a matrix of numbers
+        jacobian = ca.SX(ca.evalf(defined) - ca.mtimes(operator, surface))
+    else:
+        jacobian = defined - ca.mtimes(operator, surface)
     return jacobian, ca.SX(x.numel(), x.numel()) if hessian else None
 
 

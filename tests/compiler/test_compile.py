@@ -141,9 +141,14 @@ def test_auxiliary_variables_start_consistent_and_keep_the_jacobian_sparse(load_
     for block in lifted.blocks:
         if "refined control points" in block.origin.label:
             assert np.abs(g[block.start:block.stop]).max() < 1e-12
-    jacobian = ca.jacobian(lifted.g, lifted.x)
-    dense = ca.jacobian(direct.g, direct.x)
-    assert jacobian.nnz() < dense.nnz() / 2
+    # the bounded rows are short: each refined control point is a variable of its own
+    # (their defining rows, one stage per patch, are as long as the surface)
+    bounded = [row for block in lifted.blocks if "refined control points" not in
+               block.origin.label for row in range(block.start, block.stop)]
+    short = ca.jacobian_sparsity(lifted.g[bounded], lifted.x)
+    long = ca.jacobian_sparsity(direct.g, direct.x)
+    assert len(bounded) == direct.constraints
+    assert short.nnz() < long.nnz() / 5
     # the same constraint values on the original rows at the same point
     g_direct = direct.g_at(direct.x0)
     for block in direct.blocks:
