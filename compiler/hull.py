@@ -132,14 +132,15 @@ def refine(surface: Any, refinement: Refinement) -> list[Piece]:
     Works on numpy arrays and CasADi matrices.  Lifting (when given) makes each
     patch's control points, ``S C T^T`` at once, auxiliary variables: one stage per
     patch.  (Two stages, the t-restriction of each t-interval shared by its patches
-    and then each patch's s-restriction, make every defining row shorter but more
-    variables and a KKT system that factorizes slower: measured with MUMPS's AMD
-    ordering, split 2 x 2 took 1.26 s against 1.02 s, the gate between boxes 2.12 s
-    against 1.32 s; README, *Speed*.)  A patch that only elevates (the whole square)
-    is not lifted: its rows combine at most ``k + 1`` neighbours, and lifting them
-    (counted on ``obstacle_course.yaml``, elevate 1, when this was chosen; see the
-    git log of these lines) made thousands of auxiliary variables for rows that are
-    short anyway.
+    and then each patch's s-restriction, make every defining row shorter but leave more
+    variables and, with MUMPS's AMD ordering, a KKT system that factorizes slower: one
+    stage, then AMD, each measured side by side against the commit before, took split
+    2 x 2 from 1.38 s to 1.06 s, the gate between boxes from 2.31 s to 1.41 s and the
+    tight curl from 3.12 s to 2.35 s; README, *Speed*.)  A patch that only elevates
+    (the whole square) is not lifted: its rows combine at most ``k + 1`` neighbours, and
+    lifting them (counted on ``obstacle_course.yaml``, elevate 1, when this was chosen;
+    see the git log of these lines) made thousands of auxiliary variables for rows that
+    are short anyway.
     """
     m, n = surface.shape[0] - 1, surface.shape[1] - 1
     ks, kt = refinement.elevate

@@ -25,8 +25,9 @@ chords) have their Jacobian and Hessian read off the products' terms
 multiplier); the rows that define a refinement stage's auxiliary variables, linear,
 have a numeric operator for Jacobian and no Hessian (:func:`linear_rows`).  On Case 1
 at (6, 6) the lower strain and sphere families took 18 and 26 ms of CasADi's sweeps
-and take 4 and 5 ms so; split 2 x 2's derivatives 0.28 s instead of 0.44 s (README,
-*Speed*).
+and take 4 and 5 ms so; on split 2 x 2 the five families of stage rows took 0.16 s
+and take 0.04 s.  Measured side by side, the derivative setup of the shipped cases
+1.5 to 2.5 times faster (``bench/results/solve-written.json``, README *Speed*).
 """
 
 from __future__ import annotations
