@@ -158,14 +158,17 @@ def refine(surface: Any, refinement: Refinement) -> list[Piece]:
     return out
 
 
-def _restricted(n: int, k: int, start: float, stop: float) -> np.ndarray | None:
-    """The operator of degree-``n`` coefficients elevated by ``k`` and restricted to
-    ``[start, stop]``; ``None`` for the identity (the cached matrix itself without
-    elevation, so that its CasADi copy is made once)."""
-    if (start, stop, k) == (0.0, 1.0, 0):
-        return None
+def patch_operator(n: int, k: int, start: float, stop: float) -> np.ndarray:
+    """The operator taking degree-``n`` coefficients, elevated by ``k``, to their control
+    points on ``[start, stop]``: ``(n+k+1, n+1)``, the cached restriction matrix itself
+    without elevation (so that its CasADi copy is made once)."""
     restriction = bz.restriction_matrix(n + k, start, stop)
     return restriction if k == 0 else restriction @ bz.elevation_matrix(n, k)
+
+
+def _restricted(n: int, k: int, start: float, stop: float) -> np.ndarray | None:
+    """:func:`patch_operator`, ``None`` for the identity (nothing to apply)."""
+    return None if (start, stop, k) == (0.0, 1.0, 0) else patch_operator(n, k, start, stop)
 
 
 def refine_components(components: list[Any], refinement: Refinement) -> list[list[Piece]]:

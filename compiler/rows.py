@@ -8,6 +8,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from rodplan.compiler import bernstein as bz
+
 
 @dataclass(frozen=True)
 class Origin:
@@ -27,27 +29,39 @@ class Origin:
 
 @dataclass(frozen=True)
 class Products:
-    """How a block of rows was written, when it is a sum of Bernstein products.
+    """How a block of rows is written, when it is a sum of Bernstein products.
 
-    Rows ``vertcat_k vec(sum_c product_surface(first[k][c], second[k][c])) * scale``:
+    Rows ``vertcat_k vec(sum_c product_surface(first[k][c], second[k][c])) / divisor``:
     for each patch ``k`` in order, the column-major control points of a sum over
     components ``c`` of products of two scalar CasADi surfaces, each affine in the
     variables (the directed lower bounds: a direction field's components and the
-    bounded surface's, ``compiler.terms.bounds.directed_lower_bound``); ``scale`` a
-    number or an expression of the parameters.  A backend may derive such rows from
+    bounded surface's, ``compiler.terms.bounds.directed_lower_bound``); ``divisor`` a
+    number or an expression of the parameters.  The rows' expression is made from this
+    (:meth:`expr`), and a backend may derive them from
     :func:`~compiler.bernstein.product_terms` instead of symbolically
-    (``solvers.derivatives``); the rows' ``expr`` stays what is evaluated.
+    (``solvers.derivatives``).
     """
 
     first: tuple[tuple[ca.SX, ...], ...]
     second: tuple[tuple[ca.SX, ...], ...]
-    scale: Any = 1.0
+    divisor: Any = 1.0
+
+    def shapes(self) -> list[tuple[int, int]]:
+        """The shape of each patch's product: its control points along s and t."""
+        return [(a[0].size1() + b[0].size1() - 1, a[0].size2() + b[0].size2() - 1)
+                for a, b in zip(self.first, self.second, strict=True)]
 
     @property
     def count(self) -> int:
         """The number of rows: the control points of every patch's product."""
-        return sum((a[0].size1() + b[0].size1() - 1) * (a[0].size2() + b[0].size2() - 1)
-                   for a, b in zip(self.first, self.second, strict=True))
+        return sum(rows * cols for rows, cols in self.shapes())
+
+    def expr(self) -> ca.SX:
+        """The rows themselves."""
+        return ca.vertcat(*[ca.vec(sum(bz.product_surface(a, b)
+                                       for a, b in zip(first, second, strict=True)))
+                            for first, second in zip(self.first, self.second, strict=True)]
+                          ) / self.divisor
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import heapq
 from dataclasses import dataclass
-from functools import cache
 from typing import Any
 
 import casadi as ca
@@ -35,7 +34,6 @@ import numpy as np
 from rodplan.compiler.bernstein import (
     NotDecided,
     _as_casadi_constant,
-    _frozen,
     _is_casadi,
     basis,
     derivative_matrix,
@@ -161,17 +159,9 @@ def restrict_volume(volume: Any, box: Box, degrees: Degrees | None = None) -> An
     """Control points of the volume on ``box`` (three ``(start, stop)`` in [0, 1]),
     reparameterized to the unit cube (de Casteljau, axis by axis)."""
     found = _degrees(volume, degrees)
-    operators = [_restriction(found[a], float(box[a][0]), float(box[a][1])) for a in range(3)]
+    operators = [restriction_matrix(found[a], float(box[a][0]), float(box[a][1]))
+                 for a in range(3)]
     return transform_volume(volume, *operators, degrees)
-
-
-@cache
-def _restriction(n: int, start: float, stop: float) -> np.ndarray:
-    """:func:`compiler.bernstein.restriction_matrix`, kept per degree and interval (the
-    certificate's cells are dyadic, so the same few come back); read-only."""
-    if (start, stop) == (0.0, 1.0):
-        return _frozen(np.eye(n + 1))
-    return _frozen(restriction_matrix(n, start, stop))
 
 
 def cells(pieces: tuple[int, int, int]) -> list[Box]:

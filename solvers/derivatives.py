@@ -163,7 +163,7 @@ def by_terms(products: Products, x: ca.SX, lam: ca.SX,
     """The Jacobian in ``x`` of rows written as Bernstein products, and the upper triangle
     of the Hessian of ``lam . rows``, read off the products' terms; ``None`` where they
     cannot be (the rows are not ``lam``'s count, a factor is not affine in ``x``, or the
-    scale depends on it), for the caller to derive symbolically.
+    divisor depends on it), for the caller to derive symbolically.
 
     Each product term ``w a_i b_j`` (:func:`~compiler.bernstein.product_terms`) adds
     ``w b_j`` to the row's derivative in ``a_i``, ``w a_i`` to that in ``b_j`` and
@@ -174,7 +174,7 @@ def by_terms(products: Products, x: ca.SX, lam: ca.SX,
     cost: every entry is one product, where the symbolic sweeps revisit the rows'
     expressions once per colour (measured: README, *Speed*).
     """
-    if products.count != lam.numel() or ca.depends_on(ca.SX(products.scale), x):
+    if products.count != lam.numel() or ca.depends_on(ca.SX(products.divisor), x):
         return None
     firsts, seconds, terms = [], [], [[], [], [], []]  # rows, a, b (stacked), weights
     rows = size_a = size_b = 0
@@ -195,7 +195,7 @@ def by_terms(products: Products, x: ca.SX, lam: ca.SX,
     da, db = ca.jacobian(a, x), ca.jacobian(b, x)
     if ca.depends_on(da, x) or ca.depends_on(db, x):
         return None  # a factor not affine in x: its own curvature would be missing
-    weight = ca.DM(np.concatenate(terms[3])) * products.scale
+    weight = ca.DM(np.concatenate(terms[3])) * (1.0 / products.divisor)
     by_a = ca.SX.triplet(out, left, b[right] * weight, rows, size_a)
     by_b = ca.SX.triplet(out, right, a[left] * weight, rows, size_b)
     jacobian = ca.mtimes(by_a, da) + ca.mtimes(by_b, db)

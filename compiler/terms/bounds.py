@@ -25,7 +25,14 @@ import casadi as ca
 import numpy as np
 
 from rodplan.compiler import bernstein as bz
-from rodplan.compiler.hull import Refinement, greville, refine, refine_components, stacked
+from rodplan.compiler.hull import (
+    Refinement,
+    greville,
+    patch_operator,
+    refine,
+    refine_components,
+    stacked,
+)
 from rodplan.compiler.rows import Origin, Products, Rows, grid_points, rows
 from rodplan.compiler.surfaces import Surfaces
 
@@ -94,23 +101,21 @@ def directed_lower_bound(components: list[ca.SX], directions: ca.SX, bound: floa
     for :func:`refined_ball`.
     """
     refined = refined or refine_components(components, refinement)
-    products, points, patches, first, second = [], [], [], [], []
-    for k in range(len(refinement.patches)):
-        u = direction_components(directions, k)
-        first.append(tuple(u))
-        second.append(tuple(refined[c][k].block for c in range(3)))
-        product = sum(bz.product_surface(u[c], refined[c][k].block) for c in range(3))
+    written = Products(
+        tuple(tuple(direction_components(directions, k)) for k in range(len(refinement.patches))),
+        tuple(tuple(refined[c][k].block for c in range(3))
+              for k in range(len(refinement.patches))),
+        bound)
+    points, patches = [], []
+    for k, (rows_, cols_) in enumerate(written.shapes()):
         s0, s1, t0, t1 = refined[0][k].rectangle
-        rows_, cols_ = product.shape
-        products.append(ca.vec(product))
         points.append(grid_points(greville(rows_ - 1, s0, s1), greville(cols_ - 1, t0, t1)))
         patches.append(np.full(rows_ * cols_, k))
     unit = directions[:, 0::3] ** 2 + directions[:, 1::3] ** 2 + directions[:, 2::3] ** 2
     centers = np.repeat(refinement.patches.centers(), unit.size2(), axis=0)
     return [
-        rows(ca.vertcat(*products) / bound, 1.0, np.inf,
-             origin, np.concatenate(points), np.concatenate(patches),
-             written=Products(tuple(first), tuple(second), 1.0 / bound)),
+        rows(written.expr(), 1.0, np.inf, origin, np.concatenate(points),
+             np.concatenate(patches), written=written),
         rows(ca.vec(unit.T), -np.inf, 1.0,
              Origin(origin.key, f"{origin.label}: unit directions", origin.position), centers,
              np.repeat(np.arange(len(refinement.patches)), unit.size2())),
@@ -169,8 +174,7 @@ def fit_directions(values: np.ndarray, patches, bound: float, elevate: tuple[int
     out = direction_guess(values, patches, fallback)
     basis = np.eye((a + 1) * (b + 1)).reshape(-1, a + 1, b + 1)
     for k, (s0, s1, t0, t1) in enumerate(patches.rectangles):
-        s_matrix = bz.restriction_matrix(m + ks, s0, s1) @ bz.elevation_matrix(m, ks)
-        t_matrix = bz.restriction_matrix(n + kt, t0, t1) @ bz.elevation_matrix(n, kt)
+        s_matrix, t_matrix = patch_operator(m, ks, s0, s1), patch_operator(n, kt, t0, t1)
         block = np.einsum("ia,abc,jb->ijc", s_matrix, values, t_matrix)
         columns = [bz.product_surface(e, block[:, :, c]).reshape(-1)
                    for e in basis for c in range(3)]  # u's entry (i, j, c), C order

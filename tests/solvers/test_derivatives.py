@@ -136,7 +136,7 @@ def test_terms_that_do_not_fit_the_rows_are_left_to_casadi():
     nlp = problem("case 1 (4, 4)")
     start, products = nlp.written_rows()[0]
     assert by_terms(products, nlp.x, ca.SX.sym("lam", 3)) is None  # fewer rows than terms
-    scaled = Products(products.first, products.second, nlp.x[0])  # a scale of a variable
+    scaled = Products(products.first, products.second, nlp.x[0])  # a divisor of a variable
     assert by_terms(scaled, nlp.x, ca.SX.sym("lam", nlp.constraints - start)) is None
 
 
