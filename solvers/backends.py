@@ -138,41 +138,6 @@ is not serialized again."""
 _KEYS: OrderedDict = OrderedDict()
 
 
-class Structure:
-    """A problem's structure as part of a :class:`SolverCache` key: hashed by the problem's
-    sizes, equal to another when their :func:`structure_key` digests are.
-
-    The digest serializes ``f`` and ``g`` (8 ms on Case 1 at (6, 6)); it is computed only
-    when a lookup meets a kept key of the same sizes (and then kept, the expressions
-    let go), so a structure solved once in a process, as by one ``rodplan solve``, never
-    pays for it, and a cache hit is found exactly as before.
-    """
-
-    __slots__ = ("_digest", "_nlp", "sizes")
-
-    def __init__(self, nlp: NLP):
-        self.sizes = (nlp.x.numel(), nlp.p.numel(), nlp.g.numel())
-        self._nlp: NLP | None = nlp
-        self._digest: str | None = None
-
-    @property
-    def digest(self) -> str:
-        if self._digest is None:
-            self._digest, self._nlp = structure_key(self._nlp), None
-        return self._digest
-
-    def __hash__(self) -> int:
-        return hash(self.sizes)
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, Structure):
-            return NotImplemented
-        return self.sizes == other.sizes and self.digest == other.digest
-
-    def __repr__(self) -> str:
-        return f"Structure(sizes={self.sizes}, digest={self._digest})"
-
-
 @dataclass
 class SolverCache:
     """Solvers built for problem structures, reused for every problem of the same one.
@@ -434,7 +399,7 @@ class Ipopt:
             ipopt.update(IPOPT_WARM)
         ipopt.update(allowed)
         ipopt.update(IPOPT_MEMORY)
-        key = (self.name, Structure(nlp), json.dumps(ipopt, sort_keys=True, default=str))
+        key = (self.name, structure_key(nlp), json.dumps(ipopt, sort_keys=True, default=str))
 
         def build():
             options.tell("deriving (CasADi builds the derivatives)")

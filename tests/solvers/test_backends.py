@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import casadi as ca
 import numpy as np
 import pytest
 
 from rodplan.compiler.compile import compile_scenario
-from rodplan.compiler.nlp import NLP
 from rodplan.dsl.solver_options import InvalidOptions
 from rodplan.solvers import backends
 from rodplan.solvers.backends import (
@@ -96,9 +94,11 @@ def test_scenarios_that_differ_only_in_numbers_share_one_solver(load_case):
     assert shared[0].objective != pytest.approx(shared[1].objective)
 
 
-def test_a_structure_is_digested_only_when_a_key_of_its_sizes_is_met(load_case, monkeypatch):
-    """One solve of a structure serializes nothing; the second of the same sizes digests
-    both and shares the solver; a problem of the same sizes and another structure does not."""
+def test_a_lookup_digests_only_the_problem_it_looks_up(load_case, monkeypatch):
+    """One serialization per solve: the key kept with a solver was digested when it was
+    built, so a reuse pays for its own problem only.  (Deferring the kept key's digest to
+    the first reuse spared a single solve 8 ms on Case 1 but made that reuse pay twice,
+    20 ms against a cold solve's 0.18 s, where issue 13 allows 5 %.)"""
     digested = []
 
     def counting(nlp):
@@ -108,23 +108,12 @@ def test_a_structure_is_digested_only_when_a_key_of_its_sizes_is_met(load_case, 
     monkeypatch.setattr(backends, "structure_key", counting)
     base = load_case("paper_case1_ellipse", degree=(4, 4))
     cache = SolverCache()
-    Ipopt().solve(compile_scenario(base), SolveOptions(max_iter=3), cache)
-    assert digested == []
-    Ipopt().solve(compile_scenario(_numbers_changed(base)), SolveOptions(max_iter=3), cache)
-    assert (len(digested), cache.misses, cache.hits) == (2, 1, 1)
-
-    x = ca.SX.sym("x", 2)
-
-    def tiny(f):
-        return NLP(x=x, f=f, g=x[0] + x[1], lbx=-np.ones(2), ubx=np.ones(2), lbg=np.zeros(1),
-                   ubg=np.ones(1), x0=np.zeros(2), p=ca.SX(0, 1), p0=np.zeros(0))
-
-    square, quartic = backends.Structure(tiny(ca.sumsqr(x))), backends.Structure(
-        tiny(ca.sumsqr(x) ** 2))
-    assert square.sizes == quartic.sizes
-    assert hash(square) == hash(quartic)
-    assert square != quartic
-    assert square == backends.Structure(tiny(ca.sumsqr(x)))
+    counts = []
+    for scenario in (base, _numbers_changed(base), _numbers_changed(base)):
+        Ipopt().solve(compile_scenario(scenario), SolveOptions(max_iter=3), cache)
+        counts.append(len(digested))
+    assert counts == [1, 2, 3]
+    assert (cache.misses, cache.hits) == (1, 2)
 
 
 def test_a_change_of_structure_builds_another_solver(load_case):
